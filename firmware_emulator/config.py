@@ -61,10 +61,6 @@ class EmulatorConfig:
                 raise ConfigError(f"parameter {name}={raw} outside {pdef.min}..{pdef.max}")
         object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
 
-    def with_params(self, **raw: int) -> EmulatorConfig:
-        """A copy with more parameter overrides."""
-        return replace(self, params={**self.params, **raw})
-
 
 # ---- command line --------------------------------------------------------------------------
 

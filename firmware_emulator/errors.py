@@ -19,9 +19,5 @@ class DeviceError(EmulatorError):
     """The Device API was used wrongly (e.g. a message-mode call on a wire-mode device)."""
 
 
-class FirmwareError(EmulatorError):
-    """An internal invariant of the emulated firmware was violated (a bug, not bad input)."""
-
-
 class SimulationError(EmulatorError):
     """A ``simulate`` run could not produce its result (e.g. the move never finished)."""

@@ -11,7 +11,7 @@ is to the left (REP-103).
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -150,7 +150,3 @@ def polygon_report(sides: int, side_m: float, clockwise: bool, rows: np.ndarray 
                            "closure_gap_m": math.hypot(gap.x, gap.y),
                            "closure_heading_error_deg": ts.heading_change_deg - total}
     return report
-
-
-def pose_dict(p: Pose2D) -> dict[str, float]:
-    return asdict(p)

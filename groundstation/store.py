@@ -311,6 +311,3 @@ class Store:
                     return False
                 self.changed.wait(left)
             return True
-
-    def recent_events(self, n: int = 50) -> list[LogEntry]:
-        return list(self.events)[-n:]

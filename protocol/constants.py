@@ -3,7 +3,6 @@
 PROTOCOL_MAJOR = 1
 PROTOCOL_MINOR = 0
 
-DELIMITER = 0x00
 HEADER_SIZE = 5  # version, msg_id, seq, flags, length
 CRC_SIZE = 2
 MAX_PAYLOAD = 247  # keeps header + payload + CRC <= 254 bytes: COBS then adds exactly one byte

@@ -216,10 +216,6 @@ class EmulatorServer:
     def wait_device_time(self, time_ms: int, timeout: float = 5.0) -> bool:
         return self.wait_for(lambda: self.device.time_ms >= time_ms, timeout)
 
-    def wait_rx_bytes(self, n: int, timeout: float = 5.0) -> bool:
-        """Wait until the server has read ``n`` bytes from the port in all."""
-        return self.wait_for(lambda: self.rx_bytes_read >= n, timeout)
-
     # --- figures ----------------------------------------------------------------------------
 
     @property

@@ -57,7 +57,6 @@ RETRY_INTERVAL_S = 0.25
 MAX_RETRIES = 3
 PROBE_AFTER_S = 1.0
 LOST_AFTER_S = 3.0
-DEDUP_WINDOW = 16  # pairs the device remembers (SPEC §8)
 RETRY_HORIZON = 12  # newer commands after which a command is never re-sent (margin below 16)
 
 LONG_COMMANDS: frozenset[int] = frozenset(

@@ -61,10 +61,6 @@ class HeartbeatService:
     def echo_time_ms(self) -> int:
         return self._echo
 
-    def host_ms_at(self, wall: float) -> int:
-        """The host ``time_ms`` that a heartbeat sent at monotonic ``wall`` carried."""
-        return round((wall - self._t0) * 1000) & 0xFFFFFFFF
-
     def device_time(self, time_ms: int) -> None:
         """Record a device time seen on the link (reader thread)."""
         self._echo = time_ms

@@ -25,7 +25,6 @@ from typing import Any
 from protocol import (
     PROTOCOL_MAJOR,
     PROTOCOL_MINOR,
-    REGISTRY,
     SCHEMA_HASH,
     Direction,
     MessageDef,
@@ -149,7 +148,3 @@ POSE_IN_FRAME_SCHEMA: dict[str, Any] = {
 
 def pose_schema_bytes() -> bytes:
     return json.dumps(POSE_IN_FRAME_SCHEMA, indent=1).encode("utf-8")
-
-
-def all_message_defs() -> list[MessageDef]:
-    return [REGISTRY[k] for k in sorted(REGISTRY)]

@@ -2,11 +2,7 @@
 
 from __future__ import annotations
 
-from groundstation.errors import GroundStationError, ReplayError
-
-
-class UiError(GroundStationError):
-    """Base of the UI's own errors."""
+from groundstation.errors import ReplayError
 
 
 class RecordingLoadError(ReplayError):

@@ -64,18 +64,9 @@ class Columns:
         b = int(np.searchsorted(self.t, t1, side="right"))
         return Columns(self.t[a:b], {k: v[a:b] for k, v in self.data.items()})
 
-    def up_to(self, t1: float) -> Columns:
-        b = int(np.searchsorted(self.t, t1, side="right"))
-        return Columns(self.t[:b], {k: v[:b] for k, v in self.data.items()})
-
     def last(self, name: str) -> float | None:
         col = self.data.get(name)
         return float(col[-1]) if col is not None and len(col) else None
-
-    @classmethod
-    def from_rows(cls, t: Iterable[float], rows: Mapping[str, Iterable[float]]) -> Columns:
-        return cls(np.asarray(list(t), dtype=np.float64),
-                   {k: np.asarray(list(v), dtype=np.float64) for k, v in rows.items()})
 
 
 @dataclass(frozen=True)
@@ -127,16 +118,6 @@ class ArraysSource:
 
     def window(self, t0: float, t1: float) -> TelemetryWindow:
         return TelemetryWindow(self.telemetry.between(t0, t1), self.truth.between(t0, t1))
-
-
-def unwrap_ms(time_ms: np.ndarray) -> np.ndarray:
-    """u32 millisecond stamps (wrapping at 2^32, SPEC §1) -> monotonic seconds."""
-    ms = np.asarray(time_ms, dtype=np.int64)
-    if len(ms) < 2:
-        return ms.astype(np.float64) / 1000.0
-    step = np.diff(ms)
-    wraps = np.concatenate(([0], np.cumsum(step < -(1 << 31))))
-    return (ms + wraps * (1 << 32)).astype(np.float64) / 1000.0
 
 
 class DeviceClock:

@@ -2,13 +2,11 @@
 
 ``FakeDevice`` implements the Device API the runtime drives (receive / advance / take_tx ...)
 with just enough firmware to test the link: handshake, heartbeats, telemetry, DEVICE_STATUS with
-the link counters, failsafe. Tests that need the real firmware use ``real_device`` and are
-skipped while ``firmware_emulator.device`` does not exist.
+the link counters, failsafe. ``make_server`` starts the real firmware unless asked for the fake.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -41,16 +39,6 @@ from protocol import (
     StreamDecoder,
     Telemetry,
 )
-
-HAVE_REAL_DEVICE = (
-    importlib.util.find_spec("firmware_emulator.device") is not None
-    and importlib.util.find_spec("firmware_emulator.config") is not None
-)
-
-requires_real_device = pytest.mark.skipif(
-    not HAVE_REAL_DEVICE, reason="firmware_emulator.device not there yet"
-)
-
 
 # --- a fake firmware ---------------------------------------------------------------------------
 
@@ -394,14 +382,14 @@ def fake_device() -> Callable[..., FakeDevice]:
 def make_server() -> Iterator[Callable[..., EmulatorServer]]:
     servers: list[EmulatorServer] = []
 
-    def make(config: Any = None, *, fake: bool | None = None, fake_config: dict | None = None,
+    def make(config: Any = None, *, fake: bool = False, fake_config: dict | None = None,
              seed: int = 0, hold_at: int | None = None, **kw: Any) -> EmulatorServer:
-        """A started server; the real Device when it exists (unless fake=True).
+        """A started server on the real Device (the fake one with fake=True).
 
         ``hold_at`` is set before the clock starts: at max speed a hold set afterwards can
         come too late (1230 ms of the fake device's time pass in about 1.5 ms of wall time).
         """
-        if fake or (fake is None and not HAVE_REAL_DEVICE):
+        if fake:
             kw.setdefault("device_factory", fake_factory(**(fake_config or {})))
             config = config or FakeConfig()
         elif config is None:

@@ -26,14 +26,7 @@ from protocol import (
     Telemetry,
 )
 
-pytestmark = pytest.mark.usefixtures("require_real_device")
-
 SEED = 11
-
-
-@pytest.fixture
-def require_real_device() -> None:
-    pytest.importorskip("firmware_emulator.device")
 
 
 @pytest.fixture

@@ -6,6 +6,7 @@ import os
 
 import pytest
 
+from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.runtime import EmulatorServer, FaultConfig, RuntimeConfigError
 from firmware_emulator.runtime.errors import ServerStateError
 
@@ -30,9 +31,8 @@ def test_start_twice_is_refused(make_server) -> None:
 
 
 def test_messages_transport_cannot_be_served() -> None:
-    config = pytest.importorskip("firmware_emulator.config")
     with pytest.raises(RuntimeConfigError):
-        EmulatorServer(config.EmulatorConfig(transport="messages"))
+        EmulatorServer(EmulatorConfig(transport="messages"))
 
 
 def test_hold_stops_the_clock_exactly_until_release(make_server) -> None:

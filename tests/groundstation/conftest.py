@@ -38,8 +38,9 @@ def memory_link() -> Iterator[tuple[Link, FakeDevice]]:
 @pytest.fixture
 def emulator() -> Iterator[object]:
     """The real emulator in-process at full speed (``.address`` is its pty)."""
-    server_mod = pytest.importorskip("firmware_emulator.server")
-    srv = server_mod.EmulatorServer(speedup="max")
+    from firmware_emulator.server import EmulatorServer
+
+    srv = EmulatorServer(speedup="max")
     srv.start()
     yield srv
     srv.stop()

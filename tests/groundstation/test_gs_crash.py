@@ -16,10 +16,9 @@ from gs_helpers import GS, subprocess_env
 from mcap.reader import make_reader
 from mcap.records import Message
 
+import firmware_emulator.server as server_mod
 from groundstation.recording import Recording, recover
 from groundstation.recording.reader import StreamScan
-
-server_mod = pytest.importorskip("firmware_emulator.server")
 
 
 def _span_on_disk(path: Path) -> float:

@@ -9,8 +9,6 @@ import pytest
 from groundstation.errors import EmulatorError
 from groundstation.link import EmbeddedEmulator, EmbeddedTransport, Link, open_link
 
-pytest.importorskip("firmware_emulator.cli")
-
 
 def test_open_link_starts_and_stops_the_emulator() -> None:
     link = open_link(None, speedup="max", seed=4)

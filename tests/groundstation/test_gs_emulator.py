@@ -5,11 +5,10 @@ from __future__ import annotations
 import pytest
 from lossy import LOSSY_HELLO_ATTEMPTS
 
+import firmware_emulator.server as server_mod
 from groundstation.link import Link, LinkState, SerialTransport, open_link
 from groundstation.moves import MoveSpec, run_move
 from protocol import Capability, MoveState, ResultCode, StatusFlags
-
-server_mod = pytest.importorskip("firmware_emulator.server")
 
 
 def test_handshake_stats_and_params_on_the_emulator() -> None:

@@ -21,7 +21,6 @@ from protocol import REGISTRY, SCHEMA_HASH, Frame, StreamDecoder
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, int]]:
     """A real session with the emulator (a child process) at full speed: calibrate, a 1 m
     straight, a parameter read. Returns the file and the live decoder's counters."""
-    pytest.importorskip("firmware_emulator.cli")
     path = tmp_path_factory.mktemp("rec") / "session.mcap"
     rec = Recorder(path, command_line="pytest", metadata={"emulator": {"seed": 0}})
     link = Link(EmbeddedTransport(EmbeddedEmulator(speedup="max")), listeners=[rec])
