@@ -13,9 +13,6 @@ from pathlib import Path
 
 from groundstation.cli.common import add_output_options, emit, opt
 from groundstation.errors import GroundStationError
-from groundstation.experiments.plan import Options
-from groundstation.experiments.runner import reproduce, stderr_progress
-from groundstation.report import write_report
 
 
 def _positive_int(text: str) -> int:
@@ -51,6 +48,12 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
+    # imported here: the experiments and the report are heavy, and every other command (and
+    # `groundstation --help`) builds this sub-command's parser
+    from groundstation.experiments.plan import Options
+    from groundstation.experiments.runner import reproduce, stderr_progress
+    from groundstation.report import write_report
+
     opts = Options(runs=args.runs, quick=args.quick, seed=args.seed, jobs=args.jobs)
     progress = None if args.quiet or opt(args, "json", False) else stderr_progress()
     rep = reproduce(opts, progress)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from firmware_emulator.hardware import RobotParams
+from firmware_emulator.model_sources import robot_defaults
 from groundstation.report.markdown import Claim, table
 from groundstation.report.sections.base import Context, Section
 from protocol import PARAMS_BY_NAME
@@ -33,7 +33,7 @@ def render(ctx: Context) -> Section:
     retrans = sum(max(0, s - 1) for s in sends)
     bad = [r for r in rep.records if not r.ok]
     accel = PARAMS_BY_NAME["max_accel"].default / 1e3
-    grip = min(RobotParams().traction_limits_m_s2)
+    grip = min(robot_defaults().traction_limits_m_s2)
     text = f"""## 9. Reproducibility, completeness and limits
 
 - **Determinism**: {det_text}

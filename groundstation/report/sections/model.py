@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from firmware_emulator.hardware import GyroParams, RobotParams
+from firmware_emulator.model_sources import gyro_defaults, robot_defaults
 from groundstation.experiments import turns
 from groundstation.report.markdown import table
 from groundstation.report.sections.base import Context, Section
@@ -28,7 +28,7 @@ def render(ctx: Context) -> Section:
     fw = table(("parameter", "default", "unit", "meaning (protocol/params.py)"),
                ((f"`{p.name}`", format_value(p.value), p.unit, p.doc)
                 for p in firmware_parameters()), "lrll")
-    robot, gyro = RobotParams(), GyroParams()
+    robot, gyro = robot_defaults(), gyro_defaults()
     sf = gyro.scale_factor_error
     enc_now = turns.predicted_relative_error(False, sf, robot.wheelbase_ratio)
     enc_before = turns.predicted_relative_error(False, sf, PREVIOUS_WHEELBASE_RATIO)

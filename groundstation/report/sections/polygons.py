@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from firmware_emulator.hardware import GyroParams, RobotParams
+from firmware_emulator.model_sources import gyro_defaults, robot_defaults
 from groundstation.experiments import polygons
 from groundstation.report import figures
 from groundstation.report.markdown import Claim, image, table
@@ -23,7 +23,7 @@ def render(ctx: Context) -> Section:
                  "estimated abs heading error (deg)"), rows, "lllrrrrrr")
     f_tracks = ctx.figure("fig_polygon_tracks.png", lambda p: figures.polygon_tracks(s, p))
     f_gaps = ctx.figure("fig_polygon_gaps.png", lambda p: figures.polygon_gaps(s, p))
-    sf, eb = GyroParams().scale_factor_error, RobotParams().wheelbase_ratio
+    sf, eb = gyro_defaults().scale_factor_error, robot_defaults().wheelbase_ratio
     claims = []
     lines = []
     for n, shape in polygons.SHAPES.items():
@@ -58,8 +58,8 @@ def render(ctx: Context) -> Section:
                      f"and the true gap {plain.gap_mm.mean:.0f} -> {closed.gap_mm.mean:.0f} mm; "
                      f"with the encoders alone the closed {shape} misses by "
                      f"{enc.gap_mm.fmt(0, 'mm')}.")
-    b_true = RobotParams().true_wheelbase_m
-    curve = math.degrees((RobotParams().effective_diameter_ratio - 1.0) / b_true * s.side_m)
+    b_true = robot_defaults().true_wheelbase_m
+    curve = math.degrees((robot_defaults().effective_diameter_ratio - 1.0) / b_true * s.side_m)
     short = {n: 360.0 / n * (1.0 - 1.0 / eb) for n in polygons.SHAPES}
     enc_sq = s.variant(4, False, True)
     tol = PARAMS_BY_NAME["turn_tolerance"].default / 1e3

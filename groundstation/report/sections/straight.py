@@ -5,7 +5,7 @@ from __future__ import annotations
 import itertools
 import math
 
-from firmware_emulator.hardware import GyroParams, RobotParams
+from firmware_emulator.model_sources import gyro_defaults, robot_defaults
 from groundstation.experiments import straight
 from groundstation.experiments.plan import CALIBRATE_S
 from groundstation.report import figures
@@ -19,7 +19,7 @@ PAPER_SPEED = 0.48
 def render(ctx: Context) -> Section:
     s: straight.Summary = ctx.rep.summaries[straight.NAME]
     d = s.distance_m
-    robot, gyro = RobotParams(), GyroParams()
+    robot, gyro = robot_defaults(), gyro_defaults()
     exp = {e.speed_m_s: e for e in straight.expectations(
         d, CALIBRATE_S, gyro.noise_density_dps_rt_hz, robot.effective_diameter_ratio,
         robot.true_wheelbase_m)}

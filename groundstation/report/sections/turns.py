@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from firmware_emulator.hardware import GyroParams, RobotParams
+from firmware_emulator.model_sources import gyro_defaults, robot_defaults
 from groundstation.experiments import turns
 from groundstation.report import figures
 from groundstation.report.markdown import Claim, image, table
@@ -12,8 +12,8 @@ from protocol import PARAMS_BY_NAME
 
 def render(ctx: Context) -> Section:
     s: turns.Summary = ctx.rep.summaries[turns.NAME]
-    sf = GyroParams().scale_factor_error
-    eb = RobotParams().wheelbase_ratio
+    sf = gyro_defaults().scale_factor_error
+    eb = robot_defaults().wheelbase_ratio
     pred = {g: turns.predicted_relative_error(g, sf, eb) for g in (True, False)}
     angles = sorted({r.angle_deg for r in s.rows})
     rows = []

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from firmware_emulator.hardware import RobotParams
+from firmware_emulator.model_sources import robot_defaults
 from groundstation.experiments import umbmark
 from groundstation.report import figures
 from groundstation.report.markdown import Claim, image, num, table
@@ -19,7 +19,7 @@ def render(ctx: Context) -> Section:
                          cl.spread_mm.fmt(1)))
     tab = table(("heading from", "direction", "runs", "x_c.g. (mm)", "y_c.g. (mm)",
                  "r_c.g. (mm)", "spread about c.g. (mm)"), rows, "llrrrrr")
-    robot = RobotParams()
+    robot = robot_defaults()
     fit_rows = [("gyro" if r.gyro else "encoders", num(r.e_max_syst_mm, 1), f"{r.alpha_deg:+.3f}",
                  f"{r.beta_deg:+.3f}", f"{r.e_b:.4f}", f"{r.e_d:.4f}") for r in s.results]
     fits = table(("heading from", "E_max,syst (mm)", "alpha (deg/corner)", "beta (deg/side)",
