@@ -11,7 +11,7 @@ from cobs import cobs
 
 from protocol import messages as m
 from protocol.constants import CRC_INIT, MAX_ENCODED, PROTOCOL_MAJOR, PROTOCOL_MINOR
-from protocol.errors import FrameError
+from protocol.errors import FrameError, ProtocolError
 from protocol.framing import Frame, StreamDecoder, encode_frame, encode_raw_frame
 from protocol.hashing import schema_hash
 from protocol.samples import extreme, realistic
@@ -159,7 +159,7 @@ def check_document(doc: dict[str, Any]) -> list[str]:
                 continue
             try:
                 got = encode_frame(mdef.cls(**vec["fields"]), vec["seq"], vec["flags"])
-            except Exception as exc:
+            except (ProtocolError, TypeError) as exc:  # TypeError: a field the message lacks
                 problems.append(f"{name}: encode failed: {exc}")
                 continue
             if got != wire:

@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from groundstation.errors import LinkError
 from groundstation.link.heartbeat import HeartbeatService
 from groundstation.link.transport import Transport
 from protocol import (
@@ -159,7 +160,7 @@ class DeviceUnderTest:
         while not self._stop.is_set():
             try:
                 chunk = self.transport.read()
-            except Exception:
+            except LinkError:  # the port closed or failed: nothing more will arrive
                 return
             if not chunk:
                 continue

@@ -66,7 +66,7 @@ def _run_one(chk: Check, ctx: Context) -> CheckResult:
         status, detail = "fail", str(exc)
     except CheckSkipped as exc:
         status, detail = "skip", str(exc)
-    except Exception as exc:
+    except Exception as exc:  # any error of one check is its failure; the next checks still run
         status, detail = "fail", f"{type(exc).__name__}: {exc}"
     return CheckResult(chk.name, chk.spec, status, detail, time.monotonic() - t0)
 

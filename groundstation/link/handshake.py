@@ -25,6 +25,7 @@ from protocol import (
     DeviceInfo,
     Hello,
     Message,
+    ProtocolError,
     VersionError,
     decode_payload,
 )
@@ -62,7 +63,7 @@ class HandshakeWaiter:
             return
         try:
             info: DeviceInfo | None = decode_payload(DeviceInfo.MSG_ID, err.payload)  # type: ignore[assignment]
-        except Exception:  # pragma: no cover - the frozen layout always decodes
+        except ProtocolError:  # pragma: no cover - the frozen layout always decodes
             info = None
         self._answer = HandshakeAnswer(info, err.version)
         self._event.set()

@@ -292,7 +292,7 @@ class Link:
         for listener in self._listeners:
             try:
                 listener.on_state(state, reason)
-            except Exception as exc:
+            except Exception as exc:  # a listener's bug must not stop the link
                 self._listener_failed(exc)
 
     # --- sending ------------------------------------------------------------------------------
@@ -307,7 +307,7 @@ class Link:
             for listener in self._listeners:
                 try:
                     listener.on_tx(msg, wire, flags, t_ns)
-                except Exception as exc:
+                except Exception as exc:  # a listener's bug must not stop the link
                     self._listener_failed(exc)
         return wire
 
@@ -339,7 +339,7 @@ class Link:
                 for listener in listeners:
                     try:
                         listener.on_frame(item, t_ns)
-                    except Exception as exc:
+                    except Exception as exc:  # a listener's bug must not stop the link
                         self._listener_failed(exc)
             else:
                 if isinstance(item, VersionError):
@@ -347,7 +347,7 @@ class Link:
                 for listener in listeners:
                     try:
                         listener.on_error(item, t_ns)
-                    except Exception as exc:
+                    except Exception as exc:  # a listener's bug must not stop the link
                         self._listener_failed(exc)
         if got_valid:
             self._last_valid = time.monotonic()

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import struct
 from collections import Counter
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -20,10 +21,19 @@ from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
+from zstandard import ZstdError
 
 from groundstation.errors import RecordingError
 from groundstation.recording import schemas as sc
 from protocol import Frame, FrameError, StreamDecoder
+
+# What reading a damaged, cut or foreign file raises, from the mcap library and the codecs it
+# uses: McapError; CRCValidationError and UnicodeDecodeError (ValueErrors); struct.error on a
+# short record; EOFError; MemoryError for a bogus record length; a channel or schema id that a
+# damaged index lacks (LookupError); ZstdError. Not TypeError, AttributeError or RuntimeError:
+# those mean this module misused the library, and must not pass for a damaged file.
+DAMAGE: tuple[type[Exception], ...] = (McapError, ValueError, struct.error, EOFError, OSError,
+                                       MemoryError, LookupError, ZstdError)
 
 
 @dataclass(frozen=True)
@@ -119,17 +129,14 @@ class StreamScan:
                 except StopIteration:
                     self.reached_footer = True
                     return
-                except (McapError, EOFError, ValueError, OSError, MemoryError) as exc:
-                    self.error = _describe_break(exc)
-                    return
-                except Exception as exc:  # struct.error and friends on a cut record
+                except DAMAGE as exc:
                     self.error = _describe_break(exc)
                     return
                 if isinstance(record, Chunk):
                     try:
                         # all or nothing: a damaged chunk yields no half-messages
                         inner = breakup_chunk(record, validate_crc=True)
-                    except Exception as exc:
+                    except (*DAMAGE, RuntimeError) as exc:  # lz4's bad frame: RuntimeError
                         self.skipped_chunks += 1
                         self.error = (f"{self.skipped_chunks} damaged chunk(s) skipped "
                                       f"({str(exc) or type(exc).__name__})")
@@ -185,7 +192,7 @@ class Recording:
             if summary is None or summary.statistics is None:
                 return None
             return summary
-        except Exception as exc:  # a truncated or foreign file
+        except DAMAGE as exc:  # a truncated or foreign file
             if self.error is None:
                 self.error = str(exc) or type(exc).__name__
             return None
@@ -199,6 +206,9 @@ class Recording:
         ``file_order``: the order they were written, which a raw channel must be decoded in
         even if the host clock stepped back)."""
         wanted = set(topics) if topics is not None else None
+        if start_ns is not None and end_ns is not None and end_ns < start_ns:
+            # checked here: mcap raises it as a ValueError, which the reads below take for damage
+            raise ValueError(f"end_ns {end_ns} is before start_ns {start_ns}")
         if self.complete and not self.damaged:
             yielded = 0
             try:
@@ -213,7 +223,7 @@ class Recording:
                                               schema.name if schema is not None else "")
                         yielded += 1
                 return
-            except Exception as exc:  # a damaged chunk or index: mcap raises many kinds
+            except DAMAGE as exc:  # a damaged chunk or index: mcap raises many kinds
                 self.damaged = True
                 self.error = f"damaged recording ({str(exc) or type(exc).__name__})"
                 if yielded:
@@ -283,7 +293,7 @@ class Recording:
                     for rec in make_reader(f, validate_crcs=True).iter_metadata():
                         out[rec.name] = dict(rec.metadata)
                 return out
-            except Exception:  # a damaged index: scan instead
+            except DAMAGE:  # a damaged index: scan instead
                 out.clear()
         for rec in StreamScan(self.path).records():
             if isinstance(rec, Metadata):
@@ -296,7 +306,7 @@ class Recording:
         try:
             if summary is not None:
                 return self._info_from_summary(size, summary)
-        except Exception as exc:  # a damaged summary section: fall back to scanning the file
+        except DAMAGE as exc:  # a damaged summary section: fall back to scanning the file
             self.error = f"damaged summary ({str(exc) or type(exc).__name__})"
         return self._info_from_scan(size)
 

@@ -264,9 +264,9 @@ class Recorder(LinkListener):
 
 def wire_seq(wire: bytes) -> int:
     """The sequence number inside a frame's wire bytes (0 if it cannot be read)."""
-    from protocol import decode_frame
+    from protocol import FrameError, decode_frame
 
     try:
         return decode_frame(wire.rstrip(b"\x00")).seq
-    except Exception:
+    except FrameError:
         return 0

@@ -305,7 +305,7 @@ class GroundStationApp(App[int]):
         except GroundStationError as exc:
             self.post_message(ConnectFailed(str(exc)))
             return
-        except Exception as exc:
+        except Exception as exc:  # a worker's top level: every failure must reach the operator
             self.post_message(ConnectFailed(f"unexpected error: {exc!r}"))
             return
         self.post_message(Connected(identity))
@@ -352,7 +352,7 @@ class GroundStationApp(App[int]):
             return None
         try:
             return view.query_one(CommandPanel)
-        except Exception:
+        except NoMatches:  # the dashboard is being built or torn down
             return None
 
     def send_command(self, command: Message, label: str, *, group: str = "commands") -> bool:
@@ -476,7 +476,7 @@ class GroundStationApp(App[int]):
         assert self.backend is not None
         try:
             params = self.backend.list_params()
-        except Exception as exc:
+        except Exception as exc:  # a worker's top level: every failure must reach the operator
             self.post_message(ParamRefused(0, f"cannot read parameters: {exc}"))
             return
         self.post_message(ParamsLoaded(params))
@@ -499,7 +499,7 @@ class GroundStationApp(App[int]):
                 reason += f" (limit {exc.detail})"
             self.post_message(ParamRefused(param_id, reason))
             return
-        except Exception as exc:
+        except Exception as exc:  # a worker's top level: every failure must reach the operator
             self.post_message(ParamRefused(param_id, f"{name} not set: {exc}"))
             return
         self.post_message(ParamUpdated(param))
@@ -556,7 +556,7 @@ class GroundStationApp(App[int]):
                 status = self.backend.start_recording(self.log_dir)
             else:
                 status = self.backend.stop_recording()
-        except Exception as exc:
+        except Exception as exc:  # a worker's top level: every failure must reach the operator
             self.post_message(RecordingChanged(None, f"recording failed: {exc}"))
             return
         self.post_message(RecordingChanged(status))
@@ -597,7 +597,7 @@ class GroundStationApp(App[int]):
         except GroundStationError as exc:
             self.post_message(ReplayFailed(str(exc)))
             return
-        except Exception as exc:
+        except Exception as exc:  # a worker's top level: every failure must reach the operator
             self.post_message(ReplayFailed(f"{path}: {exc!r}"))
             return
         self.post_message(ReplayLoaded(data))

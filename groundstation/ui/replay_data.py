@@ -19,6 +19,7 @@ import numpy as np
 
 from groundstation.errors import GroundStationError
 from groundstation.recording import Recording
+from groundstation.recording.reader import DAMAGE
 from groundstation.recording.writer import LINK_STATE_TOPIC
 from groundstation.ui.backend import LogEntry
 from groundstation.ui.errors import RecordingLoadError
@@ -117,7 +118,7 @@ def load_replay(path: str | os.PathLike[str]) -> ReplayData:
         items = list(recording.raw_frames())
     except GroundStationError as exc:
         raise RecordingLoadError(str(exc)) from None
-    except Exception as exc:  # a foreign or damaged file: say so, never crash the UI
+    except DAMAGE as exc:  # a foreign or damaged file: say so, never crash the UI
         raise RecordingLoadError(f"{path}: cannot read ({exc})") from None
     clock = DeviceClock()
     tel_t: list[float] = []
@@ -214,6 +215,8 @@ def _link_states(recording: Recording, host_dev: list[tuple[float, float]]) -> l
             severity = Severity.WARNING if state in ("lost", "failed") else Severity.INFO
             out.append(LogEntry(host, severity, "link", f"link {state}: {reason}".rstrip(": "),
                                 float(np.interp(host, hosts, devs))))
-    except Exception:  # link notes are a nicety: a damaged channel must not stop the replay
+    # link notes are a nicety: a damaged channel (unreadable, bad JSON, JSON that is not an
+    # object) must not stop the replay
+    except (GroundStationError, ValueError, AttributeError):
         return out
     return out

@@ -166,6 +166,15 @@ def test_truncated_file_is_read_up_to_the_break_and_recovered(session_file: Path
     assert "recovery" in meta and meta["session"]["command_line"] == "pytest"
 
 
+def test_a_wrong_call_is_an_error_not_a_damaged_file(session_file: Path) -> None:
+    """mcap raises a bad time range as ValueError; the reader must not take it for damage."""
+    rec = Recording(session_file)
+    with pytest.raises(ValueError, match="before start_ns"):
+        list(rec.messages(start_ns=10, end_ns=5))
+    assert not rec.damaged and rec.error is None
+    assert next(iter(rec.messages(["/device/telemetry"]))).topic == "/device/telemetry"
+
+
 def test_csv_export_one_file_per_topic(session_file: Path, tmp_path: Path) -> None:
     out = tmp_path / "csv"
     report = export_csv(session_file, out, ["telemetry", "/pose/truth"])

@@ -13,6 +13,7 @@ from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
 from textual.containers import Horizontal
 from textual.widgets import Button, DataTable, Input, Label, Static
+from textual.widgets.data_table import CellDoesNotExist
 
 from groundstation.ui.backend import ParamInfo
 from groundstation.ui.screens.base import GsScreen
@@ -123,7 +124,7 @@ class ParamsScreen(GsScreen):
         table = self.query_one(DataTable)
         try:
             table.update_cell(str(param.param_id), "value", Text(param.shown, style="bold"))
-        except Exception:  # the row is gone (table reloaded meanwhile): reload shows it
+        except CellDoesNotExist:  # the row is gone (table reloaded meanwhile): reload shows it
             return
         self.query_one("#param-status", Static).update(
             Text.assemble(("✔ ", "bold green"), f"{param.name} = {param.shown} {param.unit}"))
