@@ -52,7 +52,11 @@ async def press(pilot: Pilot, *keys: str) -> None:
 
 
 def screen_text(app: App) -> str:
-    """The current screen as plain text, one line per terminal row."""
+    """The current screen as plain text, one line per terminal row.
+
+    The one use of Textual's private compositor (public API has only the SVG screenshot);
+    tests/ui/test_ui_textual.py fails loudly if it changes.
+    """
     return "\n".join(strip.text for strip in app.screen._compositor.render_strips())
 
 

@@ -6,7 +6,6 @@ from dataclasses import replace
 
 import pytest
 from textual.widgets import DataTable, Input
-from textual.widgets._footer import FooterKey
 from ui_support import log_texts, screen_text, wait_until
 
 from groundstation.errors import CommandRefused, NoAnswer
@@ -19,6 +18,8 @@ from groundstation.ui.widgets.braille_plot import BraillePlot
 from groundstation.ui.widgets.command_panel import CommandPanel
 from groundstation.ui.widgets.stable_footer import StableFooter, shown_bindings
 from protocol import CmdEstop, CmdStraight, ResultCode
+
+FOOTER_KEY = "FooterKey"  # Textual's key widget, by type name: its module is private
 
 
 async def ready(pilot, app: GroundStationApp) -> None:
@@ -264,7 +265,7 @@ async def test_the_footer_is_not_rebuilt_by_a_screen_switch(make_fake_app) -> No
     async with app.run_test(size=(160, 48)) as pilot:
         await ready(pilot, app)
         footer = app.views["dashboard"].query_one(StableFooter)
-        keys = list(footer.query(FooterKey))
+        keys = list(footer.query(FOOTER_KEY))
         assert keys and any(k.description == "Stop" for k in keys)
         for _ in range(3):
             await pilot.press("f5")
@@ -274,6 +275,6 @@ async def test_the_footer_is_not_rebuilt_by_a_screen_switch(make_fake_app) -> No
             await wait_until(pilot, lambda: app.screen is app.views["dashboard"],
                              what="the dashboard")
         await pilot.pause()
-        assert list(footer.query(FooterKey)) == keys  # the same widgets, not new ones
+        assert list(footer.query(FOOTER_KEY)) == keys  # the same widgets, not new ones
         # what it shows is still exactly what the dashboard's bindings say
         assert footer._shown == shown_bindings(app.screen)

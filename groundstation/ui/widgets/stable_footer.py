@@ -33,10 +33,12 @@ class StableFooter(Footer):
         # compared again. (Under a modal it is still in sight and updates as usual.)
         if screen not in screen.app.screen_stack:
             return
-        # recompose exactly when the stock footer would, and only if what it shows changed
+        # recompose exactly when the stock footer would, and only if what it shows changed;
+        # _shown is set only just before the stock footer's first build, so a match means
+        # that build happened (no need for Footer's private _bindings_ready)
         if screen.app.app_focus and self.is_attached and screen is self.screen:
             shown = shown_bindings(screen)
-            if self._bindings_ready and shown == self._shown:
+            if shown == self._shown:
                 return
             self._shown = shown
         super().bindings_changed(screen)
