@@ -11,11 +11,13 @@ mutation fuzzer needing nothing else).
 
 from __future__ import annotations
 
+import gc
 import json
 import random
 import resource
 import sys
 import time
+import types
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -150,6 +152,17 @@ def run_random(runs: int, seed: int, crash_dir: Path | None) -> FuzzReport:
     return report
 
 
+def _instrument_protocol(atheris: Any) -> None:
+    """Coverage for the code under test only: every Python function of the ``protocol``
+    package, the codec's generated ones included (found among the live objects, as
+    atheris.instrument_all finds all). Instrumenting the whole process (3,300 functions)
+    took 24 s and slowed every input down, the fuzzer's own mutator included."""
+    for obj in gc.get_objects():
+        if (isinstance(obj, types.FunctionType)
+                and (obj.__module__ or "").partition(".")[0] == "protocol"):
+            atheris.instrument_func(obj)
+
+
 def run_atheris(runs: int, seed: int, crash_dir: Path | None, as_json: bool) -> FuzzReport:
     """Coverage-guided; libFuzzer ends the process itself, so the report is printed on the last
     input rather than returned."""
@@ -178,7 +191,7 @@ def run_atheris(runs: int, seed: int, crash_dir: Path | None, as_json: bool) -> 
         mutated = atheris.Mutate(data, max_size)
         return refit(mutated)[:max_size] if rng.random() < 0.5 else mutated
 
-    atheris.instrument_all()
+    _instrument_protocol(atheris)
     atheris.Setup([sys.argv[0], f"-runs={runs + 10}", f"-seed={seed or 1}",
                    "-max_len=1024"], one_input, custom_mutator=custom_mutator)
     atheris.Fuzz()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import re
 import subprocess
 import sys
 
@@ -63,3 +64,6 @@ def test_atheris_engine_runs() -> None:
     report = json.loads(res.stdout.strip().splitlines()[-1])
     assert report["engine"] == "atheris" and report["inputs"] >= 300
     assert report["crashes"] == 0
+    # the protocol package is instrumented: libFuzzer sees its edges and finds new ones
+    cov = [int(n) for n in re.findall(r"\bcov: (\d+)", res.stderr)]
+    assert cov and cov[-1] > 50 and cov[-1] > cov[0], res.stderr[-2000:]
