@@ -15,13 +15,14 @@ import os
 import select
 import signal
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 from firmware_emulator.runtime.clock import describe_speedup, parse_speedup
 from firmware_emulator.runtime.errors import EmulatorRuntimeError, RuntimeConfigError
 from firmware_emulator.runtime.faults import FaultConfig, FaultDirection
 from firmware_emulator.runtime.lockstep import HOST_GONE_S, LOCKSTEP_WINDOW_MS
 from firmware_emulator.runtime.uart import FIFO_DEPTH
+from protocol import argtypes
 
 log = logging.getLogger("firmware_emulator")
 
@@ -35,49 +36,19 @@ def _speedup(text: str) -> float | None:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _probability(text: str) -> float:
-    try:
-        p = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not 0.0 <= p <= 1.0:
-        raise argparse.ArgumentTypeError(f"{text}: a probability from 0 to 1")
-    return p
+_PROBABILITY = argtypes.probability()
 
 
-def _non_negative(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not v >= 0.0 or v == float("inf"):
-        raise argparse.ArgumentTypeError(f"{text}: must be a finite number >= 0")
-    return v
+def _non_negative(unit: str) -> Callable[[str], float]:
+    return argtypes.number(0.0, None, unit)
 
 
-def _positive(text: str) -> float:
-    v = _non_negative(text)
-    if v == 0:
-        raise argparse.ArgumentTypeError(f"{text}: must be > 0")
-    return v
-
-
-def _int_in(lo: int, hi: int) -> type:
-    def parse(text: str) -> int:
-        try:
-            v = int(text, 0)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-        if not lo <= v <= hi:
-            raise argparse.ArgumentTypeError(f"{text}: must be {lo} ... {hi}")
-        return v
-
-    parse.__name__ = "integer"
-    return parse  # type: ignore[return-value]
+def _positive(unit: str) -> Callable[[str], float]:
+    return argtypes.number(0.0, None, unit, lo_open=True)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = argtypes.ArgumentParser(
         prog="firmware-emulator",
         description="Emulate the LPC2294 gyro control module and its robot on a virtual serial "
                     "port (a pty, or TCP with --tcp). Prints the port to open as the first line "
@@ -87,7 +58,8 @@ def build_parser() -> argparse.ArgumentParser:
                "Subcommand: 'firmware-emulator simulate --help' runs the paper's experiments "
                "in-process.")
     serve = parser.add_argument_group("serving")
-    serve.add_argument("--baud", type=_int_in(50, 20_000_000), default=115200, metavar="N",
+    serve.add_argument("--baud", type=argtypes.integer(50, 20_000_000, "baud"), default=115200,
+                       metavar="N",
                        help="UART rate in bit/s, 8N1, which paces both directions "
                             "(default: 115200 = 11520 bytes/s). The client may open the port "
                             "at any standard baud; only this option sets the pacing.")
@@ -100,39 +72,41 @@ def build_parser() -> argparse.ArgumentParser:
                             "wall time.")
     serve.add_argument("--no-lockstep", dest="lockstep", action="store_false",
                        help="accelerated modes: do not wait for the host's echo (default: wait)")
-    serve.add_argument("--tcp", type=_int_in(0, 65535), default=None, metavar="PORT",
+    serve.add_argument("--tcp", type=argtypes.integer(0, 65535), default=None, metavar="PORT",
                        help="serve on 127.0.0.1:PORT for pyserial socket:// URLs instead of a "
                             "pty (one client at a time; 0 picks a free port)")
-    serve.add_argument("--seed", type=_int_in(0, 2**63 - 1), default=0, metavar="N",
+    serve.add_argument("--seed", type=argtypes.integer(0, 2**63 - 1), default=0, metavar="N",
                        help="seed of the device's random error model (default: 0)")
-    serve.add_argument("--telemetry-rate", type=_int_in(0, 100), default=None, metavar="HZ",
+    serve.add_argument("--telemetry-rate", type=argtypes.integer(0, 100, "Hz"), default=None,
+                       metavar="HZ",
                        help="TELEMETRY rate in Hz at boot, 0 = off (default: the firmware's "
                             "parameter default, 100 Hz)")
-    serve.add_argument("--isr-interval-us", type=_positive, default=100.0, metavar="US",
+    serve.add_argument("--isr-interval-us", type=_positive("µs"), default=100.0, metavar="US",
                        help="interval of the firmware's UART receive interrupt in microseconds; "
                             f"bytes that find the {FIFO_DEPTH}-byte RX FIFO full are lost and "
                             "counted as overruns (default: 100 = one tick)")
     faults = parser.add_argument_group(
         "link faults (seeded, per byte, at the receiving end of the wire)")
-    faults.add_argument("--fault-drop", type=_probability, default=0.0, metavar="P",
+    faults.add_argument("--fault-drop", type=_PROBABILITY, default=0.0, metavar="P",
                         help="probability that a byte is lost (default: 0)")
-    faults.add_argument("--fault-flip", type=_probability, default=0.0, metavar="P",
+    faults.add_argument("--fault-flip", type=_PROBABILITY, default=0.0, metavar="P",
                         help="probability that a byte has one random bit inverted (default: 0)")
-    faults.add_argument("--fault-dup", type=_probability, default=0.0, metavar="P",
+    faults.add_argument("--fault-dup", type=_PROBABILITY, default=0.0, metavar="P",
                         help="probability that a byte is received twice (default: 0)")
-    faults.add_argument("--fault-delay-ms", type=_non_negative, default=0.0, metavar="MS",
+    faults.add_argument("--fault-delay-ms", type=_non_negative("ms"), default=0.0, metavar="MS",
                         help="extra latency of every byte in ms of device time, order kept "
                              "(default: 0)")
     faults.add_argument("--fault-dir", choices=[d.value for d in FaultDirection],
                         default=FaultDirection.BOTH.value,
                         help="direction of drops, flips, duplicates and delay "
                              "(default: both)")
-    faults.add_argument("--fault-seed", type=_int_in(0, 2**63 - 1), default=None, metavar="N",
+    faults.add_argument("--fault-seed", type=argtypes.integer(0, 2**63 - 1), default=None,
+                        metavar="N",
                         help="seed of the fault generator (default: the --seed value)")
-    faults.add_argument("--fault-cut-at", type=_non_negative, default=None, metavar="S",
+    faults.add_argument("--fault-cut-at", type=_non_negative("s"), default=None, metavar="S",
                         help="cut the link (nothing passes either way) at this device time in "
                              "seconds (default: never)")
-    faults.add_argument("--fault-cut-for", type=_positive, default=None, metavar="S",
+    faults.add_argument("--fault-cut-for", type=_positive("s"), default=None, metavar="S",
                         help="length of that cut in device seconds (default: for good)")
     out = parser.add_argument_group("logging (stderr)")
     verbosity = out.add_mutually_exclusive_group()

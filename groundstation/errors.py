@@ -37,6 +37,16 @@ class PortError(LinkError):
         self.reason = reason
 
 
+class PortInUse(PortError):
+    """Another program holds the port's exclusive lock (a second ground station, say)."""
+
+    def __init__(self, port: str, holder: str | None) -> None:
+        who = f" by {holder}" if holder else " by another program"
+        super().__init__(port, f"in use{who}; close it first (the port is opened exclusively "
+                         "so that two stations never command one robot)")
+        self.holder = holder
+
+
 class LinkClosed(LinkError):
     """The link was closed (by us, or the port went away) while something waited on it."""
 

@@ -16,29 +16,10 @@ from typing import Any, TextIO
 from groundstation.errors import GroundStationError
 from groundstation.link import DEFAULT_BAUD, EmbeddedTransport, Link, make_transport
 from groundstation.recording import Recorder, default_path
+from protocol import argtypes
 
-
-def speedup_arg(text: str) -> float | str:
-    """``max`` or a positive number."""
-    if text.lower() == "max":
-        return "max"
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number or 'max', got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError("speedup must be positive")
-    return value
-
-
-def positive_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
+#: A duration in seconds, > 0 (the shared wording of protocol.argtypes).
+positive_seconds = argtypes.number(0.0, None, "s", lo_open=True, what="a duration")
 
 
 def add_connection_options(p: argparse.ArgumentParser, *, suppress: bool) -> None:
@@ -55,11 +36,11 @@ def add_connection_options(p: argparse.ArgumentParser, *, suppress: bool) -> Non
     g.add_argument("--port", default=d(None),
                    help="serial device or pyserial URL (/dev/ttyUSB0, socket://host:port); "
                    "default: start the embedded emulator")
-    g.add_argument("--baud", type=int, default=d(DEFAULT_BAUD),
+    g.add_argument("--baud", type=argtypes.integer(50, 20_000_000, "baud"), default=d(DEFAULT_BAUD),
                    help=f"baud rate (default {DEFAULT_BAUD})")
-    g.add_argument("--speedup", type=speedup_arg, default=d(1.0),
+    g.add_argument("--speedup", type=argtypes.speedup(), default=d(1.0),
                    help="embedded emulator: speed-up factor or 'max' (default 1)")
-    g.add_argument("--seed", type=int, default=d(0),
+    g.add_argument("--seed", type=argtypes.integer(0, 2**63 - 1), default=d(0),
                    help="embedded emulator: random seed (default 0)")
     g.add_argument("--emulator-args", default=d(""), metavar="ARGS",
                    help="embedded emulator: extra options, one quoted string "
@@ -103,6 +84,37 @@ def command_line() -> str:
     return shlex.join(["groundstation", *sys.argv[1:]])
 
 
+def add_force_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--force", action="store_true",
+                   help="overwrite an existing output (default: refuse)")
+
+
+def _size(n: int) -> str:
+    return f"{n / 1e6:.1f} MB" if n >= 1e6 else f"{n / 1e3:.0f} kB" if n >= 1e3 else f"{n} B"
+
+
+def refuse_existing(path: Path, force: bool) -> None:
+    """Refuse to overwrite a file unless ``--force``: a rerun of the same command line must not
+    destroy the previous run's recording."""
+    if force or not path.exists() or path.is_char_device():  # /dev/null, /dev/full: no data
+        return
+    if path.is_dir():
+        raise fail(f"{path}: is a directory")
+    raise fail(f"{path} already exists ({_size(path.stat().st_size)}); add --force to "
+               "overwrite it, or give another name")
+
+
+def refuse_csv_directory(directory: Path, force: bool) -> None:
+    """Refuse to export into a directory that already holds CSVs (unless ``--force``)."""
+    if force or not directory.is_dir():
+        return
+    existing = sorted(directory.glob("*.csv"))
+    if existing:
+        raise fail(f"{directory} already holds {len(existing)} CSV file"
+                   f"{'s' if len(existing) > 1 else ''} ({existing[0].name}, ...); add --force "
+                   "to overwrite them, or export into an empty directory")
+
+
 def recording_path(value: str | None, label: str) -> Path | None:
     if value is None:
         return None
@@ -119,7 +131,8 @@ def session(args: argparse.Namespace, *, record: Path | None = None,
     transport = make_transport(opt(args, "port"), opt(args, "baud", DEFAULT_BAUD),
                                speedup=opt(args, "speedup", 1.0), seed=opt(args, "seed", 0),
                                emulator_args=shlex.split(opt(args, "emulator_args", "") or ""))
-    recorder = Recorder(record, command_line=command_line()) if record is not None else None
+    recorder = (Recorder(record, command_line=command_line(), on_write_error=warn)
+                if record is not None else None)
     link = Link(transport, listeners=[recorder] if recorder is not None else [])
     try:
         link.open()
@@ -186,6 +199,28 @@ class Progress:
         if self.enabled and self.tty and self._shown:
             self.stream.write("\n")
             self.stream.flush()
+
+
+#: Exit status of a command that did its work but whose recording is incomplete (disk full).
+EXIT_RECORDING_INCOMPLETE = 3
+
+
+def warn(message: str) -> None:
+    """One warning line on stderr (on a line of its own if a progress line is showing)."""
+    sys.stderr.write(f"\ngroundstation: warning: {message}\n" if sys.stderr.isatty()
+                     else f"groundstation: warning: {message}\n")
+    sys.stderr.flush()
+
+
+def recording_outcome(recorder: Recorder | None, status: int) -> tuple[int, str]:
+    """The exit status and the closing line about the recording (``""`` if none)."""
+    if recorder is None:
+        return status, ""
+    if recorder.write_error is not None:
+        return (status or EXIT_RECORDING_INCOMPLETE,
+                f"  recording INCOMPLETE: {recorder.path}: {recorder.write_error} "
+                f"(groundstation recover {recorder.path} FIXED.mcap)")
+    return status, f"  recorded to {recorder.path}"
 
 
 def fail(message: str) -> GroundStationError:

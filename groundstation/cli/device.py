@@ -9,13 +9,57 @@ from groundstation.cli.common import (
     add_connection_options,
     add_output_options,
     emit,
-    positive_float,
     session,
 )
 from groundstation.errors import CommandRefused, ParamError
 from groundstation.link import Link
 from groundstation.moves import calibrate, get_param, wait_status
-from protocol import MoveState, ParamValue, ResultCode
+from protocol import (
+    PARAMS_BY_ID,
+    PARAMS_BY_NAME,
+    CmdCalibrate,
+    MoveState,
+    ParamDef,
+    ParamValue,
+    ResultCode,
+    argtypes,
+)
+
+
+def param_def(name: str) -> ParamDef | None:
+    """The protocol table's entry for a parameter name or id (``None`` if not in the table)."""
+    if name.isdigit():
+        return PARAMS_BY_ID.get(int(name))
+    return PARAMS_BY_NAME.get(name)
+
+
+def check_param_value(name: str, text: str) -> float:
+    """``text`` as a value of parameter ``name``, in its unit; ArgumentTypeError names the
+    parameter and its range (the protocol table's, which the firmware is generated from)."""
+    pdef = param_def(name)
+    if pdef is None:
+        return argtypes.number(what="a value")(text)
+    unit = pdef.unit if pdef.unit else ""
+    if pdef.read_only:
+        raise argparse.ArgumentTypeError(f"{pdef.name} is read-only ({pdef.doc.rstrip('.')})")
+    lo, hi = pdef.to_unit(pdef.min), pdef.to_unit(pdef.max)
+    value = argtypes.parse_finite(text)
+    if value is None or not pdef.min <= pdef.from_unit(value) <= pdef.max:
+        raise argparse.ArgumentTypeError(
+            f"expected {pdef.name} {argtypes.range_text(lo, hi, unit)}, got {text!r}")
+    return value
+
+
+class _ParamValueAction(argparse.Action):
+    """The value of ``params set NAME VALUE``, checked against NAME (parsed just before)."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:
+        try:
+            value = check_param_value(str(namespace.name), str(values))
+        except argparse.ArgumentTypeError as exc:
+            raise argparse.ArgumentError(self, str(exc)) from None
+        setattr(namespace, self.dest, value)
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -36,13 +80,16 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.set_defaults(func=cmd_params_get)
     p = psub.add_parser("set", help="set one parameter (value in its unit)")
     p.add_argument("name", help="parameter name (or id)")
-    p.add_argument("value", type=float, help="new value in the parameter's unit")
+    p.add_argument("value", action=_ParamValueAction,
+                   help="new value in the parameter's unit")
     _common(p)
     p.set_defaults(func=cmd_params_set)
 
     p = sub.add_parser("calibrate", help="measure the gyro null at rest",
                        description="Run CMD_CALIBRATE; the robot must not move.")
-    p.add_argument("--duration", type=positive_float, default=2.0, metavar="S",
+    p.add_argument("--duration", default=2.0, metavar="S",
+                   type=argtypes.field_number(CmdCalibrate, "duration_ms", "s", 1e-3,
+                                              what="a duration"),
                    help="averaging time in seconds (default 2)")
     _common(p)
     p.set_defaults(func=cmd_calibrate)
@@ -99,6 +146,18 @@ def cmd_params_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def known_param(name: str) -> str:
+    """``name`` if the protocol table has it (by name or id), else a ParamError saying which
+    exist, before anything is sent (the device would only say INVALID_ARGUMENT)."""
+    if param_def(name) is not None:
+        return name
+    ids = sorted(PARAMS_BY_ID)
+    if name.isdigit():
+        raise ParamError(f"no parameter has id {name} (ids {ids[0]} to {ids[-1]}; "
+                         "'params list' shows them)")
+    raise ParamError(f"unknown parameter {name!r} (one of {', '.join(PARAMS_BY_NAME)})")
+
+
 def _get(link: Link, name: str | int) -> ParamValue:
     try:
         return get_param(link, name)
@@ -107,6 +166,7 @@ def _get(link: Link, name: str | int) -> ParamValue:
 
 
 def cmd_params_get(args: argparse.Namespace) -> int:
+    known_param(args.name)
     with session(args) as s:
         d = _param_dict(_get(s.link, args.name))
     emit(args, d, _param_line(d))
@@ -114,6 +174,7 @@ def cmd_params_get(args: argparse.Namespace) -> int:
 
 
 def cmd_params_set(args: argparse.Namespace) -> int:
+    known_param(args.name)
     with session(args) as s:
         link = s.link
         current = _get(link, args.name)  # the device's own scale and unit

@@ -8,44 +8,43 @@ import json
 import sys
 import time
 from collections import Counter
+from pathlib import Path
 from typing import Any
 
 from groundstation.cli.common import (
     add_connection_options,
+    add_force_option,
     add_output_options,
     emit,
     opt,
-    positive_float,
+    positive_seconds,
+    recording_outcome,
     recording_path,
+    refuse_csv_directory,
+    refuse_existing,
     session,
 )
 from groundstation.errors import GroundStationError
 from groundstation.link.link import LinkListener, LinkState
 from groundstation.recording import Player, Recording, export_csv, recover
-from protocol import Frame, FrameError, Message
+from protocol import REGISTRY, Frame, FrameError, Message, argtypes
+
+#: ``max`` or 0 for as fast as possible, else a factor > 0.
+REPLAY_SPEED = argtypes.number(0.0, None, what="a speed factor", words={"max": 0.0})
+#: A time into the recording, >= 0 s.
+SECONDS_IN = argtypes.number(0.0, None, "s", what="a time")
 
 
-def replay_speed(text: str) -> float:
-    """``max`` (or 0) for as fast as possible, else a positive factor."""
-    if text.lower() in ("max", "0", "inf"):
-        return 0.0
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number or 'max', got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError("speed must not be negative")
-    return value
-
-
-def non_negative(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError("expected a time >= 0")
-    return value
+def message_names(text: str) -> frozenset[str]:
+    """``ACK,move_result``: message names of the table (or ERROR:<kind> for bad frames)."""
+    known = {d.name for d in REGISTRY.values()}
+    names = frozenset(n.strip().upper() for n in text.split(",") if n.strip())
+    unknown = sorted(n for n in names if n not in known and not n.startswith("ERROR:"))
+    if unknown:
+        raise argparse.ArgumentTypeError(
+            f"expected message names, got {', '.join(map(repr, unknown))} (one of "
+            f"{', '.join(sorted(known))})")
+    return names
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -54,8 +53,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                        "both directions for a while.")
     p.add_argument("file", nargs="?", default="",
                    help="output .mcap (default logs/<time>_record.mcap)")
-    p.add_argument("--duration", type=positive_float, required=True, metavar="S",
+    p.add_argument("--duration", type=positive_seconds, required=True, metavar="S",
                    help="seconds of wall-clock time to record")
+    add_force_option(p)
     add_connection_options(p, suppress=True)
     add_output_options(p, suppress=True)
     p.set_defaults(func=cmd_record)
@@ -64,17 +64,17 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                        description="Re-decode the raw frames of a recording and print them, "
                        "paced at SPEED times the recorded rate; a summary follows.")
     p.add_argument("file", help="recording (.mcap)")
-    p.add_argument("--speed", type=replay_speed, default=1.0, metavar="X",
+    p.add_argument("--speed", type=REPLAY_SPEED, default=1.0, metavar="X",
                    help="replay speed factor; 0 or 'max': as fast as possible (default 1)")
-    p.add_argument("--start", type=non_negative, default=None, metavar="S",
+    p.add_argument("--start", type=SECONDS_IN, default=None, metavar="S",
                    help="start at S seconds into the recording")
-    p.add_argument("--end", type=non_negative, default=None, metavar="S",
+    p.add_argument("--end", type=SECONDS_IN, default=None, metavar="S",
                    help="stop at S seconds into the recording")
     p.add_argument("--clock", choices=("host", "device"), default="host",
                    help="pace on the host's receive times (default) or on device time (a "
                    "--speedup max recording then replays at the robot's pace); --start/--end "
                    "are on this clock")
-    p.add_argument("--messages", default="", metavar="NAMES",
+    p.add_argument("--messages", type=message_names, default=frozenset(), metavar="NAMES",
                    help="only these messages, comma-separated (e.g. ACK,MOVE_RESULT)")
     p.add_argument("--rx-only", action="store_true", help="only frames from the device")
     p.add_argument("--quiet", action="store_true", help="print the summary only")
@@ -98,6 +98,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--topics", nargs="+", default=None, metavar="TOPIC",
                    help="topics or message names (telemetry, /pose/truth, ...); "
                    "default every decoded topic")
+    add_force_option(p)
     add_output_options(p, suppress=True)
     p.set_defaults(func=cmd_export)
 
@@ -106,6 +107,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                        "was killed into a new, finished and indexed file.")
     p.add_argument("file", help="truncated recording")
     p.add_argument("out", help="output .mcap")
+    add_force_option(p)
     add_output_options(p, suppress=True)
     p.set_defaults(func=cmd_recover)
 
@@ -116,6 +118,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 def cmd_record(args: argparse.Namespace) -> int:
     path = recording_path(args.file, "record")
     assert path is not None
+    refuse_existing(path, args.force)
     with session(args, record=path, label="record") as s:
         # Record for the duration, or until the port fails (a device unplugged mid-session):
         # then stop at once; the recorder is still finished by the session's cleanup.
@@ -127,9 +130,13 @@ def cmd_record(args: argparse.Namespace) -> int:
                 "messages": s.recorder.messages if s.recorder else 0,
                 "rx_frames": s.link.stats.rx.frames, "tx_frames": s.link.stats.tx_frames,
                 "link": s.link.stats.snapshot()}
+        recorder = s.recorder
+    status, line = recording_outcome(recorder, 0)
+    data["recording_complete"] = recorder is not None and recorder.write_error is None
     emit(args, data, f"recorded {data['messages']} messages ({data['rx_frames']} frames in, "
-         f"{data['tx_frames']} out) in {args.duration:g} s to {path}")
-    return 0
+         f"{data['tx_frames']} out) in {args.duration:g} s to {path}"
+         + (f"\n{line}" if status else ""))
+    return status
 
 
 # --- replay ---------------------------------------------------------------------------------------
@@ -190,7 +197,7 @@ def _fields_text(payload: dict[str, Any] | str) -> str:
 def cmd_replay(args: argparse.Namespace) -> int:
     if args.start is not None and args.end is not None and args.end <= args.start:
         raise GroundStationError("--end must be after --start")
-    only = {n.strip().upper() for n in args.messages.split(",") if n.strip()}
+    only = set(args.messages)
     json_lines = opt(args, "json", False)
     player = Player(args.file, speed=args.speed, start_s=args.start, end_s=args.end,
                     clock=args.clock)
@@ -257,6 +264,7 @@ def cmd_info(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
+    refuse_csv_directory(Path(args.csv), args.force)
     report = export_csv(args.file, args.csv, args.topics)
     lines = [f"{report.rows[t]:>8} rows  {f}" for t, f in report.files.items()]
     emit(args, report.as_dict(), "\n".join(lines) or "nothing exported")
@@ -264,6 +272,7 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_recover(args: argparse.Namespace) -> int:
+    refuse_existing(Path(args.out), args.force)
     report = recover(args.file, args.out)
     emit(args, report.as_dict(),
          f"recovered {report.messages} messages ({report.duration_s:.2f} s, "

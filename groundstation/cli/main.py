@@ -1,6 +1,7 @@
 """``groundstation``: the command line. With no sub-command it opens the terminal UI.
 
 Exit status: 0 success, 1 an error (one line on stderr), 2 wrong arguments (usage on stderr),
+3 the command did its work but its recording is incomplete (a write failed: the disk full),
 128+N when stopped by signal N (recordings are still finished).
 """
 
@@ -13,12 +14,13 @@ from collections.abc import Sequence
 from groundstation.cli import conformance, device, logs, reproduce, run
 from groundstation.cli.common import add_connection_options, add_output_options
 from groundstation.errors import GroundStationError
+from protocol.argtypes import ArgumentParser
 
 PROG = "groundstation"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = ArgumentParser(
         prog=PROG,
         description="Ground station for the gyro-stabilised robot. Without a sub-command it "
         "opens the terminal UI. Without --port every command runs against the embedded "

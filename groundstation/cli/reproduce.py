@@ -16,16 +16,9 @@ from groundstation.errors import GroundStationError
 from groundstation.experiments.plan import Options
 from groundstation.experiments.runner import reproduce, stderr_progress
 from groundstation.report import write_report
+from protocol import argtypes
 
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected at least 1, got {value}")
-    return value
+_AT_LEAST_ONE = argtypes.integer(1, None, what="a count")
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -36,13 +29,13 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "protocol, N seeded runs each, and write paper.md, PNG figures and runs.csv.")
     p.add_argument("--out", type=Path, required=True, metavar="DIR",
                    help="output directory (created if missing)")
-    p.add_argument("--runs", type=_positive_int, default=5, metavar="N",
+    p.add_argument("--runs", type=_AT_LEAST_ONE, default=5, metavar="N",
                    help="seeded repetitions of every setting (default 5)")
     p.add_argument("--quick", action="store_true",
                    help="a reduced smoke test: one seed, shorter distances, fewer angles")
     p.add_argument("--seed", type=int, default=0, metavar="S",
                    help="first seed; repetitions use S, S+1, ... (default 0)")
-    p.add_argument("--jobs", type=_positive_int, default=2, metavar="J",
+    p.add_argument("--jobs", type=_AT_LEAST_ONE, default=2, metavar="J",
                    help="emulator sessions at a time (default 2)")
     p.add_argument("--no-figures", action="store_true", help="write no PNG figures")
     add_output_options(p, suppress=True)

@@ -8,14 +8,20 @@ from typing import Any
 from groundstation.cli.common import (
     Progress,
     add_connection_options,
+    add_force_option,
     add_output_options,
     emit,
     opt,
-    positive_float,
+    recording_outcome,
     recording_path,
+    refuse_existing,
     session,
 )
 from groundstation.moves import MoveSpec, run_move
+from protocol import CmdCalibrate, CmdPolygon, CmdStraight, CmdTurn, argtypes
+from protocol.schema import Message
+
+_MM = 1e-3  # metres per wire LSB of the *_mm fields (and seconds per ms, degrees per mdeg)
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -24,14 +30,18 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                          "the odometry result and (on the emulator) the true deviations.")
     moves = run.add_subparsers(dest="move", metavar="MOVE", required=True)
 
-    def common(p: argparse.ArgumentParser) -> None:
-        p.add_argument("--speed", type=positive_float, required=True, metavar="M/S",
-                       help="speed in m/s")
+    def common(p: argparse.ArgumentParser, msg: type[Message]) -> None:
+        p.add_argument("--speed", type=argtypes.field_number(msg, "speed_mm_s", "m/s", _MM,
+                                                             what="a speed"),
+                       required=True, metavar="M/S", help="speed in m/s")
         p.add_argument("--no-gyro", action="store_true",
                        help="encoders only: set gyro_enabled 0 for the move, restore after")
         p.add_argument("--record", nargs="?", const="", default=None, metavar="FILE",
                        help="record the session to FILE (default logs/<time>_<move>.mcap)")
-        p.add_argument("--calibrate-duration", type=positive_float, default=1.0, metavar="S",
+        add_force_option(p)
+        p.add_argument("--calibrate-duration", default=1.0, metavar="S",
+                       type=argtypes.field_number(CmdCalibrate, "duration_ms", "s", _MM,
+                                                  what="a duration"),
                        help="calibration time when one is needed (default 1 s)")
         add_connection_options(p, suppress=True)
         add_output_options(p, suppress=True)
@@ -39,24 +49,28 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
 
     p = moves.add_parser("straight", help="drive a straight line",
                          description="Drive straight along the current heading.")
-    p.add_argument("--distance", type=float, required=True, metavar="M",
-                   help="distance in metres (negative: backwards)")
-    common(p)
+    p.add_argument("--distance", type=argtypes.field_number(CmdStraight, "distance_mm", "m", _MM,
+                                                            what="a distance"),
+                   required=True, metavar="M", help="distance in metres (negative: backwards)")
+    common(p, CmdStraight)
     p = moves.add_parser("turn", help="turn on the spot",
                          description="Turn on the spot; positive angles turn left (CCW).")
-    p.add_argument("--angle", type=float, required=True, metavar="DEG",
-                   help="angle in degrees, CCW positive")
-    common(p)
+    p.add_argument("--angle", type=argtypes.field_number(CmdTurn, "angle_mdeg", "degrees", _MM,
+                                                         what="an angle"),
+                   required=True, metavar="DEG", help="angle in degrees, CCW positive")
+    common(p, CmdTurn)
     p = moves.add_parser("polygon", help="drive a regular polygon",
                          description="Drive a regular polygon, closing it with eq. 17 unless "
                          "--no-closure.")
-    p.add_argument("--sides", type=int, required=True, metavar="N", help="number of sides")
-    p.add_argument("--side", type=positive_float, required=True, metavar="M",
-                   help="side length in metres")
+    p.add_argument("--sides", type=argtypes.field_integer(CmdPolygon, "sides"), required=True,
+                   metavar="N", help="number of sides")
+    p.add_argument("--side", type=argtypes.field_number(CmdPolygon, "side_mm", "m", _MM,
+                                                        what="a side length"),
+                   required=True, metavar="M", help="side length in metres")
     p.add_argument("--no-closure", action="store_true",
                    help="plain turns: do not carry heading errors into the turns")
     p.add_argument("--clockwise", action="store_true", help="turn right at the corners")
-    common(p)
+    common(p, CmdPolygon)
 
 
 def _spec(args: argparse.Namespace) -> MoveSpec:
@@ -115,6 +129,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     spec = _spec(args)
     record = recording_path(opt(args, "record"), args.move)
     json_out = opt(args, "json", False)
+    if record is not None:
+        refuse_existing(record, args.force)
     progress = Progress(enabled=not json_out)
     with session(args, record=record, label=args.move) as s:
         try:
@@ -122,12 +138,16 @@ def cmd_run(args: argparse.Namespace) -> int:
                               calibrate_s=args.calibrate_duration, progress=progress.update)
         finally:
             progress.done()
-        if s.recorder is not None:
-            report["recording"] = str(s.recorder.path)
+        recorder = s.recorder
+        if recorder is not None:
+            report["recording"] = str(recorder.path)
         report["link"] = {"retransmits": s.link.stats.retransmits,
                           "command_rtt_ms": s.link.stats.command_rtt.summary().mean_ms}
-    text = render(report)
-    if record is not None:
-        text += f"\n  recorded to {record}"
+    status, line = recording_outcome(recorder, 0 if report["result"] == "COMPLETED" else 1)
+    if recorder is not None:
+        report["recording_complete"] = recorder.write_error is None
+        if recorder.write_error is not None:
+            report["recording_error"] = recorder.write_error
+    text = render(report) + (f"\n{line}" if line else "")
     emit(args, report, text)
-    return 0 if report["result"] == "COMPLETED" else 1
+    return status

@@ -8,6 +8,7 @@ slave), ``socket://host:port``, ``loop://``. :class:`MemoryTransport` pairs are 
 
 from __future__ import annotations
 
+import errno
 import os
 import random
 import threading
@@ -15,7 +16,7 @@ from abc import ABC, abstractmethod
 
 import serial
 
-from groundstation.errors import LinkClosed, PortError
+from groundstation.errors import LinkClosed, PortError, PortInUse
 
 DEFAULT_BAUD = 115200
 #: How long one read waits for the first byte; bounds how fast the reader thread notices close().
@@ -74,6 +75,38 @@ def _os_reason(exc: BaseException, port: str) -> str:
     return text or type(exc).__name__
 
 
+def port_holder(path: str) -> str | None:
+    """Who holds the exclusive lock on ``path``: "pid 123 (groundstation run ...)", if known.
+
+    pyserial's ``exclusive=True`` takes a flock(2), and Linux lists every flock in /proc/locks
+    with the holder's pid and the file's device and inode; elsewhere this returns ``None``.
+    """
+    try:
+        st = os.stat(path)
+        with open("/proc/locks", encoding="ascii", errors="replace") as f:
+            locks = f.read().splitlines()
+    except OSError:
+        return None
+    key = f"{os.major(st.st_dev):02x}:{os.minor(st.st_dev):02x}:{st.st_ino}"
+    for line in locks:
+        fields = line.split()
+        if len(fields) >= 6 and fields[1] == "FLOCK" and fields[5] == key:
+            pid = fields[4]
+            try:
+                with open(f"/proc/{pid}/cmdline", "rb") as f:
+                    argv = f.read().split(b"\0")
+            except OSError:
+                return f"pid {pid}"
+            words = [a.decode(errors="replace") for a in argv if a]
+            if len(words) > 2 and words[1] == "-m":  # python -m groundstation.cli.main ...
+                words = [words[2].split(".")[0], *words[3:]]
+            elif words:
+                words[0] = os.path.basename(words[0])
+            text = " ".join(words)
+            return f"pid {pid} ({text[:60]}{'...' if len(text) > 60 else ''})"
+    return None
+
+
 class SerialTransport(Transport):
     """A pyserial port: a device path or any ``serial_for_url`` URL, 8N1 at ``baudrate``."""
 
@@ -86,10 +119,14 @@ class SerialTransport(Transport):
 
     def open(self) -> None:
         try:
+            # exclusive: a second ground station on the same port is refused instead of
+            # sharing it and starving this one of bytes mid-move (POSIX flock; ignored by URLs)
             self._ser = serial.serial_for_url(self.name, baudrate=self.baudrate,
                                               timeout=READ_POLL_S,
-                                              write_timeout=self.write_timeout)
+                                              write_timeout=self.write_timeout, exclusive=True)
         except (serial.SerialException, OSError, ValueError) as exc:
+            if getattr(exc, "errno", None) == errno.EAGAIN and "lock" in str(exc):
+                raise PortInUse(self.name, port_holder(self.name)) from None
             raise PortError(self.name, _os_reason(exc, self.name)) from None
 
     def close(self) -> None:

@@ -89,7 +89,10 @@ class Player:
         keep = [k for k, t in enumerate(pace) if t >= lo and (hi is None or t < hi)]
         self.items = [all_items[k] for k in keep]
         if not self.items:
-            raise ReplayError(f"{path}: nothing between {start_s or 0:g} s and {end_s} s")
+            span = (pace[-1] - self.t0_ns) / 1e9
+            until = f"{end_s:g} s" if end_s is not None else "the end"
+            raise ReplayError(f"{path}: nothing from {start_s or 0:g} s to {until}: the "
+                              f"recording holds 0 to {span:.2f} s ({clock} clock)")
         self._times = [pace[k] for k in keep]
         self.speed = speed
         self._index = 0

@@ -5,16 +5,23 @@ recorder uses small chunks (32 KiB) and calls ``Writer.flush()`` (mcap >= 1.6: i
 chunk in progress and flushes the stream) at least once a second from a background thread. A
 SIGKILL therefore loses at most about the last second; ``groundstation recover`` rebuilds a
 valid file from what is on disk. :meth:`Recorder.close` always ``finish()``-es the file.
+
+A write that fails mid-session (the disk full, a USB stick pulled) must not take the link or
+the move down with it: the recorder stops writing, keeps what reached the disk (recoverable,
+like a killed recorder's file), tells ``on_write_error`` once, and says so in
+:attr:`Recorder.write_error`. Only a recording that cannot even start raises.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import json
 import math
 import os
 import threading
 import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
@@ -88,8 +95,12 @@ class Recorder(LinkListener):
                  metadata: dict[str, dict[str, Any]] | None = None,
                  chunk_size: int = CHUNK_SIZE, flush_interval_s: float = FLUSH_INTERVAL_S,
                  compression: CompressionType = CompressionType.ZSTD, decoded: bool = True,
-                 poses: bool = True) -> None:
+                 poses: bool = True,
+                 on_write_error: Callable[[str], None] | None = None) -> None:
         self.path = Path(path)
+        self.on_write_error = on_write_error
+        #: Why the recording stopped early ("No space left on device after 1234 messages").
+        self.write_error: str | None = None
         self.flush_interval_s = flush_interval_s
         self.decoded = decoded
         self.poses = poses
@@ -98,8 +109,6 @@ class Recorder(LinkListener):
             self._file: IO[bytes] = open(self.path, "wb")  # noqa: SIM115 - closed in close()
         except OSError as exc:
             raise RecordingError(f"{self.path}: {exc.strerror or exc}") from None
-        self._writer = Writer(self._file, chunk_size=chunk_size, compression=compression)
-        self._writer.start(profile=sc.PROFILE, library="groundstation")
         self._lock = threading.Lock()
         self._channels: dict[str, int] = {}
         self._schemas: dict[str, int] = {}
@@ -108,6 +117,21 @@ class Recorder(LinkListener):
         self._closed = False
         self.messages = 0
         self.last_flush = time.monotonic()
+        try:
+            self._start(chunk_size, compression, command_line, metadata or {})
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                self._file.close()
+            raise RecordingError(f"{self.path}: cannot record: {exc.strerror or exc}") from None
+        self._stop = threading.Event()
+        self._flusher = threading.Thread(target=self._flush_loop, name="gs-recorder-flush",
+                                         daemon=True)
+        self._flusher.start()
+
+    def _start(self, chunk_size: int, compression: CompressionType, command_line: str,
+               metadata: dict[str, dict[str, Any]]) -> None:
+        self._writer = Writer(self._file, chunk_size=chunk_size, compression=compression)
+        self._writer.start(profile=sc.PROFILE, library="groundstation")
         self._raw_schema = self._writer.register_schema(
             sc.RAW_SCHEMA_NAME, sc.RAW_SCHEMA_ENCODING, sc.raw_schema_bytes())
         self._raw_rx = self._writer.register_channel(sc.RAW_RX, sc.RAW_ENCODING,
@@ -115,13 +139,25 @@ class Recorder(LinkListener):
         self._raw_tx = self._writer.register_channel(sc.RAW_TX, sc.RAW_ENCODING,
                                                      self._raw_schema, {"direction": "tx"})
         self._writer.add_metadata("session", session_metadata(command_line))
-        for name, values in (metadata or {}).items():
+        for name, values in metadata.items():
             self._writer.add_metadata(name, _stringify(values))
         self._writer.flush()
-        self._stop = threading.Event()
-        self._flusher = threading.Thread(target=self._flush_loop, name="gs-recorder-flush",
-                                         daemon=True)
-        self._flusher.start()
+
+    @property
+    def _stopped(self) -> bool:
+        return self._closed or self.write_error is not None
+
+    @contextlib.contextmanager
+    def _writing(self) -> Iterator[None]:
+        """Around every write (under the lock): the first OSError stops the recording."""
+        try:
+            yield
+        except OSError as exc:
+            self.write_error = (f"{exc.strerror or exc} after {self.messages} messages; "
+                                "the recording stops here and is recoverable")
+            if self.on_write_error is not None:
+                with contextlib.suppress(Exception):  # a broken callback must not hide it
+                    self.on_write_error(f"{self.path}: {self.write_error}")
 
     # --- channels -----------------------------------------------------------------------------
 
@@ -157,8 +193,8 @@ class Recorder(LinkListener):
     def on_frame(self, frame: Frame, t_ns: int) -> None:
         msg = frame.msg
         time_ms = getattr(msg, "time_ms", None)
-        with self._lock:
-            if self._closed:
+        with self._lock, self._writing():
+            if self._stopped:
                 return
             if time_ms is not None:
                 self._device_time_ns = time_ms * 1_000_000
@@ -184,13 +220,13 @@ class Recorder(LinkListener):
     def on_error(self, error: FrameError, t_ns: int) -> None:
         if not error.raw:
             return
-        with self._lock:
-            if not self._closed:
+        with self._lock, self._writing():
+            if not self._stopped:
                 self._add(self._raw_rx, t_ns, error.raw + b"\x00", self._device_time_ns)
 
     def on_tx(self, msg: Message, wire: bytes, flags: int, t_ns: int) -> None:
-        with self._lock:
-            if self._closed:
+        with self._lock, self._writing():
+            if self._stopped:
                 return
             seq = wire_seq(wire)
             self._add(self._raw_tx, t_ns, wire, self._device_time_ns, seq)
@@ -198,8 +234,8 @@ class Recorder(LinkListener):
                 self._decoded(msg, False, t_ns, self._device_time_ns, seq)
 
     def on_state(self, state: LinkState, reason: str) -> None:
-        with self._lock:
-            if self._closed:
+        with self._lock, self._writing():
+            if self._stopped:
                 return
             cid = self._channels.get(LINK_STATE_TOPIC)
             if cid is None:
@@ -220,26 +256,23 @@ class Recorder(LinkListener):
 
     def add_metadata(self, name: str, values: dict[str, Any]) -> None:
         """Add a metadata record (values are stored as strings; non-strings as JSON)."""
-        with self._lock:
-            if not self._closed:
+        with self._lock, self._writing():
+            if not self._stopped:
                 if name == "device_info":
                     self._device_info_written = True
                 self._writer.add_metadata(name, _stringify(values))
 
     def flush(self) -> None:
         """Close the chunk in progress and push everything to the OS (survives a SIGKILL)."""
-        with self._lock:
-            if self._closed:
+        with self._lock, self._writing():
+            if self._stopped:
                 return
             self._writer.flush()
             self.last_flush = time.monotonic()
 
     def _flush_loop(self) -> None:
-        while not self._stop.wait(self.flush_interval_s):
-            try:
-                self.flush()
-            except (OSError, ValueError):  # the disk is full or the file is gone: stop trying
-                return
+        while not self._stop.wait(self.flush_interval_s) and self.write_error is None:
+            self.flush()
 
     def close(self) -> None:
         """Finish the file (summary, indexes, footer) and close it. Idempotent."""
@@ -248,9 +281,16 @@ class Recorder(LinkListener):
             if self._closed:
                 return
             self._closed = True
-            try:
-                self._writer.finish()
-            finally:
+            if self.write_error is None:
+                try:
+                    with self._writing():
+                        self._writer.finish()
+                finally:
+                    with self._writing():
+                        self._file.close()
+            # after a failed write: keep what is on disk as it is (finish() would only write
+            # an index of chunks that never got there); closing must not raise a second time
+            with contextlib.suppress(OSError):
                 self._file.close()
         if self._flusher is not threading.current_thread():
             self._flusher.join(2)

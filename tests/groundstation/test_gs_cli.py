@@ -81,9 +81,12 @@ def test_params_on_a_port(emulator: object, capsys: pytest.CaptureFixture[str]) 
     assert capsys.readouterr().out.split()[:2] == ["kp", "6.25"]
     assert main(["params", "get", "kp", "--json", *port]) == 0
     assert json.loads(capsys.readouterr().out)["raw"] == 6250
-    assert main(["params", "set", "kp", "5000", *port]) == 1
+    # outside the parameter table's range: refused as an argument, nothing sent (issue 13)
+    with pytest.raises(SystemExit) as exc:
+        main(["params", "set", "kp", "5000", *port])
+    assert exc.value.code == 2
     err = capsys.readouterr().err
-    assert "kp = 5000 mm/s/deg refused (INVALID_ARGUMENT: limit 1000 mm/s/deg)" in err
+    assert "expected kp from 0 to 1000 mm/s/deg, got '5000'" in err
     assert main(["params", "get", "no_such_param", *port]) == 1
     assert "unknown parameter" in capsys.readouterr().err
     assert main(["stop", *port]) == 0

@@ -75,8 +75,9 @@ def test_bad_parameter_values(tmp_path: Path) -> None:
     assert res.returncode == 2 and "usage:" in res.stderr
     res = gs("--speedup", "max", "params", "set", "no_such_param", "1")
     assert res.returncode == 1 and "no_such_param" in res.stderr
+    # out of the parameter table's range: an argument error before anything is sent (issue 13)
     res = gs("--speedup", "max", "params", "set", "failsafe_timeout", "5")
-    assert res.returncode == 1
+    assert res.returncode == 2 and "usage:" in res.stderr
     assert "failsafe_timeout" in res.stderr and "100" in res.stderr  # names the limit
 
 

@@ -1,0 +1,26 @@
+"""Fixtures for the robustness tests: one short real recording, made once."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from groundstation.link import EmbeddedEmulator, EmbeddedTransport, Link
+from groundstation.recording import Recorder
+
+
+@pytest.fixture(scope="session")
+def short_recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A finished recording of the embedded emulator at full speed: calibrate, a 0.5 m move."""
+    path = tmp_path_factory.mktemp("short") / "short.mcap"
+    rec = Recorder(path, command_line="pytest")
+    link = Link(EmbeddedTransport(EmbeddedEmulator(speedup="max")), listeners=[rec])
+    try:
+        link.open()
+        link.calibrate(0.2).wait(30, check=True)
+        link.straight(0.5, 0.48).wait(60, check=True)
+    finally:
+        link.close()
+        rec.close()
+    return path
