@@ -94,13 +94,19 @@ def export_csv(path: str | os.PathLike[str], out_dir: str | os.PathLike[str],
             entry = handles.get(m.topic)
             if entry is None:
                 name = out / topic_file_name(m.topic)
-                f = open(name, "w", newline="", encoding="utf-8")  # noqa: SIM115 - closed below
+                try:
+                    f = open(name, "w", newline="", encoding="utf-8")  # noqa: SIM115 - closed below
+                except OSError as exc:
+                    raise RecordingError(f"{name}: {exc.strerror or exc}") from None
                 writer = csv.DictWriter(f, fieldnames=list(row), extrasaction="ignore")
                 writer.writeheader()
                 entry = handles[m.topic] = (f, writer)
                 report.files[m.topic] = str(name)
                 report.rows[m.topic] = 0
-            entry[1].writerow(row)
+            try:
+                entry[1].writerow(row)
+            except OSError as exc:  # the disk full under the export
+                raise RecordingError(f"{report.files[m.topic]}: {exc.strerror or exc}") from None
             report.rows[m.topic] += 1
     finally:
         for f, _ in handles.values():

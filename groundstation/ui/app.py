@@ -236,6 +236,8 @@ class GroundStationApp(App[int]):
             self.snapshot = snap
             for entry in entries:
                 self.log_model.add(entry)
+                if entry.source == "recording":  # a failed write: the operator must know
+                    self.notify(entry.text, severity="warning", timeout=10)
             self._watch_health(snap)
             self._maybe_reopen(snap)
         for screen in self.screen_stack:
@@ -573,8 +575,14 @@ class GroundStationApp(App[int]):
             self.log_ui(Severity.INFO, "ui", f"recording to {status.path}")
             self.notify(f"Recording to {status.path}", timeout=3)
         else:
-            self.log_ui(Severity.INFO, "ui", f"recording stopped: {status.path}")
-            self.notify(f"Saved {status.path}", timeout=4)
+            if status.error:
+                self.log_ui(Severity.WARNING, "ui", f"recording stopped: {status.path} is "
+                            f"incomplete ({status.error})")
+                self.notify(f"Saved {status.path} up to the failed write", severity="warning",
+                            timeout=6)
+            else:
+                self.log_ui(Severity.INFO, "ui", f"recording stopped: {status.path}")
+                self.notify(f"Saved {status.path}", timeout=4)
         self._tick()
 
     # --- replay -----------------------------------------------------------------------------

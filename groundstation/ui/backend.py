@@ -106,6 +106,7 @@ class RecordingStatus:
     size_bytes: int
     messages: int
     active: bool
+    error: str | None = None  # why it stopped early (a failed write); what is on disk is kept
 
 
 @dataclass(frozen=True)
@@ -142,7 +143,7 @@ class LogEntry:
 
     wall_time: float  # host clock, seconds since the epoch
     severity: Severity
-    source: str  # "device", "link", "command", "ui", "replay"
+    source: str  # "device", "link", "command", "ui", "replay", "recording"
     text: str
     device_time_s: float | None = None
 

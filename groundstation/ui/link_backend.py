@@ -365,7 +365,7 @@ class LinkBackend:
             size = rec.path.stat().st_size
         except OSError:
             size = 0
-        return RecordingStatus(rec.path, size, rec.messages, True)
+        return RecordingStatus(rec.path, size, rec.messages, True, rec.write_error)
 
     def start_recording(self, directory: Path) -> RecordingStatus:
         link = self._require_link()
@@ -382,7 +382,7 @@ class LinkBackend:
                 meta["emulator"] = emulator.metadata()
             label = "emulator" if self.port is None else "session"
             rec = Recorder(default_path(label, directory), command_line="groundstation (UI)",
-                           metadata=meta)
+                           metadata=meta, on_write_error=self._recording_failed)
             if link.device_info is not None:
                 rec.add_metadata("device_info", link.device_info.as_dict())
             link.add_listener(rec)
@@ -390,6 +390,11 @@ class LinkBackend:
         status = self._recording_status()
         assert status is not None
         return status
+
+    def _recording_failed(self, text: str) -> None:
+        """From the recorder's thread, once: the UI toasts it (source "recording")."""
+        self._pending_log.append(LogEntry(time.time(), Severity.WARNING, "recording",
+                                          f"recording incomplete: {text}"))
 
     def stop_recording(self) -> RecordingStatus | None:
         with self._rec_lock:
@@ -406,4 +411,4 @@ class LinkBackend:
         self._pending_log.append(LogEntry(time.time(), Severity.INFO, "ui",
                                           f"recording saved: {rec.path} ({rec.messages} "
                                           "messages)"))
-        return RecordingStatus(rec.path, size, rec.messages, False)
+        return RecordingStatus(rec.path, size, rec.messages, False, rec.write_error)

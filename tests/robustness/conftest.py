@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -24,3 +25,14 @@ def short_recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
         link.close()
         rec.close()
     return path
+
+
+@pytest.fixture
+def emulator() -> Iterator[object]:
+    """The real emulator in-process at full speed on a pty (``.address`` is its path)."""
+    from firmware_emulator.server import EmulatorServer
+
+    srv = EmulatorServer(speedup="max")
+    srv.start()
+    yield srv
+    srv.stop()
