@@ -10,17 +10,68 @@ builds a report with the odometry result and, where SIM_TRUTH exists, the true d
 from __future__ import annotations
 
 import contextlib
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from groundstation import analysis
-from groundstation.errors import CommandRefused, GroundStationError
+from groundstation.errors import CommandFailed, CommandRefused, GroundStationError
 from groundstation.link import CommandHandle as Handle
 from groundstation.link import Link
 from protocol import Capability, ParamValue, ResultCode, StatusFlags
 
 ProgressFn = Callable[[float, str], None]
+
+#: How long an interrupted run keeps sending CMD_STOP for its ACK (SPEC §8 retries included).
+STOP_DEADLINE_S = 3.0
+
+
+@dataclass(frozen=True)
+class StopOutcome:
+    """How the CMD_STOP sent for an interrupted run ended."""
+
+    acknowledged: bool
+    sends: int
+    elapsed_s: float
+    why: str = ""
+
+    def __str__(self) -> str:
+        if self.acknowledged:
+            return (f"robot stopped: CMD_STOP acknowledged after {self.sends} "
+                    f"send{'s' if self.sends != 1 else ''} in {self.elapsed_s:.2f} s")
+        return (f"CMD_STOP NOT acknowledged ({self.sends} sends in {self.elapsed_s:.1f} s"
+                f"{'; ' + self.why if self.why else ''}): only the device's failsafe stops the "
+                "robot, 500 ms after the last frame it receives")
+
+
+def stop_robot(link: Link, deadline_s: float = STOP_DEADLINE_S) -> StopOutcome:
+    """Send CMD_STOP until the device acknowledges it or ``deadline_s`` passes.
+
+    Each request is retransmitted as SPEC §8 says; one whose retries all went unanswered (a
+    lossy link) is followed by a new one while time is left, because a stop that never arrived
+    leaves the robot driving until its failsafe trips.
+    """
+    start = time.monotonic()
+    sends = 0
+    why = ""
+    while (left := deadline_s - (time.monotonic() - start)) > 0:
+        try:
+            handle = link.stop()
+        except GroundStationError as exc:  # the link is closed or the port gone: no way to send
+            why = str(exc)
+            break
+        try:
+            result = handle.wait(left)
+            sends += result.sends
+            return StopOutcome(True, sends, time.monotonic() - start)
+        except (CommandFailed, CommandRefused) as exc:  # answered: the device heard it
+            sends += handle.sends
+            return StopOutcome(True, sends, time.monotonic() - start, str(exc))
+        except (TimeoutError, GroundStationError) as exc:
+            sends += handle.sends
+            why = str(exc)
+    return StopOutcome(False, sends, time.monotonic() - start, why)
 
 
 @dataclass(frozen=True)
@@ -128,9 +179,8 @@ def run_move(link: Link, spec: MoveSpec, *, gyro: bool = True, calibrate_s: floa
         restore = gyro_now
     try:
         return _run(link, spec, gyro, calibrate_s, progress)
-    except (KeyboardInterrupt, SystemExit):  # Ctrl-C or SIGTERM: stop the robot first
-        with contextlib.suppress(GroundStationError, TimeoutError):
-            link.stop().wait(2)
+    except (KeyboardInterrupt, SystemExit) as exc:  # Ctrl-C or SIGTERM: stop the robot first
+        exc.stop_outcome = stop_robot(link)  # type: ignore[union-attr]  # main() prints it
         raise
     finally:
         if restore is not None:

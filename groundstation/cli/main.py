@@ -12,7 +12,7 @@ import sys
 from collections.abc import Sequence
 
 from groundstation.cli import conformance, device, logs, reproduce, run
-from groundstation.cli.common import add_connection_options, add_output_options
+from groundstation.cli.common import Terminated, add_connection_options, add_output_options
 from groundstation.errors import GroundStationError
 from protocol.argtypes import ArgumentParser
 
@@ -49,6 +49,12 @@ def run_ui(args: argparse.Namespace) -> int:
     return int(run_app(args) or 0)
 
 
+def _stop_line(exc: BaseException) -> str:
+    """"; robot stopped: CMD_STOP acknowledged ..." when a run was interrupted mid-move."""
+    outcome = getattr(exc, "stop_outcome", None)
+    return f"; {outcome}" if outcome is not None else ""
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -59,9 +65,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except GroundStationError as exc:
         sys.stderr.write(f"{PROG}: error: {exc}\n")
         return 1
-    except KeyboardInterrupt:
-        sys.stderr.write(f"{PROG}: interrupted\n")
+    except KeyboardInterrupt as exc:
+        sys.stderr.write(f"{PROG}: interrupted{_stop_line(exc)}\n")
         return 130
+    except Terminated as exc:
+        sys.stderr.write(f"{PROG}: terminated{_stop_line(exc)}\n")
+        raise
     except BrokenPipeError:
         return 0
 
