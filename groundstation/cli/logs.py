@@ -23,6 +23,7 @@ from groundstation.cli.common import (
     refuse_csv_directory,
     refuse_existing,
     session,
+    warn,
 )
 from groundstation.errors import GroundStationError
 from groundstation.link.link import LinkListener, LinkState
@@ -258,7 +259,9 @@ def cmd_info(args: argparse.Namespace) -> int:
         lines.append(f"device: {dev.get('firmware_name', '?')} {dev.get('fw_major')}."
                      f"{dev.get('fw_minor')}.{dev.get('fw_patch')} on {dev.get('board', '?')}")
     if not info.complete:
-        lines.append(f"hint: groundstation recover {args.file} FIXED.mcap")
+        lines.append(f"hint: `groundstation recover {args.file} FIXED.mcap` can salvage "
+                     f"{info.duration_s:.2f} s ({info.message_count} messages)"
+                     if info.message_count else "nothing in it can be salvaged")
     emit(args, info.as_dict(), "\n".join(lines))
     return 0
 
@@ -266,14 +269,25 @@ def cmd_info(args: argparse.Namespace) -> int:
 def cmd_export(args: argparse.Namespace) -> int:
     refuse_csv_directory(Path(args.csv), args.force)
     report = export_csv(args.file, args.csv, args.topics)
+    if not report.files:
+        raise GroundStationError(f"{args.file}: nothing readable to export"
+                                 + (f" ({report.damage})" if report.damage else ""))
     lines = [f"{report.rows[t]:>8} rows  {f}" for t, f in report.files.items()]
-    emit(args, report.as_dict(), "\n".join(lines) or "nothing exported")
+    emit(args, report.as_dict(), "\n".join(lines))
+    if report.damage:
+        lo, hi = report.span_s or (0.0, 0.0)
+        warn(f"{args.file}: {report.damage}; the CSVs hold only the readable part, "
+             f"{lo:.2f} s to {hi:.2f} s")
     return 0
 
 
 def cmd_recover(args: argparse.Namespace) -> int:
     refuse_existing(Path(args.out), args.force)
     report = recover(args.file, args.out)
+    if report.messages == 0:
+        Path(args.out).unlink(missing_ok=True)  # an empty file would only look like a rescue
+        raise GroundStationError(f"{args.file}: nothing readable to recover"
+                                 + (f" ({report.reason})" if report.reason else ""))
     emit(args, report.as_dict(),
          f"recovered {report.messages} messages ({report.duration_s:.2f} s, "
          f"{report.chunks} chunks) into {report.output}"

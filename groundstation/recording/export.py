@@ -64,9 +64,14 @@ class ExportReport:
     directory: str
     files: dict[str, str] = field(default_factory=dict)  # topic -> file
     rows: dict[str, int] = field(default_factory=dict)
+    #: Why the source was only partly readable (truncated, damaged chunks); None if whole.
+    damage: str | None = None
+    #: Seconds since the recording's first message of the first and last exported row.
+    span_s: tuple[float, float] | None = None
 
     def as_dict(self) -> dict[str, Any]:
-        return {"directory": self.directory, "files": self.files, "rows": self.rows}
+        return {"directory": self.directory, "files": self.files, "rows": self.rows,
+                "damage": self.damage, "span_s": self.span_s}
 
 
 def export_csv(path: str | os.PathLike[str], out_dir: str | os.PathLike[str],
@@ -82,6 +87,7 @@ def export_csv(path: str | os.PathLike[str], out_dir: str | os.PathLike[str],
     report = ExportReport(str(out))
     handles: dict[str, tuple[IO[str], csv.DictWriter[str]]] = {}
     t0 = info.start_ns or 0
+    first = last = None
     try:
         for m in rec.messages(chosen):
             row: dict[str, Any] = {"log_time_ns": m.log_time_ns,
@@ -103,6 +109,8 @@ def export_csv(path: str | os.PathLike[str], out_dir: str | os.PathLike[str],
                 entry = handles[m.topic] = (f, writer)
                 report.files[m.topic] = str(name)
                 report.rows[m.topic] = 0
+            first = m.log_time_ns if first is None else min(first, m.log_time_ns)
+            last = m.log_time_ns if last is None else max(last, m.log_time_ns)
             try:
                 entry[1].writerow(row)
             except OSError as exc:  # the disk full under the export
@@ -111,4 +119,8 @@ def export_csv(path: str | os.PathLike[str], out_dir: str | os.PathLike[str],
     finally:
         for f, _ in handles.values():
             f.close()
+    if first is not None and last is not None:
+        report.span_s = ((first - t0) / 1e9, (last - t0) / 1e9)
+    if not info.complete or rec.damaged:
+        report.damage = info.error or rec.error or "damaged"
     return report

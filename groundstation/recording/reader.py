@@ -104,6 +104,8 @@ class StreamScan:
         self.reached_footer = False
         self.chunks = 0
         self.skipped_chunks = 0
+        # the end of the last intact record (after the magic at first): where a cut starts
+        self.good_offset = len(MCAP_MAGIC)
 
     def records(self) -> Iterator[Schema | Channel | Message | Metadata]:
         try:
@@ -125,6 +127,7 @@ class StreamScan:
                 except Exception as exc:  # struct.error and friends on a cut record
                     self.error = _describe_break(exc)
                     return
+                self.good_offset = stream.tell()
                 if isinstance(record, Chunk):
                     try:
                         # all or nothing: a damaged chunk yields no half-messages
@@ -336,8 +339,14 @@ class Recording:
                 start = rec.log_time if start is None else min(start, rec.log_time)
                 end = rec.log_time if end is None else max(end, rec.log_time)
         schemas = {ch.topic: schema_names.get(ch.schema_id, "") for ch in channels.values()}
-        error = "; ".join(e for e in (self.error, scan.error) if e) or (
-            None if scan.reached_footer else "no summary")
+        if scan.reached_footer:
+            error = "; ".join(e for e in (self.error, scan.error) if e) or None
+        else:
+            # the operator's terms: where it stops, not the reader's complaint about the bytes
+            # after that point (a length of 7165073554179883008 read from a zero-filled tail)
+            error = f"truncated at byte {scan.good_offset} of {size}"
+            if scan.skipped_chunks:
+                error += f"; {scan.skipped_chunks} damaged chunk(s) skipped"
         return RecordingInfo(str(self.path), size, scan.reached_footer and not scan.error,
                              start, end, total,
                              dict(sorted(counts_c.items())), metadata, error, scan.chunks,

@@ -89,6 +89,8 @@ def recover(source: str | os.PathLike[str], output: str | os.PathLike[str]) -> R
                 start = rec.log_time if start is None else min(start, rec.log_time)
                 end = rec.log_time if end is None else max(end, rec.log_time)
         reason = scan.error
+        if scan.error is not None and not scan.reached_footer:
+            reason = f"truncated at byte {scan.good_offset}"
         writer.add_metadata("recovery", {
             "source": str(src), "recovered_at": _dt.datetime.now(_dt.UTC).isoformat(
                 timespec="seconds"),

@@ -149,3 +149,42 @@ def test_record_recover_and_export_refuse_to_overwrite(
     assert telemetry.read_text().startswith("log_time_ns")
     assert main(["recover", str(short_recording), str(old), "--force"]) == 0
     assert old.read_bytes().startswith(b"\x89MCAP")
+
+
+# --- items 9, 10: partly and wholly unreadable recordings -----------------------------------------
+
+
+def test_info_on_a_truncated_file_says_where_and_what_recover_salvages(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], short_recording: Path) -> None:
+    data = short_recording.read_bytes()
+    for cut, salvage in ((len(data) // 2, True), (100, False), (30, False)):
+        cut_file = tmp_path / f"cut{cut}.mcap"
+        cut_file.write_bytes(data[:cut])
+        assert main(["info", str(cut_file)]) == 0
+        out = capsys.readouterr().out
+        assert "NOT finished (truncated at byte " in out and f" of {cut})" in out
+        for internal in ("Errno", "exceeds limit", "opcode", "unpack"):
+            assert internal not in out, out
+        if salvage:
+            assert f"`groundstation recover {cut_file} FIXED.mcap` can salvage " in out
+        else:
+            assert "nothing in it can be salvaged" in out
+
+
+def test_export_and_recover_of_nothing_readable_fail_and_of_a_part_warn(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], short_recording: Path) -> None:
+    data = short_recording.read_bytes()
+    empty = tmp_path / "empty.mcap"
+    empty.write_bytes(data[:100])
+    assert main(["export", str(empty), "--csv", str(tmp_path / "e")]) == 1
+    assert "nothing readable to export" in capsys.readouterr().err
+    assert main(["recover", str(empty), str(tmp_path / "r.mcap")]) == 1
+    assert "nothing readable to recover" in capsys.readouterr().err
+    assert not (tmp_path / "r.mcap").exists()
+
+    half = tmp_path / "half.mcap"
+    half.write_bytes(data[:len(data) // 2])
+    assert main(["export", str(half), "--csv", str(tmp_path / "h")]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith(f"groundstation: warning: {half}: truncated at byte ")
+    assert "the CSVs hold only the readable part, 0.00 s to " in err
