@@ -16,9 +16,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from groundstation import analysis
-from groundstation.errors import CommandFailed, CommandRefused, GroundStationError
+from groundstation.errors import CommandFailed, CommandLost, CommandRefused, GroundStationError
 from groundstation.link import CommandHandle as Handle
-from groundstation.link import Link
+from groundstation.link import CommandResult, Link
+from groundstation.link.link import LinkState
 from protocol import Capability, ParamValue, ResultCode, StatusFlags
 
 ProgressFn = Callable[[float, str], None]
@@ -203,7 +204,7 @@ def _run(link: Link, spec: MoveSpec, gyro: bool, calibrate_s: float,
     handle = _send(link, spec)
     try:
         _follow(handle, progress, spec.kind)
-        result = handle.wait()
+        result: CommandResult | CommandLost = _wait(handle)
     except CommandRefused as exc:
         if exc.result != ResultCode.NOT_CALIBRATED or calibrated_now:
             raise
@@ -212,7 +213,9 @@ def _run(link: Link, spec: MoveSpec, gyro: bool, calibrate_s: float,
         cursor = store.truth.total
         handle = _send(link, spec)
         _follow(handle, progress, spec.kind)
-        result = handle.wait()
+        result = _wait(handle)
+    if isinstance(result, CommandLost):
+        _catch_up(link)
     end_ms = link.device_time_ms
     rows = None
     start = None
@@ -222,16 +225,42 @@ def _run(link: Link, spec: MoveSpec, gyro: bool, calibrate_s: float,
             link.wait_for(lambda: _truth_after(store, end_ms), 3.0)
         rows, _ = store.truth.since(cursor)
         start = analysis.truth_pose(start_row)
-    mr = result.move_result
+    mr = handle.move_result
     if spec.kind == "straight":
         body = analysis.straight_report(spec.distance_m, rows, start, mr)
     elif spec.kind == "turn":
         body = analysis.turn_report(spec.angle_deg, rows, start, mr)
     else:
         body = analysis.polygon_report(spec.sides, spec.side_m, spec.clockwise, rows, start, mr)
+    if isinstance(result, CommandLost):  # the outcome is unknown, the rest is still a report
+        head = {"result": "LOST", "error": str(result), "request_id": handle.request_id,
+                "sends": handle.sends,
+                "wall_time_s": time.monotonic() - handle.first_sent_wall}
+    else:
+        head = {"result": result.result.name, "request_id": result.request_id,
+                "sends": result.sends, "wall_time_s": result.duration_s}
     return {"move": spec.describe(), "gyro": gyro, "calibrated_first": calibrated_now,
-            "result": result.result.name, "request_id": result.request_id,
-            "sends": result.sends, "wall_time_s": result.duration_s, **body}
+            **head, **body}
+
+
+def _catch_up(link: Link) -> None:
+    """After a command was lost to an outage: wait a little for the link to come back and for
+    a DEVICE_STATUS sent after that, so the report has the device's own counters (failsafes)."""
+    if not link.wait_for(lambda: link.state == LinkState.CONNECTED, 3.0):
+        return
+    since = link.device_time_ms
+    if since is not None:
+        link.wait_for(lambda: link.store.status is not None and 0 < (
+            (link.store.status.time_ms - since) & 0xFFFFFFFF) < 0x80000000, 1.5)
+
+
+def _wait(handle: Handle) -> CommandResult | CommandLost:
+    """The move's result, or the CommandLost saying the device went quiet about it (a cut
+    link): the report is built either way, so nothing the operator should read is dropped."""
+    try:
+        return handle.wait()
+    except CommandLost as exc:
+        return exc
 
 
 def _truth_after(store: Any, time_ms: int) -> bool:

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
+from groundstation.cli.linkreport import LinkWatch
 from groundstation.errors import GroundStationError
 from groundstation.link import DEFAULT_BAUD, EmbeddedTransport, Link, make_transport
 from groundstation.recording import Recorder, default_path
@@ -74,6 +75,7 @@ def install_signal_handlers() -> None:
 class Session:
     link: Link
     recorder: Recorder | None
+    watch: LinkWatch
 
     @property
     def store(self):  # noqa: ANN201 - a Store
@@ -133,14 +135,15 @@ def session(args: argparse.Namespace, *, record: Path | None = None,
                                emulator_args=shlex.split(opt(args, "emulator_args", "") or ""))
     recorder = (Recorder(record, command_line=command_line(), on_write_error=warn)
                 if record is not None else None)
-    link = Link(transport, listeners=[recorder] if recorder is not None else [])
+    watch = LinkWatch()
+    link = Link(transport, listeners=[watch, *([recorder] if recorder is not None else [])])
     try:
         link.open()
         if recorder is not None:
             if isinstance(transport, EmbeddedTransport):
                 recorder.add_metadata("emulator", transport.emulator.metadata())
             record_params(link, recorder)
-        yield Session(link, recorder)
+        yield Session(link, recorder, watch)
     finally:
         try:
             link.close()

@@ -224,11 +224,22 @@ def cmd_simple(args: argparse.Namespace) -> int:
     return 0
 
 
+def _status_after(link: Link, time_ms: int | None) -> bool:
+    st = link.store.status
+    if st is None or time_ms is None:
+        return st is not None
+    return 0 < ((st.time_ms - time_ms) & 0xFFFFFFFF) < 0x80000000
+
+
 def cmd_status(args: argparse.Namespace) -> int:
     with session(args) as s:
         link = s.link
         wait_status(link)
-        link.wait_for(lambda: link.store.status is not None, 1.5)
+        # The DEVICE_STATUS sent at boot (state FAILSAFE, nothing received) may be all the
+        # store holds: wait for one stamped after the handshake, which the device sends within
+        # 100 ms of leaving failsafe and at least every second (SPEC §7).
+        since = link.device_time_ms
+        link.wait_for(lambda: _status_after(link, since), 2.5)
         info = link.device_info
         st = link.store.status
         state = link.store.state

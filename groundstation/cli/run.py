@@ -17,6 +17,7 @@ from groundstation.cli.common import (
     refuse_existing,
     session,
 )
+from groundstation.cli.linkreport import render_link
 from groundstation.moves import MoveSpec, run_move
 from protocol import CmdCalibrate, CmdPolygon, CmdStraight, CmdTurn, argtypes
 from protocol.schema import Message
@@ -92,6 +93,8 @@ def render(report: dict[str, Any]) -> str:
     desc = ", ".join(f"{k}={v}" for k, v in move.items() if k != "kind")
     lines.append(f"{move['kind']} ({desc}), gyro {'on' if report['gyro'] else 'off'}: "
                  f"{report['result']} in {report['wall_time_s']:.1f} s wall")
+    if "error" in report:
+        lines.append(f"  {report['error']}")
     odo = report.get("odometry")
     if odo:
         end = odo["end"]
@@ -120,8 +123,8 @@ def render(report: dict[str, Any]) -> str:
         if "closure_gap_m" in truth:
             lines.append(f"  true closure gap {truth['closure_gap_m'] * 1e3:.1f} mm, heading "
                          f"{truth['closure_heading_error_deg']:+.2f} deg")
-    elif report.get("truth") is None and odo is None:
-        lines.append("  no MOVE_RESULT received")
+    if odo is None:  # said, not left out: the MOVE_RESULT was lost on the link
+        lines.append("  odometry: no MOVE_RESULT received (lost on the link?)")
     return "\n".join(lines)
 
 
@@ -141,13 +144,12 @@ def cmd_run(args: argparse.Namespace) -> int:
         recorder = s.recorder
         if recorder is not None:
             report["recording"] = str(recorder.path)
-        report["link"] = {"retransmits": s.link.stats.retransmits,
-                          "command_rtt_ms": s.link.stats.command_rtt.summary().mean_ms}
+        report["link"] = s.watch.summary(s.link)
     status, line = recording_outcome(recorder, 0 if report["result"] == "COMPLETED" else 1)
     if recorder is not None:
         report["recording_complete"] = recorder.write_error is None
         if recorder.write_error is not None:
             report["recording_error"] = recorder.write_error
-    text = render(report) + (f"\n{line}" if line else "")
+    text = render(report) + "\n" + render_link(report["link"]) + (f"\n{line}" if line else "")
     emit(args, report, text)
     return status

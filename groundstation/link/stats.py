@@ -98,8 +98,10 @@ class LinkStats:
     def rebase(self) -> None:
         """Count receive errors from now on (the handshake): what a device sent before the
         session (say while nobody read the port and its buffer overflowed) is not the link's
-        fault. ``rx`` itself keeps the decoder's raw totals."""
-        self._base = self.rx.as_dict()
+        fault. ``rx`` itself keeps the decoder's raw totals. Frames and bytes are not rebased:
+        they stay totals, as ``by_type`` is, so the two always add up."""
+        self._base = {k: v for k, v in self.rx.as_dict().items()
+                      if k not in ("frames", "bytes")}
 
     def rx_session(self) -> dict[str, int]:
         """The decoder's counters since :meth:`rebase`."""

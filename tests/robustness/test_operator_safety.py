@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import errno
 import io
+import json
 import os
 import subprocess
 import sys
@@ -146,3 +147,31 @@ def test_export_into_an_unwritable_place_is_one_line(
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert "device_telemetry.csv" in err and "Is a directory" in err
+
+
+# --- item 12: what the link went through is part of the result ------------------------------------
+
+
+def test_a_run_through_a_cut_and_noisy_link_reports_it(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    args = ["run", "straight", "--distance", "2", "--speed", "0.32", "--speedup", "2",
+            "--seed", "2", "--emulator-args",
+            "--fault-cut-at 3 --fault-cut-for 3 --fault-flip 0.0005 --fault-seed 5"]
+    main([*args, "--json"])
+    report = json.loads(capsys.readouterr().out)
+    link = report["link"]
+    assert link["outages"] >= 1 and link["outage_s"] > 0.5
+    assert link["lost_frames"] > 0 and link["bad_frames"] > 0
+    assert link["failsafes"] >= 1  # 3 s without host frames: the device's failsafe tripped
+    assert {"reboots", "retransmits", "command_timeouts", "loss_percent"} <= set(link)
+    main(args)
+    text = capsys.readouterr().out
+    (line,) = [t for t in text.splitlines() if t.startswith("  link: ")]
+    assert "outage" in line and "frames lost" in line and "bad frame" in line
+    assert "  odometry: " in text  # the result or why there is none, never nothing
+
+
+def test_a_clean_run_says_its_link_was_clean(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["run", "turn", "--angle", "30", "--speed", "0.3", "--speedup", "max"]) == 0
+    out = capsys.readouterr().out
+    assert "  link: clean (nothing lost, nothing bad)" in out and "  odometry: " in out
