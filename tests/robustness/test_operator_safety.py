@@ -175,3 +175,16 @@ def test_a_clean_run_says_its_link_was_clean(capsys: pytest.CaptureFixture[str])
     assert main(["run", "turn", "--angle", "30", "--speed", "0.3", "--speedup", "max"]) == 0
     out = capsys.readouterr().out
     assert "  link: clean (nothing lost, nothing bad)" in out and "  odometry: " in out
+
+
+# --- item 11 --------------------------------------------------------------------------------------
+
+
+def test_status_shows_the_current_state_and_counters_that_agree(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["status", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["state"] == "IDLE"  # not the FAILSAFE of the boot-time DEVICE_STATUS
+    assert data["device_status"]["frames_rx"] > 0
+    rx = data["link"]["rx"]
+    assert rx["frames"] == sum(rx["by_type"].values()) > 0
