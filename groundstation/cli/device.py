@@ -12,7 +12,7 @@ from groundstation.cli.common import (
     session,
 )
 from groundstation.errors import CommandRefused, ParamError
-from groundstation.link import Link
+from groundstation.link import EmbeddedTransport, Link
 from groundstation.moves import calibrate, get_param, wait_status
 from protocol import (
     PARAMS_BY_ID,
@@ -158,6 +158,11 @@ def known_param(name: str) -> str:
     raise ParamError(f"unknown parameter {name!r} (one of {', '.join(PARAMS_BY_NAME)})")
 
 
+EMBEDDED_NOTE = ("set on the embedded emulator started for this command alone, which exits with "
+                 "it: the next command starts a fresh one with the defaults (to keep a value, "
+                 "run firmware-emulator and pass its port with --port)")
+
+
 def _get(link: Link, name: str | int) -> ParamValue:
     try:
         return get_param(link, name)
@@ -189,7 +194,12 @@ def cmd_params_set(args: argparse.Namespace) -> int:
                              f"({why})") from None
         now = result.param_values[-1] if result.param_values else _get(link, current.param_id)
         d = _param_dict(now)
-    emit(args, d, _param_line(d))
+        embedded = isinstance(link.transport, EmbeddedTransport)
+    text = _param_line(d)
+    if embedded:  # each CLI call starts its own emulator: the value ends with this one
+        d["note"] = EMBEDDED_NOTE
+        text += f"\nnote: {EMBEDDED_NOTE}"
+    emit(args, d, text)
     return 0
 
 

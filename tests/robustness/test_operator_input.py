@@ -188,3 +188,11 @@ def test_export_and_recover_of_nothing_readable_fail_and_of_a_part_warn(
     err = capsys.readouterr().err
     assert err.startswith(f"groundstation: warning: {half}: truncated at byte ")
     assert "the CSVs hold only the readable part, 0.00 s to " in err
+
+
+def test_params_set_on_the_embedded_emulator_says_the_value_ends_with_it(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["--speedup", "max", "params", "set", "dead_zone", "30"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("dead_zone") and "\nnote: set on the embedded emulator" in out
+    assert "--port" in out
