@@ -10,7 +10,7 @@ STAMP := $(VENV)/.installed-test
 REPORT_STAMP := $(VENV)/.installed-test+report
 BENCH_STAMP := $(VENV)/.installed-test+bench
 
-.PHONY: demo test lint generate clean bench report
+.PHONY: demo test lint generate clean bench report firmware fuzz
 
 $(VENV)/.installed-%: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -21,7 +21,19 @@ $(VENV)/.installed-%: pyproject.toml
 demo: $(STAMP)
 	$(VENV)/bin/groundstation
 
-test: $(STAMP)
+# The C firmware (firmware/Makefile): the host library, the C vector test and fuzz harnesses,
+# and the LPC2294 image with its size report. The toolchain is the ziglang package in the venv.
+FIRMWARE_MAKE = $(MAKE) -C firmware PY=$(abspath $(PY))
+
+firmware: $(STAMP)
+	$(FIRMWARE_MAKE) all
+
+# Ten million inputs through the C decoder under UBSan (and ASan where a system gcc or clang
+# is present), a million of them cross-checked against the Python decoder.
+fuzz: firmware
+	$(PY) -m protocol cfuzz --runs 10000000 --cross-check 1000000
+
+test: $(STAMP) firmware
 	$(PY) -m ruff check .
 	$(PY) -m protocol check
 	$(PY) -m pytest -q
@@ -29,7 +41,8 @@ test: $(STAMP)
 lint: $(STAMP)
 	$(PY) -m ruff check .
 
-# Regenerate the SPEC.md tables and protocol/vectors.json from the message table.
+# Regenerate the SPEC.md tables, protocol/vectors.json and the firmware's C protocol code
+# (firmware/protocol/generated/, firmware/tests/generated/) from the message table.
 generate: $(STAMP)
 	$(PY) -m protocol generate
 
@@ -42,4 +55,4 @@ bench: $(BENCH_STAMP)
 	$(PY) -m benchmarks
 
 clean:
-	rm -rf $(VENV) .pytest_cache
+	rm -rf $(VENV) .pytest_cache firmware/build

@@ -1,4 +1,5 @@
-"""``python -m protocol``: regenerate or check SPEC.md's tables and the test vectors."""
+"""``python -m protocol``: regenerate or check SPEC.md's tables, the test vectors and the
+firmware's generated C protocol code."""
 
 from __future__ import annotations
 
@@ -6,7 +7,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from protocol import specgen, vectors
+from protocol import cgen, specgen, vectors
 from protocol.hashing import canonical_schema, schema_hash
 
 
@@ -29,6 +30,7 @@ def _stale() -> list[str]:
     text = specgen.SPEC_PATH.read_text(encoding="utf-8")
     if specgen.render(text) != text:
         stale.append(f"{specgen.SPEC_PATH.name} tables are stale: run `make generate`")
+    stale += cgen.stale()
     return stale
 
 
@@ -61,9 +63,8 @@ def main(argv: list[str] | None = None) -> int:
     g.add_argument("--check", action="store_true", help="fail if the tables are stale")
     g.add_argument("--write", action="store_true", help="rewrite the tables")
     p.set_defaults(func=_spec)
-    p = sub.add_parser("generate", help="rewrite SPEC.md's tables and vectors.json")
-    p.set_defaults(func=lambda a: _spec(argparse.Namespace(write=True))
-                   or _vectors(argparse.Namespace(write=True, file=vectors.VECTORS_PATH)))
+    p = sub.add_parser("generate", help="rewrite SPEC.md's tables, vectors.json and the C code")
+    p.set_defaults(func=lambda a: _generate())
     p = sub.add_parser("check", help="check the vectors and that nothing generated is stale")
     p.set_defaults(func=lambda a: _check())
     p = sub.add_parser("fuzz", help="fuzz the decoder and report inputs, crashes, peak memory")
@@ -85,6 +86,17 @@ def _fuzz(args: argparse.Namespace) -> int:
     from protocol import fuzz
 
     return fuzz.main(args.runs, args.engine, args.seed, args.crash_dir, args.json)
+
+
+def _generate() -> int:
+    rc = _spec(argparse.Namespace(write=True))
+    # vectors.json first: the C vector data is generated from it
+    rc = rc or _vectors(argparse.Namespace(write=True, file=vectors.VECTORS_PATH))
+    if rc:
+        return rc
+    for path in cgen.write_all():
+        print(f"wrote {path}")
+    return 0
 
 
 def _check() -> int:
