@@ -25,7 +25,8 @@ CORE_SRC := $(wildcard core/*.c)
 PROTO_SRC := $(wildcard protocol/*.c protocol/generated/*.c)
 HOST_SRC := $(wildcard board/host/*.c)
 ARM_SRC := $(wildcard board/lpc2294/*.c board/lpc2294/*.S)
-HDRS := $(wildcard include/*.h core/*.h protocol/*.h protocol/generated/*.h board/*/*.h)
+# Headers and this file: a change of either rebuilds everything (the build is small).
+HDRS := $(wildcard include/*.h core/*.h protocol/*.h protocol/generated/*.h board/*/*.h) Makefile
 
 # ---- host ------------------------------------------------------------------------------------
 
@@ -60,7 +61,7 @@ fuzz-harnesses: $(HOST)/fuzz_ubsan fuzz-asan
 
 $(HOST)/fuzz_ubsan: $(SAN_SRC) $(HDRS)
 	@mkdir -p $(dir $@)
-	$(ZIGCC) $(WARN) $(INC) -O1 -g $(UBSAN) -o $@ $(SAN_SRC)
+	$(ZIGCC) $(WARN) $(INC) -O2 -g $(UBSAN) -o $@ $(SAN_SRC)
 
 ifeq ($(SYSCC),)
 fuzz-asan:
@@ -69,7 +70,7 @@ else
 fuzz-asan: $(HOST)/fuzz_asan
 $(HOST)/fuzz_asan: $(SAN_SRC) $(HDRS)
 	@mkdir -p $(dir $@)
-	$(SYSCC) $(WARN) $(INC) -O1 -g -fno-omit-frame-pointer -fsanitize=address $(UBSAN) \
+	$(SYSCC) $(WARN) $(INC) -O2 -g -fno-omit-frame-pointer -fsanitize=address $(UBSAN) \
 	    -o $@ $(SAN_SRC)
 endif
 
