@@ -78,9 +78,11 @@ endif
 
 LDSCRIPT := board/lpc2294/link.ld
 # ARM7TDMI-S: no FPU (soft-float ABI; the size report fails on any float helper linked in), no
-# divide instruction (compiler_rt's __aeabi_uidiv and friends, so no -nostdlib).
+# divide instruction (compiler_rt's __aeabi_uidiv and friends, so no -nostdlib). No unwind
+# tables: C needs none, and they cost flash. Unused functions and data are dropped at link time.
 ARM_CFLAGS := -target arm-freestanding-eabi -mcpu=arm7tdmi -mfloat-abi=soft -ffreestanding \
-              $(WARN) $(INC) -Os -g -ffunction-sections -fdata-sections -fno-strict-aliasing
+              $(WARN) $(INC) -Os -g -ffunction-sections -fdata-sections -fno-strict-aliasing \
+              -fno-unwind-tables -fno-asynchronous-unwind-tables
 ARM_OBJ := $(patsubst %,$(ARM)/obj/%.o,$(CORE_SRC) $(PROTO_SRC) $(ARM_SRC))
 
 ifeq ($(wildcard $(LDSCRIPT)),)
