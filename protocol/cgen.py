@@ -78,6 +78,8 @@ def _comment(text: str) -> str:
 
 def _since(f: WireField) -> str:
     since = getattr(f, "since", None)
+    if isinstance(since, tuple):
+        since = ".".join(str(part) for part in since)
     return f" (since {since})" if since else ""
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import subprocess
 import sys
 from pathlib import Path
@@ -13,9 +14,13 @@ HOST = FIRMWARE / "build" / "host"
 
 
 def make(*targets: str) -> subprocess.CompletedProcess[str]:
-    """``make -C firmware TARGETS``; fails the test with the compiler's output on an error."""
-    proc = subprocess.run(["make", "-C", str(FIRMWARE), f"PY={sys.executable}", *targets],
-                          capture_output=True, text=True, check=False)
+    """``make -C firmware TARGETS``; fails the test with the compiler's output on an error.
+    Holds the lock that the native firmware's on-demand build takes (firmware_emulator)."""
+    HOST.mkdir(parents=True, exist_ok=True)
+    with open(HOST / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        proc = subprocess.run(["make", "-C", str(FIRMWARE), f"PY={sys.executable}", *targets],
+                              capture_output=True, text=True, check=False)
     if proc.returncode != 0:
         pytest.fail(f"make {' '.join(targets)} failed:\n{proc.stdout}\n{proc.stderr}")
     return proc
