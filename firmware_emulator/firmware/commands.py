@@ -39,6 +39,7 @@ from protocol import (
 
 from .gyro import CalibrationJob
 from .moves import Move, MoveSettings
+from .reporting import PARAM_JOBS_MAX
 
 if TYPE_CHECKING:
     from .core import Firmware
@@ -164,6 +165,9 @@ class CommandHandlers:
         self.ack(msg.request_id, msg.MSG_ID, ResultCode.COMPLETED, 100)
 
     def _cmd_param_list(self: Firmware, msg: ParamList) -> None:
+        if len(self._param_jobs) >= PARAM_JOBS_MAX:  # bounded memory, as the C firmware's
+            self.ack(msg.request_id, msg.MSG_ID, ResultCode.REJECTED_BUSY)
+            return
         self.queue_param_list(msg.request_id)  # ACK COMPLETED after the last PARAM_VALUE
 
     def _cmd_param_get(self: Firmware, msg: ParamGet) -> None:

@@ -56,7 +56,7 @@ from protocol.messages import Hello, SimTruth
 from ..errors import DeviceError
 from .commands import CommandHandlers
 from .dedup import DuplicateTable
-from .fixedpoint import div_round, rshift_round, sat16, sat32
+from .fixedpoint import div_round, mul_rshift_round, sat16, sat32
 from .gyro import (
     SAMPLES_PER_PERIOD,
     SAT_HIGH_CODE,
@@ -213,8 +213,7 @@ class Firmware(CommandHandlers, Reporting):
             self.geometry = self._make_geometry()
             odo = self.odometry
             odo.geometry = self.geometry
-            odo.s_um = rshift_round((odo.counts_left + odo.counts_right)
-                                    * self.geometry.um_per_count_q16, 17)
+            odo.s_um = odo.path_um()
         elif name == "telemetry_rate":
             self.telemetry_k = telemetry_divisor(self.params["telemetry_rate"])
 
@@ -271,7 +270,7 @@ class Firmware(CommandHandlers, Reporting):
                 self.psi_rel = acc_to_mdeg(gyro.acc - self._move_acc0)
             else:
                 diff = odo.counts_right - odo.counts_left - self._move_enc0
-                self.psi_rel = rshift_round(diff * self.geometry.enc_mdeg_per_count_q32, 32)
+                self.psi_rel = mul_rshift_round(diff, self.geometry.enc_mdeg_per_count_q32, 32)
             self.s_rel = odo.s_um - self._move_s0
             self.move_pose.advance(ds, self.psi_rel)
 

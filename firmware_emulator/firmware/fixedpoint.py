@@ -13,6 +13,8 @@ INT32_MIN = -(1 << 31)
 INT32_MAX = (1 << 31) - 1
 INT16_MIN = -(1 << 15)
 INT16_MAX = (1 << 15) - 1
+INT64_MIN = -(1 << 63)
+INT64_MAX = (1 << 63) - 1
 
 Q16 = 16
 ONE_Q16 = 1 << Q16
@@ -29,6 +31,12 @@ def rshift_round(x: int, s: int) -> int:
     return (x + (1 << (s - 1))) >> s
 
 
+def mul_rshift_round(x: int, y: int, s: int) -> int:
+    """``x * y / 2**s`` rounded half up, saturated to int64: the C firmware computes the
+    product exactly (128 bits from 32-bit limbs) where ``x * y`` itself would overflow int64."""
+    return sat64(rshift_round(x * y, s))
+
+
 def div_round(n: int, d: int) -> int:
     """``n / d`` rounded half away from zero, for ``d > 0`` (a C division with a bias)."""
     half = d >> 1
@@ -43,6 +51,11 @@ def clamp(x: int, lo: int, hi: int) -> int:
 def sat32(x: int) -> int:
     """Saturate to int32."""
     return clamp(x, INT32_MIN, INT32_MAX)
+
+
+def sat64(x: int) -> int:
+    """Saturate to int64."""
+    return clamp(x, INT64_MIN, INT64_MAX)
 
 
 def sat16(x: int) -> int:

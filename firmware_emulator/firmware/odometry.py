@@ -10,7 +10,15 @@ difference is below 1e-8 of the step and does not matter).
 
 from __future__ import annotations
 
-from .fixedpoint import MDEG_PER_RAD_Q16, PI_Q30, div_round, rshift_round, sin_cos_q30, wrap32
+from .fixedpoint import (
+    MDEG_PER_RAD_Q16,
+    PI_Q30,
+    div_round,
+    mul_rshift_round,
+    rshift_round,
+    sin_cos_q30,
+    wrap32,
+)
 
 SERVO_PERIOD_MS = 10
 
@@ -62,8 +70,8 @@ class PoseIntegrator:
         if ds_um:
             # (theta0 + theta1) in half-millidegrees: the exact midpoint, no rounding
             s, c = sin_cos_q30(self.theta_mdeg + theta_mdeg, 720_000)
-            self.x_um += rshift_round(ds_um * c, 30)
-            self.y_um += rshift_round(ds_um * s, 30)
+            self.x_um += mul_rshift_round(ds_um, c, 30)
+            self.y_um += mul_rshift_round(ds_um, s, 30)
         self.theta_mdeg = theta_mdeg
 
 
@@ -101,14 +109,18 @@ class Odometry:
             return 0
         self.counts_left += dl
         self.counts_right += dr
-        s = rshift_round((self.counts_left + self.counts_right) * self.geometry.um_per_count_q16,
-                         17)
+        s = self.path_um()
         ds = s - self.s_um
         self.s_um = s
         return ds
 
+    def path_um(self) -> int:
+        """Path length of the counts since reset, um (int64: the product is exact in C)."""
+        return mul_rshift_round(self.counts_left + self.counts_right,
+                                self.geometry.um_per_count_q16, 17)
+
     @property
     def heading_mdeg(self) -> int:
         """The encoders' heading (s_R - s_L) / b since the last reset, mdeg."""
-        return rshift_round((self.counts_right - self.counts_left)
-                            * self.geometry.enc_mdeg_per_count_q32, 32)
+        return mul_rshift_round(self.counts_right - self.counts_left,
+                                self.geometry.enc_mdeg_per_count_q32, 32)

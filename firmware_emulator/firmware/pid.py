@@ -12,6 +12,9 @@ and each servo period (eq. 11, 14-16)::
     e(k-2) <- e(k-1);  e(k-1) <- e(k)                                   (always)
 
 with e(-1) = e(-2) = 0 at the start of each move (eq. 12).
+
+Widths (identical in the C firmware, firmware/core/pid.c): the gains are saturated to int32 and
+e is clamped to +-2**30 mdeg, so each product is below 2**61 and A e - B e1 + C e2 fits int64.
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ from __future__ import annotations
 from .fixedpoint import Q16, clamp, div_round, rshift_round, sat32
 
 SERVO_PERIOD_MS = 10
+E_LIMIT = 1 << 30
+"""|e| is clamped to this (3000 turns) before the products (int64 in C)."""
 
 
 def pid_gains_q16(kp_raw: int, ti_ms: int, td_ms: int,
@@ -58,7 +63,8 @@ class IncrementalPid:
     def configure(self, kp_raw: int, ti_ms: int, td_ms: int, dead_zone_mdeg: int,
                   max_du_mm_s: int) -> None:
         """Derive A, B, C (eq. 10) and the limits; the controller's state is kept (live tuning)."""
-        self.a, self.b, self.c = pid_gains_q16(kp_raw, ti_ms, td_ms)
+        a, b, c = pid_gains_q16(kp_raw, ti_ms, td_ms)
+        self.a, self.b, self.c = sat32(a), sat32(b), sat32(c)  # int32 gains (see above)
         self.dead_zone_mdeg = dead_zone_mdeg
         self.max_du_um_s = max_du_mm_s * 1000
         self.du_um_s = clamp(self.du_um_s, -self.max_du_um_s, self.max_du_um_s)
@@ -72,7 +78,7 @@ class IncrementalPid:
 
     def step(self, e_mdeg: int) -> int:
         """One servo period: error in mdeg -> differential speed du in um/s."""
-        e = sat32(e_mdeg)
+        e = clamp(e_mdeg, -E_LIMIT, E_LIMIT)
         if -self.dead_zone_mdeg <= e <= self.dead_zone_mdeg:
             self.in_dead_zone = True  # eq. 14 not applied: du(k) = du(k-1)
         else:

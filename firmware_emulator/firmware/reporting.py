@@ -33,6 +33,9 @@ STATUS_MIN_PERIODS = 10
 PROGRESS_PERIODS = 10
 IN_PROGRESS_PERIODS = 100
 PARAM_VALUES_PER_PERIOD = 2
+PARAM_JOBS_MAX = 16
+"""PARAM_LISTs queued at once (bounded memory, as in the C firmware); one more is refused
+REJECTED_BUSY."""
 EVENT_MIN_PERIODS = 100
 """Repeated EVENTs of one kind (overruns, overflows, saturation) at most once a second."""
 _U32 = 0xFFFFFFFF
