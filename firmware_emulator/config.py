@@ -20,6 +20,10 @@ from .firmware.core import DEFAULT_CAPABILITIES
 from .hardware import PlantParams
 
 TRANSPORTS = ("wire", "messages")
+FIRMWARES = ("model", "native")
+DEFAULT_FIRMWARE = "model"
+"""``model``: the Python reference model (firmware_emulator/firmware); ``native``: the C
+firmware (firmware/core, the code the LPC2294 runs) built for the host and loaded with ctypes."""
 
 
 @dataclass(frozen=True)
@@ -33,7 +37,9 @@ class EmulatorConfig:
     - ``transport``: ``"wire"`` (bytes through :meth:`Device.take_tx`) or ``"messages"``
       (message objects through :meth:`Device.drain_messages`, no encoding: in-process use);
     - ``capabilities``: DEVICE_INFO capability bits (also gate CMD_CALIBRATE / closure);
-    - ``serial_number``: DEVICE_INFO serial number.
+    - ``serial_number``: DEVICE_INFO serial number;
+    - ``firmware``: ``"model"`` (the Python reference model) or ``"native"`` (the C firmware
+      of firmware/core, wire transport only).
     """
 
     seed: int = 0
@@ -43,10 +49,16 @@ class EmulatorConfig:
     transport: str = "wire"
     capabilities: int = DEFAULT_CAPABILITIES
     serial_number: int = 0
+    firmware: str = DEFAULT_FIRMWARE
 
     def __post_init__(self) -> None:
         if self.transport not in TRANSPORTS:
             raise ConfigError(f"transport must be one of {TRANSPORTS}, not {self.transport!r}")
+        if self.firmware not in FIRMWARES:
+            raise ConfigError(f"firmware must be one of {FIRMWARES}, not {self.firmware!r}")
+        if self.firmware == "native" and self.transport != "wire":
+            raise ConfigError("firmware='native' speaks bytes only: use transport='wire' "
+                              "(transport='messages' needs firmware='model')")
         if self.tx_buffer_bytes < 64:
             raise ConfigError("tx_buffer_bytes must be at least 64")
         if not 0 <= self.serial_number <= 0xFFFFFFFF:
@@ -140,6 +152,11 @@ def add_error_model_args(parser: argparse.ArgumentParser) -> None:
                      help="firmware parameter override (raw value), repeatable")
     dev.add_argument("--tx-buffer", type=int, default=None, dest="em_tx_buffer",
                      metavar="BYTES", help="firmware TX buffer size (1024)")
+    dev.add_argument("--firmware", choices=FIRMWARES, default=None, dest="em_firmware",
+                     help="which firmware runs against the plant: 'model', the Python "
+                          "reference model, or 'native', the C firmware of firmware/core (the "
+                          "code the LPC2294 runs), built for this host on first use "
+                          f"(default: {DEFAULT_FIRMWARE})")
 
 
 def plant_from_args(args: argparse.Namespace) -> PlantParams:
@@ -174,5 +191,8 @@ def config_from_args(args: argparse.Namespace, **overrides: Any) -> EmulatorConf
     tx = getattr(args, "em_tx_buffer", None)
     if tx is not None:
         kw["tx_buffer_bytes"] = tx
+    firmware = getattr(args, "em_firmware", None)
+    if firmware is not None:
+        kw["firmware"] = firmware
     kw.update(overrides)
     return EmulatorConfig(**kw)

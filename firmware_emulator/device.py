@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from protocol import Message, MoveKind, SimTruth, StreamDecoder
 from protocol.framing import Frame
@@ -41,6 +41,9 @@ from .config import EmulatorConfig
 from .errors import DeviceError
 from .firmware.core import TICKS_PER_PERIOD, Firmware
 from .firmware.parameters import ParamStore
+
+if TYPE_CHECKING:
+    from .native import NativeFirmware
 from .hardware import Plant, PlantBlock, PlantParams, PlantTruth, epoch_rng
 
 _MDEG_PER_RAD = 180e3 / math.pi
@@ -93,7 +96,12 @@ class Device:
         self.tick = 0
         self._block: PlantBlock | None = None
         self._wire_decoder: StreamDecoder | None = None
-        self.firmware = Firmware(
+        if cfg.firmware == "native":
+            from .native import NativeFirmware  # ctypes and the C build only when asked for
+            cls: type[Firmware] | type[NativeFirmware] = NativeFirmware
+        else:
+            cls = Firmware
+        self.firmware: Firmware | NativeFirmware = cls(
             ParamStore(cfg.params), _MotorLink(self), transport=cfg.transport,
             tx_buffer_bytes=cfg.tx_buffer_bytes, serial_number=cfg.serial_number,
             capabilities=cfg.capabilities, on_epoch=self._new_epoch,
@@ -133,7 +141,7 @@ class Device:
     @property
     def tx_pending(self) -> int:
         """Bytes waiting in the firmware's TX buffer (0 with the messages transport)."""
-        return self.firmware.tx.pending
+        return self.firmware.tx_pending
 
     @property
     def host_echo_time_ms(self) -> int | None:
@@ -157,7 +165,7 @@ class Device:
             return fw.drain_messages()
         if self._wire_decoder is None:
             self._wire_decoder = StreamDecoder()
-        data = fw.take_tx(fw.tx.pending)
+        data = fw.take_tx(fw.tx_pending)
         return [item.msg for item in self._wire_decoder.feed(data) if isinstance(item, Frame)]
 
     def _require_wire(self, what: str) -> None:

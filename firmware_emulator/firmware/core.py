@@ -553,6 +553,11 @@ class Firmware(CommandHandlers, Reporting):
         self._seq = (self._seq + 1) & 0xFF
         return True
 
+    @property
+    def tx_pending(self) -> int:
+        """Bytes waiting in the TX buffer (wire transport)."""
+        return self.tx.pending
+
     def take_tx(self, max_bytes: int) -> bytes:
         """Up to ``max_bytes`` bytes for the UART (wire transport)."""
         if max_bytes <= 0:

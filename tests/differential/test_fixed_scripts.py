@@ -1,0 +1,222 @@
+"""The C firmware is the Python model, bit for bit: fixed command scripts.
+
+Each test runs the same seed and script on ``--firmware model`` and ``--firmware native`` and
+compares, period by period, the bytes on the host line and the wheel commands on the motor
+link (tests/support/differential.py). Each also checks that the script did what it is meant to
+exercise, so a script that silently stopped reaching its case would fail.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from differential import Overruns, assert_same, messages
+
+from firmware_emulator.config import EmulatorConfig
+from firmware_emulator.hardware import PlantParams
+from firmware_emulator.hardware.gyro import GyroParams
+from protocol import (
+    PROTOCOL_MAJOR,
+    SCHEMA_HASH,
+    Ack,
+    CmdCalibrate,
+    CmdClearEstop,
+    CmdEstop,
+    CmdPolygon,
+    CmdResetPose,
+    CmdSetTelemetryRate,
+    CmdStop,
+    CmdStraight,
+    CmdTurn,
+    DeviceInfo,
+    DeviceStatus,
+    Event,
+    EventCode,
+    Hello,
+    MoveResult,
+    ParamGet,
+    ParamList,
+    ParamSet,
+    ParamValue,
+    ResultCode,
+    Telemetry,
+    encode_frame,
+)
+from protocol.framing import encode_raw_frame
+
+R = ResultCode
+HELLO = Hello(PROTOCOL_MAJOR, 0, SCHEMA_HASH, "diff-test")
+BOOT = [(0, HELLO), (2, CmdCalibrate(1, 500))]  # calibrated by period ~55
+
+
+def _results(trace_msgs: list[object], rid: int) -> list[int]:
+    return [m.result for m in trace_msgs if isinstance(m, Ack) and m.request_id == rid]
+
+
+def _move_result(trace_msgs: list[object], rid: int) -> MoveResult:
+    found = [m for m in trace_msgs if isinstance(m, MoveResult) and m.request_id == rid]
+    assert len(found) == 1, found
+    return found[0]
+
+
+def test_straight() -> None:
+    t = assert_same([*BOOT, (60, CmdStraight(2, 800, 400))], 500, config=EmulatorConfig(seed=1))
+    msgs = messages(t)
+    assert _results(msgs, 1)[-1] == R.COMPLETED
+    assert _move_result(msgs, 2).result == R.COMPLETED
+
+
+def test_backwards_straight_without_gyro() -> None:
+    cfg = EmulatorConfig(seed=2, params={"gyro_enabled": 0})
+    t = assert_same([(0, HELLO), (5, CmdStraight(2, -500, 300))], 400, config=cfg)
+    assert _move_result(messages(t), 2).result == R.COMPLETED
+
+
+def test_turn_both_ways() -> None:
+    t = assert_same([*BOOT, (60, CmdTurn(2, 90_000, 300)), (400, CmdTurn(3, -45_000, 200))],
+                    750, config=EmulatorConfig(seed=3))
+    msgs = messages(t)
+    assert _move_result(msgs, 2).result == R.COMPLETED
+    assert _move_result(msgs, 3).result == R.COMPLETED
+
+
+def test_polygon_with_closure_clockwise() -> None:
+    t = assert_same([*BOOT, (60, CmdPolygon(2, 3, 300, 400, 1, 1))], 1400,
+                    config=EmulatorConfig(seed=4))
+    res = _move_result(messages(t), 2)
+    assert res.result == R.COMPLETED and res.segments_done == 6
+
+
+def test_polygon_without_closure() -> None:
+    t = assert_same([*BOOT, (60, CmdPolygon(2, 4, 200, 400, 0, 0))], 1560,
+                    config=EmulatorConfig(seed=5))
+    res = _move_result(messages(t), 2)
+    assert res.result == R.COMPLETED and res.segments_done == 8
+
+
+def test_calibration_good_and_moved() -> None:
+    t = assert_same(BOOT, 120, config=EmulatorConfig(seed=6))
+    assert _results(messages(t), 1) == [R.ACCEPTED, R.COMPLETED]
+    shaky = replace(PlantParams(), gyro=GyroParams(noise_density_dps_rt_hz=2.0))
+    t = assert_same([(0, HELLO), (2, CmdCalibrate(1, 300)), (50, CmdStraight(2, 100, 100))],
+                    120, config=EmulatorConfig(seed=6, plant=shaky))
+    msgs = messages(t)
+    assert _results(msgs, 1)[-1] == R.FAILED
+    assert any(isinstance(m, Event) and m.code == EventCode.CALIBRATION_FAILED for m in msgs)
+    assert _results(msgs, 2) == [R.NOT_CALIBRATED]
+
+
+def test_stop_during_a_move_and_during_a_calibration() -> None:
+    script = [*BOOT, (60, CmdStraight(2, 3000, 500)), (150, CmdStop(3)),
+              (400, CmdCalibrate(4, 2000)), (450, CmdStop(5))]
+    t = assert_same(script, 520, config=EmulatorConfig(seed=7))
+    msgs = messages(t)
+    assert _move_result(msgs, 2).result == R.ABORTED_STOP
+    assert _results(msgs, 4)[-1] == R.ABORTED_STOP
+
+
+def test_estop_and_clear() -> None:
+    script = [*BOOT, (60, CmdTurn(2, 180_000, 400)), (120, CmdEstop(3)),
+              (130, CmdStraight(4, 100, 100)), (140, CmdClearEstop(5)), (150, CmdEstop(6)),
+              (160, CmdClearEstop(7)), (260, CmdStraight(8, 200, 200))]
+    t = assert_same(script, 500, config=EmulatorConfig(seed=8))
+    msgs = messages(t)
+    assert _move_result(msgs, 2).result == R.ABORTED_ESTOP
+    assert _results(msgs, 4) == [R.DENIED_ESTOP]
+    assert _move_result(msgs, 8).result == R.COMPLETED
+
+
+def test_failsafe_during_a_move_and_recovery() -> None:
+    script = [*BOOT, (60, CmdStraight(2, 5000, 500)), (160, CmdTurn(3, 1000, 100)),
+              (250, CmdStraight(4, 100, 100))]
+    t = assert_same(script, 500, config=EmulatorConfig(seed=9), silent=range(100, 200))
+    msgs = messages(t)
+    assert _move_result(msgs, 2).result == R.ABORTED_FAILSAFE
+    assert _results(msgs, 3) == [R.DENIED_FAILSAFE]
+    assert any(isinstance(m, Event) and m.code == EventCode.FAILSAFE_CLEARED for m in msgs)
+    assert _move_result(msgs, 4).result == R.COMPLETED
+
+
+def test_boot_failsafe_without_any_host_frame() -> None:
+    assert_same([(30, CmdStraight(1, 100, 100))], 120, heartbeat_every=0)
+
+
+def test_parameter_changes_live_and_at_rest() -> None:
+    pid = {"kp": 1, "ti": 2, "td": 3, "pid_a": 4, "dead_zone": 7, "gyro_enabled": 8,
+           "wheelbase": 14, "wheel_diameter": 15, "encoder_cpr": 16, "max_du": 17}
+    script = [
+        *BOOT, (56, ParamList(10)), (60, CmdTurn(2, 120_000, 300)),
+        (80, ParamSet(11, pid["kp"], 22_000)), (90, ParamSet(12, pid["ti"], 0)),
+        (100, ParamSet(13, pid["td"], 35)), (105, ParamSet(14, pid["dead_zone"], 70)),
+        (110, ParamSet(15, pid["wheelbase"], 4100)),  # busy: not live-tunable
+        (115, ParamSet(16, pid["max_du"], 120)), (120, ParamSet(9, pid["ti"], 1500)),
+        (600, ParamSet(17, pid["wheelbase"], 3990)), (602, ParamSet(18, pid["wheel_diameter"],
+                                                                    15010)),
+        (604, ParamSet(19, pid["encoder_cpr"], 2000)), (606, ParamSet(20, pid["pid_a"], 5)),
+        (608, ParamSet(21, 99, 5)), (610, ParamSet(22, pid["kp"], -1)),
+        (612, ParamSet(23, pid["kp"], 2_000_000)), (614, ParamGet(24, pid["pid_a"])),
+        (616, ParamGet(25, 77)), (618, ParamSet(26, pid["kp"], 22_000)),  # unchanged: no event
+        (650, CmdStraight(3, 600, 300)), (660, ParamSet(27, pid["gyro_enabled"], 0)),
+        (1000, ParamSet(28, pid["gyro_enabled"], 0)), (1010, CmdTurn(4, -60_000, 300)),
+    ]
+    t = assert_same(script, 1500, config=EmulatorConfig(seed=10))
+    msgs = messages(t)
+    assert _results(msgs, 10) == [R.COMPLETED]
+    assert _results(msgs, 15) == [R.REJECTED_BUSY]
+    assert _results(msgs, 17) == _results(msgs, 18) == _results(msgs, 19) == [R.COMPLETED]
+    assert _results(msgs, 20) == [R.READ_ONLY] and _results(msgs, 21) == [R.UNKNOWN_PARAM]
+    assert _results(msgs, 22) == [R.INVALID_ARGUMENT] == _results(msgs, 23)
+    assert _results(msgs, 27) == [R.REJECTED_BUSY] and _results(msgs, 28) == [R.COMPLETED]
+    for rid in (2, 3, 4):  # each move ran to its end (the retuned loop may not settle)
+        assert _move_result(msgs, rid).result in (R.COMPLETED, R.FAILED)
+    assert sum(isinstance(m, ParamValue) for m in msgs) > 18
+
+
+def test_bad_duplicate_and_foreign_frames() -> None:
+    good = encode_frame(CmdStraight(2, 300, 200), 40)
+    script = [
+        *BOOT,
+        (60, good), (61, good),  # a retransmission: answered from memory, counted
+        (62, b"\x00" * 3 + bytes(range(1, 200)) + b"\x00"),  # garbage: framing/length/crc
+        (63, bytes(range(1, 256)) * 2 + b"\x00"),  # oversized
+        (64, encode_raw_frame(1, 0x16, 41, 0, b"\x05\x00\x90\x01", crc_xor=0x55)),  # bad CRC
+        (65, encode_raw_frame(2, 0x01, 42, 0, bytes(22))),  # HELLO of major 2: DEVICE_INFO
+        (66, encode_raw_frame(2, 0x30, 43, 0, bytes(10))),  # other major version
+        (67, encode_raw_frame(1, 0x7E, 44, 0, b"")),  # unknown id
+        (68, encode_raw_frame(1, 0x13, 45, 0, b"\x06\x00", length=3)),  # length mismatch
+        (69, encode_raw_frame(1, 0x13, 50, 0, b"\x07")),  # short payload: zero-filled
+        (70, encode_raw_frame(1, 0x13, 51, 0, b"\x08\x00" + bytes(30))),  # longer: cut
+        (71, encode_raw_frame(1, 0x40, 52, 0, bytes(42))),  # a device->host message: ignored
+        (72, encode_frame(CmdTurn(0, 100, 100), 53)),  # request_id 0: invalid
+        (73, encode_frame(CmdTurn(9, 5_000_000, 100), 54)),  # angle out of range
+        (74, encode_frame(CmdPolygon(10, 3, 200, 3000, 1, 0), 55)),  # speed > max_speed
+        (75, encode_frame(CmdCalibrate(11, 99), 56)),  # duration out of range
+        (76, Overruns(5)), (300, Overruns(1)),
+    ]
+    t = assert_same(script, 420, config=EmulatorConfig(seed=11))
+    msgs = messages(t)
+    assert _results(msgs, 2).count(R.ACCEPTED) == 2  # the duplicate re-sent the latest ACK
+    assert sum(isinstance(m, DeviceInfo) for m in msgs) == 2
+    st = [m for m in msgs if isinstance(m, DeviceStatus)][-1]
+    assert st.duplicates == 1 and st.crc_errors >= 1 and st.version_errors == 2
+    assert st.unknown_ids == 1 and st.length_errors >= 2 and st.uart_overruns == 6
+    assert st.seq_gaps > 0
+
+
+def test_telemetry_rate_changes_and_reset_pose() -> None:
+    script = [*BOOT, (56, CmdSetTelemetryRate(2, 30)), (80, CmdSetTelemetryRate(3, 0)),
+              (100, CmdSetTelemetryRate(4, 7)), (130, CmdResetPose(5)),
+              (140, CmdStraight(6, 300, 300)), (150, CmdResetPose(7)),
+              (300, CmdSetTelemetryRate(8, 100))]
+    t = assert_same(script, 400, config=EmulatorConfig(seed=12))
+    msgs = messages(t)
+    assert _results(msgs, 7) == [R.REJECTED_BUSY]
+    assert sum(isinstance(m, Telemetry) for m in msgs) > 100
+
+
+def test_tx_overflow_with_a_small_buffer_and_a_slow_line() -> None:
+    script = [*BOOT, (60, ParamList(2)), (61, ParamList(3)), (62, CmdTurn(4, 30_000, 200))]
+    cfg = EmulatorConfig(seed=13, tx_buffer_bytes=300)
+    t = assert_same(script, 300, config=cfg, drain=40)
+    st = [m for m in messages(t) if isinstance(m, DeviceStatus)][-1]
+    assert st.tx_overflows > 0
