@@ -42,9 +42,11 @@ lint: $(STAMP)
 	$(PY) -m ruff check .
 
 # Regenerate the SPEC.md tables, protocol/vectors.json and the firmware's C protocol code
-# (firmware/protocol/generated/, firmware/tests/generated/) from the message table.
+# (firmware/protocol/generated/, firmware/tests/generated/) from the message table, and the
+# core's constant tables (firmware/core/sin_table.*) from the Python model.
 generate: $(STAMP)
 	$(PY) -m protocol generate
+	$(PY) -m firmware_emulator.firmware.ctables
 
 # Rerun the paper's experiments through the whole stack: reports/paper.md, figures, runs.csv.
 report: $(REPORT_STAMP)

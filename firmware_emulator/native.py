@@ -16,7 +16,9 @@ model calls its hooks. Only the wire transport exists: the C firmware speaks byt
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -37,7 +39,8 @@ FIRMWARE = ROOT / "firmware"
 LIBRARY = FIRMWARE / "build" / "host" / "libgyrobot.so"
 SOURCE_DIRS = ("core", "protocol", "protocol/generated", "board/host")
 BOARD_NAME = b"LPC2294-emu"
-CFLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-O2", "-fPIC", "-shared")
+CFLAGS = ("-std=c99", "-pedantic", "-Wall", "-Wextra", "-Werror", "-O2", "-fPIC",
+          "-fno-strict-aliasing", "-shared")
 
 
 class NativeUnavailable(ConfigError):
@@ -66,22 +69,30 @@ def _sources() -> list[Path]:
     return out
 
 
-def _inputs() -> list[Path]:
-    files = _sources()
-    for d in (*SOURCE_DIRS, "include"):
-        files.extend((FIRMWARE / d).glob("*.h"))
-    return files
+def _direct_build(lib: Path) -> None:
+    """Without make: the same sources and flags as firmware/Makefile's host library."""
+    fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
+    os.close(fd)
+    includes = [f"-I{FIRMWARE / d}" for d in ("include", "protocol", "core", ".")]
+    cmd = [sys.executable, "-m", "ziglang", "cc", *CFLAGS, *includes, "-o", tmp,
+           *map(str, _sources())]
+    try:
+        _check(subprocess.run(cmd, capture_output=True, text=True, check=False))
+        os.replace(tmp, lib)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
 
 
-def _stale(lib: Path) -> bool:
-    if not lib.exists():
-        return True
-    built = lib.stat().st_mtime
-    return any(p.stat().st_mtime > built for p in _inputs())
+def _check(proc: subprocess.CompletedProcess[str]) -> None:
+    if proc.returncode != 0:
+        raise NativeUnavailable("building the native firmware failed:\n"
+                                + (proc.stderr or proc.stdout)[-4000:])
 
 
 def build(lib: Path = LIBRARY) -> Path:
-    """Compile the host library with the ziglang package's clang (atomically replaced)."""
+    """Bring the host library up to date: firmware/Makefile's rule (make tracks what changed),
+    or a direct compile where there is no make. Serialised across processes by a lock file."""
     try:
         import ziglang  # noqa: F401
     except ImportError:
@@ -89,20 +100,15 @@ def build(lib: Path = LIBRARY) -> Path:
             "the native firmware needs a C toolchain: pip install ziglang "
             "(it provides python -m ziglang cc)") from None
     lib.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=lib.parent)
-    os.close(fd)
-    includes = [f"-I{FIRMWARE / d}" for d in ("include", "core", "protocol", "board/host")]
-    cmd = [sys.executable, "-m", "ziglang", "cc", *CFLAGS, *includes, "-o", tmp,
-           *map(str, _sources())]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-        if proc.returncode != 0:
-            raise NativeUnavailable("building the native firmware failed:\n"
-                                    + (proc.stderr or proc.stdout)[-4000:])
-        os.replace(tmp, lib)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with open(lib.parent / ".build.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        make = shutil.which("make")
+        if make is not None and (FIRMWARE / "Makefile").exists():
+            target = lib.relative_to(FIRMWARE)
+            _check(subprocess.run([make, "-s", "-C", str(FIRMWARE), f"PY={sys.executable}",
+                                   str(target)], capture_output=True, text=True, check=False))
+        else:
+            _direct_build(lib)
     return lib
 
 
@@ -115,8 +121,7 @@ def library() -> ctypes.CDLL:
     global _LIB
     with _LOCK:
         if _LIB is None:
-            if _stale(LIBRARY):
-                build(LIBRARY)
+            build(LIBRARY)
             _LIB = _declare(ctypes.CDLL(str(LIBRARY)))
         return _LIB
 
