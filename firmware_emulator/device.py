@@ -34,7 +34,7 @@ import math
 from dataclasses import replace
 from typing import TYPE_CHECKING, NamedTuple
 
-from protocol import Message, MoveKind, SimTruth, StreamDecoder
+from protocol import FrameEncoder, Message, MoveKind, SimTruth, StreamDecoder
 from protocol.framing import Frame
 
 from .config import EmulatorConfig
@@ -96,6 +96,7 @@ class Device:
         self.tick = 0
         self._block: PlantBlock | None = None
         self._wire_decoder: StreamDecoder | None = None
+        self._host_encoder: FrameEncoder | None = None
         if cfg.firmware == "native":
             from .native import NativeFirmware  # ctypes and the C build only when asked for
             cls: type[Firmware] | type[NativeFirmware] = NativeFirmware
@@ -151,7 +152,15 @@ class Device:
     # ---- in-process side -------------------------------------------------------------------
 
     def submit(self, msg: Message) -> None:
-        """As if ``msg`` had arrived in a valid frame; handled at the next servo period."""
+        """As if ``msg`` had arrived in a valid frame; handled at the next servo period.
+
+        The native firmware takes bytes only: the message is framed (numbered by the device's
+        own host-side encoder) and received as the UART would deliver it."""
+        if self.config.firmware == "native":
+            if self._host_encoder is None:
+                self._host_encoder = FrameEncoder()
+            self.receive(self._host_encoder.encode(msg))
+            return
         self.firmware.rx_message(msg)
 
     def drain_messages(self) -> list[Message]:

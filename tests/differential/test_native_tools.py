@@ -1,0 +1,34 @@
+"""The tools run the C firmware as they run the model: simulate and the conformance suite."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+from groundstation.conformance.checks import CHECKS
+
+
+def _simulate(firmware: str) -> str:
+    res = subprocess.run([sys.executable, "-m", "firmware_emulator", "simulate", "turn",
+                          "--angle", "90", "--speed", "0.3", "--seed", "4", "--json",
+                          "--firmware", firmware], capture_output=True, text=True, timeout=180)
+    assert res.returncode == 0, res.stderr[-2000:]
+    return res.stdout
+
+
+def test_simulate_gives_the_same_result_with_either_firmware() -> None:
+    model, native = _simulate("model"), _simulate("native")
+    assert json.loads(model)["move_result"]["result_name"] == "COMPLETED"
+    assert native == model
+
+
+def test_conformance_passes_against_the_native_firmware() -> None:
+    res = subprocess.run([sys.executable, "-m", "groundstation.cli.main", "conformance",
+                          "--speedup", "max", "--emulator-args", "--firmware native", "--json"],
+                         capture_output=True, text=True, timeout=240)
+    assert res.returncode == 0, res.stdout + res.stderr[-3000:]
+    doc = json.loads(res.stdout)
+    assert doc["passed"] is True
+    statuses = {r["name"]: r["status"] for r in doc["results"]}
+    assert statuses == {c.name: "skip" if c.name == "unsupported" else "pass" for c in CHECKS}
