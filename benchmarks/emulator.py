@@ -9,6 +9,8 @@
   window checks that the wheels still turn at its end. Real-time factor = device seconds /
   wall seconds.
 - the same with the in-process ``messages`` transport (no encoding), for reference;
+- the same with ``--firmware native`` (the C firmware of firmware/core through ctypes, wire
+  transport), in the same run, interleaved with the model's windows;
 - **served over a pty** at ``--speedup max`` with a ground-station Link attached (the emulator
   in a child process, as the ground station runs it), during the same move, from the device
   time the host sees;
@@ -48,6 +50,7 @@ from protocol import (
 )
 
 TARGET_RTF = 100.0
+TARGET_RTF_NATIVE = 500.0
 PERIOD_S = 0.01
 MOVE_MM, MOVE_SPEED = 100_000, 200  # 500 s of device time per move
 RESTART_BELOW_S = 300.0  # a window runs at most ~2 s x 130x: start afresh with less left
@@ -56,8 +59,8 @@ RESTART_BELOW_S = 300.0  # a window runs at most ~2 s x 130x: start afresh with 
 class Driver:
     """Drives one in-process Device like the serial runtime does, host side included."""
 
-    def __init__(self, seed: int, transport: str = "wire") -> None:
-        self.dev = Device(EmulatorConfig(seed=seed, transport=transport))
+    def __init__(self, seed: int, transport: str = "wire", firmware: str = "model") -> None:
+        self.dev = Device(EmulatorConfig(seed=seed, transport=transport, firmware=firmware))
         self.wire = transport == "wire"
         self.enc = FrameEncoder()
         self.periods = 0
@@ -166,6 +169,7 @@ def _short(path: str) -> str:
 def _area(path: str) -> str:
     for marker, name in (("firmware_emulator/hardware/", "plant models (hardware/)"),
                          ("firmware_emulator/firmware/", "firmware (firmware/)"),
+                         ("firmware_emulator/native.py", "native firmware (C, via ctypes)"),
                          ("firmware_emulator/", "device glue (device.py)"),
                          ("protocol/", "protocol codec"), ("benchmarks/", "benchmark driver"),
                          ("numpy", "numpy (Python side)")):
@@ -204,10 +208,11 @@ def run(quick: bool) -> Section:
     rounds = 1 if quick else 5
 
     progress("emulator: one robot in-process")
-    wire, msgs = Driver(1), Driver(1, "messages")
+    wire, msgs, native = Driver(1), Driver(1, "messages"), Driver(1, firmware="native")
     wire.start_move()
     msgs.start_move()
-    wire_rtf, wire_cpu, msg_rtf, still = [], [], [], True
+    native.start_move()
+    wire_rtf, wire_cpu, msg_rtf, nat_rtf, nat_cpu, still = [], [], [], [], [], True
     for _ in range(rounds):  # interleaved, like every comparison here
         r, c, ok = _rtf_window([wire], window)
         wire_rtf.append(r)
@@ -215,6 +220,10 @@ def run(quick: bool) -> Section:
         still &= ok
         r, c, ok = _rtf_window([msgs], window)
         msg_rtf.append(r)
+        still &= ok
+        r, c, ok = _rtf_window([native], window)
+        nat_rtf.append(r)
+        nat_cpu.append(c)
         still &= ok
     rtf = statistics.median(wire_rtf)
     sec.add("realtime_factor", "one robot in-process (Device.advance, wire transport)", rtf,
@@ -230,8 +239,17 @@ def run(quick: bool) -> Section:
             statistics.median(msg_rtf), "x",
             "Device(transport='messages'): the same firmware and plant without encoding")
 
+    sec.add("realtime_factor_native", "one robot in-process, --firmware native (the C "
+            "firmware)", statistics.median(nat_rtf), "x",
+            "Device(firmware='native'), wire transport, the same move, windows interleaved "
+            "with the model's: " + ", ".join(f"{x:.1f}" for x in nat_rtf)
+            + f"; per CPU second {statistics.median(nat_cpu):.1f}x; "
+            f"{statistics.median(nat_rtf) / max(rtf, 1e-9):.2f}x the model's figure",
+            (">=", TARGET_RTF_NATIVE))
+
     progress("emulator: profile")
     rows, areas = _profile(wire, 0.5 if quick else 1.5)
+    nat_rows, nat_areas = _profile(native, 0.5 if quick else 1.5)
 
     progress("emulator: served over a pty, speed-up max")
     served = _served(quick)
@@ -259,6 +277,8 @@ def run(quick: bool) -> Section:
             f"{statistics.median(batch_cpu):.1f}x")
 
     sec.details = {"wire_rtf": wire_rtf, "wire_rtf_cpu": wire_cpu, "messages_rtf": msg_rtf,
+                   "native_rtf": nat_rtf, "native_rtf_cpu": nat_cpu,
+                   "native_profile_top": nat_rows, "native_profile_areas": nat_areas,
                    "batch_rates": batch_rates, "batch_rates_cpu": batch_cpu,
                    "served": served, "profile_top": rows, "profile_areas": areas,
                    "moves_running_throughout": still}
@@ -270,4 +290,9 @@ def run(quick: bool) -> Section:
     sec.notes.append("Where the in-process time goes (cProfile over one window; the profiler "
                      "itself slows everything about 2x, shares are what counts):\n\n"
                      + "\n".join(table) + "\n\n" + "\n".join(top))
+    nat_table = ["| where (tottime share) | share |", "|---|---|"]
+    nat_table += [f"| {k} | {100 * v:.0f} % |" for k, v in nat_areas.items() if v >= 0.01]
+    sec.notes.append("With --firmware native the firmware is C and the plant models (numpy, "
+                     "one block of 100 ticks per period) are most of what is left:\n\n"
+                     + "\n".join(nat_table))
     return sec
