@@ -152,6 +152,8 @@ def add_error_model_args(parser: argparse.ArgumentParser) -> None:
                      help="firmware parameter override (raw value), repeatable")
     dev.add_argument("--tx-buffer", type=int, default=None, dest="em_tx_buffer",
                      metavar="BYTES", help="firmware TX buffer size (1024)")
+    if "--firmware" in parser._option_string_actions:  # noqa: SLF001 - a parser that already
+        return  # offers more firmwares (the serving CLI's --firmware arm); read in config_from_args
     dev.add_argument("--firmware", choices=FIRMWARES, default=None, dest="em_firmware",
                      help="which firmware runs against the plant: 'model', the Python "
                           "reference model, or 'native', the C firmware of firmware/core (the "
@@ -191,8 +193,8 @@ def config_from_args(args: argparse.Namespace, **overrides: Any) -> EmulatorConf
     tx = getattr(args, "em_tx_buffer", None)
     if tx is not None:
         kw["tx_buffer_bytes"] = tx
-    firmware = getattr(args, "em_firmware", None)
-    if firmware is not None:
+    firmware = getattr(args, "em_firmware", None) or getattr(args, "firmware", None)
+    if firmware in FIRMWARES:  # (another choice, e.g. 'arm', builds its own device)
         kw["firmware"] = firmware
     kw.update(overrides)
     return EmulatorConfig(**kw)

@@ -92,6 +92,7 @@ _F_ESTOP = int(StatusFlags.ESTOP)
 _F_DEAD_ZONE = int(StatusFlags.IN_DEAD_ZONE)
 _F_MOVING = int(StatusFlags.MOVING)
 _U32 = 0xFFFFFFFF
+_EVENT_TEXT = 40
 
 
 class MotorPort(Protocol):
@@ -531,7 +532,10 @@ class Firmware(CommandHandlers, Reporting):
         return msg
 
     def _event(self, code: EventCode, severity: Severity, value: int, text: str) -> bool:
-        return self._send(Event(self.time_ms & _U32, int(severity), int(code), value, text))
+        # EVENT.text holds 40 bytes: a longer UTF-8 text (a HELLO's host name decoded with
+        # replacement characters) is cut at a character boundary, never refused
+        fitted = text.encode("utf-8")[:_EVENT_TEXT].decode("utf-8", "ignore")
+        return self._send(Event(self.time_ms & _U32, int(severity), int(code), value, fitted))
 
     def _send(self, msg: Message) -> bool:
         """Queue a message for the host; False if the full TX buffer dropped it."""

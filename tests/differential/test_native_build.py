@@ -49,3 +49,21 @@ def test_cli_flag_is_checked() -> None:
     res = subprocess.run([sys.executable, "-m", "firmware_emulator", "--help"],
                          capture_output=True, text=True, timeout=60)
     assert "--firmware {model,native}" in res.stdout
+
+
+def test_a_hello_with_a_host_name_that_is_not_utf8_is_answered_by_both() -> None:
+    # found by the port: the model raised EncodeError on the HANDSHAKE event's text
+    import struct
+
+    from protocol import DeviceInfo, Event, EventCode
+    from protocol.framing import encode_raw_frame
+
+    payload = bytes([1, 0]) + struct.pack("<I", 0) + b"\xff" * 16
+    for firmware in ("model", "native"):
+        dev = Device(EmulatorConfig(firmware=firmware))
+        dev.receive(encode_raw_frame(1, 1, 0, 0, payload))
+        dev.advance(2)
+        msgs = dev.drain_messages()
+        assert any(isinstance(m, DeviceInfo) for m in msgs)
+        hs = [m for m in msgs if isinstance(m, Event) and m.code == EventCode.HANDSHAKE]
+        assert len(hs) == 1 and hs[0].text.startswith("HELLO from ")
