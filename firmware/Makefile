@@ -25,7 +25,8 @@ CORE_SRC := $(wildcard core/*.c)
 PROTO_SRC := $(wildcard protocol/*.c protocol/generated/*.c)
 HOST_SRC := $(wildcard board/host/*.c)
 ARM_SRC := $(wildcard board/lpc2294/*.c board/lpc2294/*.S)
-HDRS := $(wildcard include/*.h core/*.h protocol/*.h protocol/generated/*.h board/*/*.h)
+# Headers and this file: a change of either rebuilds everything (the build is small).
+HDRS := $(wildcard include/*.h core/*.h protocol/*.h protocol/generated/*.h board/*/*.h) Makefile
 
 # ---- host ------------------------------------------------------------------------------------
 
@@ -60,7 +61,7 @@ fuzz-harnesses: $(HOST)/fuzz_ubsan fuzz-asan
 
 $(HOST)/fuzz_ubsan: $(SAN_SRC) $(HDRS)
 	@mkdir -p $(dir $@)
-	$(ZIGCC) $(WARN) $(INC) -O1 -g $(UBSAN) -o $@ $(SAN_SRC)
+	$(ZIGCC) $(WARN) $(INC) -O2 -g $(UBSAN) -o $@ $(SAN_SRC)
 
 ifeq ($(SYSCC),)
 fuzz-asan:
@@ -69,7 +70,7 @@ else
 fuzz-asan: $(HOST)/fuzz_asan
 $(HOST)/fuzz_asan: $(SAN_SRC) $(HDRS)
 	@mkdir -p $(dir $@)
-	$(SYSCC) $(WARN) $(INC) -O1 -g -fno-omit-frame-pointer -fsanitize=address $(UBSAN) \
+	$(SYSCC) $(WARN) $(INC) -O2 -g -fno-omit-frame-pointer -fsanitize=address $(UBSAN) \
 	    -o $@ $(SAN_SRC)
 endif
 
@@ -77,9 +78,11 @@ endif
 
 LDSCRIPT := board/lpc2294/link.ld
 # ARM7TDMI-S: no FPU (soft-float ABI; the size report fails on any float helper linked in), no
-# divide instruction (compiler_rt's __aeabi_uidiv and friends, so no -nostdlib).
+# divide instruction (compiler_rt's __aeabi_uidiv and friends, so no -nostdlib). No unwind
+# tables: C needs none, and they cost flash. Unused functions and data are dropped at link time.
 ARM_CFLAGS := -target arm-freestanding-eabi -mcpu=arm7tdmi -mfloat-abi=soft -ffreestanding \
-              $(WARN) $(INC) -Os -g -ffunction-sections -fdata-sections -fno-strict-aliasing
+              $(WARN) $(INC) -Os -g -ffunction-sections -fdata-sections -fno-strict-aliasing \
+              -fno-unwind-tables -fno-asynchronous-unwind-tables
 ARM_OBJ := $(patsubst %,$(ARM)/obj/%.o,$(CORE_SRC) $(PROTO_SRC) $(ARM_SRC))
 
 ifeq ($(wildcard $(LDSCRIPT)),)
