@@ -8,6 +8,7 @@ the hardware model's documented default (see ``firmware_emulator.hardware``).
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
@@ -21,9 +22,13 @@ from .hardware import PlantParams
 
 TRANSPORTS = ("wire", "messages")
 FIRMWARES = ("model", "native")
-DEFAULT_FIRMWARE = "model"
+DEFAULT_FIRMWARE = os.environ.get("GYROBOT_FIRMWARE", "model")
 """``model``: the Python reference model (firmware_emulator/firmware); ``native``: the C
-firmware (firmware/core, the code the LPC2294 runs) built for the host and loaded with ctypes."""
+firmware (firmware/core, the code the LPC2294 runs) built for the host and loaded with ctypes.
+The environment variable GYROBOT_FIRMWARE changes the default (so the whole test suite can run
+on either: ``GYROBOT_FIRMWARE=native make test``)."""
+if DEFAULT_FIRMWARE not in FIRMWARES:
+    raise ConfigError(f"GYROBOT_FIRMWARE must be one of {FIRMWARES}, not {DEFAULT_FIRMWARE!r}")
 
 
 @dataclass(frozen=True)

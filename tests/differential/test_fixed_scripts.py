@@ -220,3 +220,17 @@ def test_tx_overflow_with_a_small_buffer_and_a_slow_line() -> None:
     t = assert_same(script, 300, config=cfg, drain=40)
     st = [m for m in messages(t) if isinstance(m, DeviceStatus)][-1]
     assert st.tx_overflows > 0
+
+
+def test_a_device_without_gyro_or_closure_and_a_saturated_gyro() -> None:
+    cfg = EmulatorConfig(seed=14, capabilities=0x02, serial_number=0xDEADBEEF,
+                         params={"gyro_enabled": 0})
+    script = [(0, HELLO), (3, CmdCalibrate(1, 500)), (5, CmdPolygon(2, 3, 200, 300, 1, 0)),
+              (7, CmdTurn(3, 20_000, 200))]
+    msgs = messages(assert_same(script, 200, config=cfg))
+    assert _results(msgs, 1) == [R.UNSUPPORTED] == _results(msgs, 2)
+    assert [m.serial_number for m in msgs if isinstance(m, DeviceInfo)] == [0xDEADBEEF]
+    fast = EmulatorConfig(seed=15, params={"max_speed": 2000, "max_accel": 5000})
+    script = [*BOOT, (60, CmdTurn(2, 720_000, 2000))]
+    msgs = messages(assert_same(script, 400, config=fast))
+    assert any(isinstance(m, Event) and m.code == EventCode.GYRO_SATURATED for m in msgs)
