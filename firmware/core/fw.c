@@ -232,14 +232,86 @@ static void clear_failsafe(fw_t *fw)
     }
 }
 
+/* Append one character (n bytes) to text if it still fits EVENT.text's 40 bytes. */
+static bool put_char(char *text, size_t *len, const uint8_t *c, size_t n)
+{
+    if (*len + n > 40)
+        return false;
+    for (size_t i = 0; i < n; i++)
+        text[(*len)++] = (char)c[i];
+    return true;
+}
+
+/* Continuation bytes allowed after a UTF-8 lead byte: [lo, hi] for the first, 80..BF after;
+ * returns how many follow the lead (0: not a lead byte). */
+static size_t utf8_lead(uint8_t b, uint8_t *lo, uint8_t *hi)
+{
+    *lo = 0x80;
+    *hi = 0xBF;
+    if (b >= 0xC2 && b <= 0xDF)
+        return 1;
+    if (b >= 0xE0 && b <= 0xEF) {
+        if (b == 0xE0)
+            *lo = 0xA0;
+        else if (b == 0xED)
+            *hi = 0x9F; /* no surrogates */
+        return 2;
+    }
+    if (b >= 0xF0 && b <= 0xF4) {
+        if (b == 0xF0)
+            *lo = 0x90;
+        else if (b == 0xF4)
+            *hi = 0x8F;
+        return 3;
+    }
+    return 0;
+}
+
+/* "HELLO from <host_name>": the name decoded as the model's codec does (UTF-8, each maximal
+ * ill-formed subsequence replaced by U+FFFD, as CPython's "replace" handler), the whole cut at
+ * a character boundary to EVENT.text's 40 bytes. */
+static void hello_text(char *text, const char *name, size_t size)
+{
+    static const uint8_t repl[3] = {0xEF, 0xBF, 0xBD};
+    const uint8_t *p = (const uint8_t *)name;
+    size_t n = 0, len = sizeof "HELLO from " - 1;
+    memcpy(text, "HELLO from ", len);
+    while (n < size && p[n] != 0)
+        n++;
+    size_t i = 0;
+    while (i < n) {
+        uint8_t lo, hi;
+        size_t need = p[i] < 0x80 ? 0 : utf8_lead(p[i], &lo, &hi);
+        if (p[i] < 0x80) {
+            if (!put_char(text, &len, &p[i], 1))
+                break;
+            i++;
+            continue;
+        }
+        size_t got = 0;
+        while (got < need && i + 1 + got < n) {
+            uint8_t c = p[i + 1 + got];
+            if (c < (got == 0 ? lo : 0x80) || c > (got == 0 ? hi : 0xBF))
+                break;
+            got++;
+        }
+        if (need != 0 && got == need) {
+            if (!put_char(text, &len, &p[i], need + 1))
+                break;
+            i += need + 1;
+        } else {
+            if (!put_char(text, &len, repl, 3))
+                break;
+            i += need == 0 ? 1 : got + 1;
+        }
+    }
+    text[len] = '\0';
+}
+
 static void on_hello(fw_t *fw, const gp_hello_t *m)
 {
     char text[41];
-    size_t n = sizeof "HELLO from " - 1;
-    memcpy(text, "HELLO from ", n);
-    for (size_t i = 0; i < sizeof m->host_name && m->host_name[i] != '\0' && n < 40; i++)
-        text[n++] = m->host_name[i];
-    text[n] = '\0';
+    hello_text(text, m->host_name, sizeof m->host_name);
     dedup_clear(&fw->dedup);
     send_device_info(fw);
     clear_failsafe(fw);

@@ -92,3 +92,14 @@ def test_the_harness_finds_and_names_a_difference() -> None:
     assert diff is not None and diff.startswith("period ")
     # the first frame that tells the two gyro units apart: the true bias in SIM_TRUTH
     assert "frame 5: SIM_TRUTH.gyro_bias_mdeg_s: model " in diff, diff
+
+
+@seed(11)
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(name=st.binary(min_size=0, max_size=16) | st.text(max_size=8).map(
+    lambda t: t.encode("utf-8")[:16]))
+def test_hello_host_names_of_any_bytes_agree(name: bytes) -> None:
+    # the HANDSHAKE event's text: UTF-8 decoded with replacement characters, cut at 40 bytes
+    payload = bytes([PROTOCOL_MAJOR, 0]) + SCHEMA_HASH.to_bytes(4, "little") + name.ljust(
+        16, b"\x00")
+    assert_same([(0, encode_raw_frame(PROTOCOL_MAJOR, 0x01, 0, 0, payload))], 3)
