@@ -19,5 +19,9 @@ class DeviceError(EmulatorError):
     """The Device API was used wrongly (e.g. a message-mode call on a wire-mode device)."""
 
 
+class FirmwareError(EmulatorError):
+    """The native (C) firmware failed inside one of its board callbacks (a bug, not bad input)."""
+
+
 class SimulationError(EmulatorError):
     """A ``simulate`` run could not produce its result (e.g. the move never finished)."""
