@@ -13,7 +13,8 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any
 
-from protocol import PARAMS_BY_NAME
+from protocol import PARAMS_BY_NAME, PROTOCOL_MINOR
+from protocol.versions import MINORS
 
 from .errors import ConfigError
 from .firmware.core import DEFAULT_CAPABILITIES
@@ -33,7 +34,9 @@ class EmulatorConfig:
     - ``transport``: ``"wire"`` (bytes through :meth:`Device.take_tx`) or ``"messages"``
       (message objects through :meth:`Device.drain_messages`, no encoding: in-process use);
     - ``capabilities``: DEVICE_INFO capability bits (also gate CMD_CALIBRATE / closure);
-    - ``serial_number``: DEVICE_INFO serial number.
+    - ``serial_number``: DEVICE_INFO serial number;
+    - ``protocol_minor``: the protocol minor version the device speaks (1.0 kept to prove that
+      peers of different minor versions interoperate, SPEC section 5).
     """
 
     seed: int = 0
@@ -43,8 +46,11 @@ class EmulatorConfig:
     transport: str = "wire"
     capabilities: int = DEFAULT_CAPABILITIES
     serial_number: int = 0
+    protocol_minor: int = PROTOCOL_MINOR
 
     def __post_init__(self) -> None:
+        if self.protocol_minor not in MINORS:
+            raise ConfigError(f"protocol_minor must be one of {MINORS}")
         if self.transport not in TRANSPORTS:
             raise ConfigError(f"transport must be one of {TRANSPORTS}, not {self.transport!r}")
         if self.tx_buffer_bytes < 64:

@@ -96,8 +96,8 @@ class Device:
         self.firmware = Firmware(
             ParamStore(cfg.params), _MotorLink(self), transport=cfg.transport,
             tx_buffer_bytes=cfg.tx_buffer_bytes, serial_number=cfg.serial_number,
-            capabilities=cfg.capabilities, on_epoch=self._new_epoch,
-            on_pose_reset=self._anchor_odom_frame, truth=self._sim_truth)
+            capabilities=cfg.capabilities, protocol_minor=cfg.protocol_minor,
+            on_epoch=self._new_epoch, on_pose_reset=self._anchor_odom_frame, truth=self._sim_truth)
 
     # ---- clock -----------------------------------------------------------------------------
 

@@ -36,6 +36,7 @@ from protocol import (
     SimTruth,
     Telemetry,
 )
+from protocol.messages import clock_ms
 
 _NP_TYPES = {"u8": "u1", "i8": "i1", "u16": "<u2", "i16": "<i2", "u32": "<u4", "i32": "<i4"}
 
@@ -247,7 +248,7 @@ class Store:
             self.last_ack = msg
         elif isinstance(msg, DeviceInfo):
             self.device_info = msg
-        time_ms = getattr(msg, "time_ms", None)
+        time_ms = clock_ms(msg)
         if time_ms is not None:
             self.device_time_ms = time_ms
         self._bump()

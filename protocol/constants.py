@@ -1,7 +1,7 @@
 """Protocol-wide constants (see SPEC.md §Frame)."""
 
 PROTOCOL_MAJOR = 1
-PROTOCOL_MINOR = 0
+PROTOCOL_MINOR = 1  # 1.1: ACK.time_ms (SPEC §5 lists what each minor added)
 
 DELIMITER = 0x00
 HEADER_SIZE = 5  # version, msg_id, seq, flags, length

@@ -59,9 +59,11 @@ class UnknownMessageError(FrameError):
 
     kind = "unknown_id"
 
-    def __init__(self, message: str, *, msg_id: int, raw: bytes = b"") -> None:
+    def __init__(self, message: str, *, msg_id: int, raw: bytes = b"",
+                 seq: int | None = None) -> None:
         super().__init__(message, raw=raw)
         self.msg_id = msg_id
+        self.seq = seq  # the frame's sequence number: it passed the CRC, so it counts as seen
 
 
 class EncodeError(ProtocolError):

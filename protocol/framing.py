@@ -146,7 +146,7 @@ def decode_frame(encoded: bytes) -> Frame:
     entry = UNPACKERS.get(msg_id)
     if entry is None:
         raise UnknownMessageError(f"unknown message id 0x{msg_id:02X}", msg_id=msg_id,
-                                  raw=encoded)
+                                  raw=encoded, seq=raw[2])
     unpack, size = entry
     payload = raw[5:-2]
     if length != size:
@@ -282,9 +282,15 @@ class StreamDecoder:
                         name = _COUNTER[type(err)]
                         setattr(stats, name, getattr(stats, name) + 1)
                         append(err)
-                        continue
-                    seq = frame.seq
-                frames += 1
+                        if type(err) is not UnknownMessageError:
+                            continue
+                        # SPEC §4 step 8: a CRC-valid frame of an id we do not know (a newer
+                        # minor version's message) was sent, not lost: its sequence number
+                        # counts as seen, so it is not taken for line loss.
+                        frame = None
+                        seq = err.seq  # type: ignore[attr-defined]
+                    else:
+                        seq = frame.seq
                 if last is not None and (seq - last) & 0xFF != 1:  # (in order: one compare)
                     step = (seq - last) & 0xFF
                     if step == 0:
@@ -292,7 +298,9 @@ class StreamDecoder:
                     else:
                         gaps += step - 1
                 last = seq
-                append(frame)
+                if frame is not None:
+                    frames += 1
+                    append(frame)
             self._last_seq = last
             if frames:
                 stats.frames += frames

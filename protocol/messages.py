@@ -1,7 +1,8 @@
 """The message table of protocol v1: the single source of the wire format.
 
 Each class is one message type. Field order is wire order; within a major version fields are only
-ever appended. Names carry their unit (``distance_mm``); ``to_si()``/``from_si()`` convert.
+ever appended, each marked with the minor version that added it (``since``, default 1.0).
+Names carry their unit (``distance_mm``); ``to_si()``/``from_si()`` convert.
 Sign conventions (REP-103): x forward, y left, yaw counter-clockwise positive.
 """
 
@@ -222,6 +223,9 @@ class Ack(Message):
                       "command; 255 otherwise.")
     detail: int = wire("i32", "", "INVALID_ARGUMENT: the limit violated, in the field's units; "
                        "otherwise 0.")
+    time_ms: int = wire("u32", "ms", "Device time of the servo period that queued this ACK "
+                        "(SPEC §8: at most one period after the command's last byte); 0 from "
+                        "a 1.0 device.", scale=MS, si_unit="s", since=(1, 1))
 
 
 # --- telemetry and results ---------------------------------------------------------------------
@@ -361,3 +365,14 @@ ALL_MESSAGES: tuple[type[Message], ...] = (
     CmdClearEstop, CmdCalibrate, CmdSetTelemetryRate, CmdResetPose, ParamList, ParamGet, ParamSet,
     ParamValue, Ack, Telemetry, MoveProgress, MoveResult, DeviceStatus, Event, SimTruth,
 )
+
+CLOCK_MESSAGES: frozenset[type[Message]] = frozenset(
+    {Heartbeat, Telemetry, DeviceStatus, Event, SimTruth})
+"""Messages whose ``time_ms`` is the sender's clock as it sends them (SPEC §7: what
+``echo_time_ms`` echoes). ACK.time_ms is not among them: a 1.0 device leaves it 0."""
+
+
+def clock_ms(msg: Message) -> int | None:
+    """The sender's clock carried by ``msg``, or None if it carries none."""
+    return msg.time_ms if type(msg) in CLOCK_MESSAGES else None  # type: ignore[attr-defined]
+

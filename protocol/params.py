@@ -25,6 +25,7 @@ class ParamDef:
     default: int
     doc: str
     read_only: bool = False
+    derived: bool = False  # computed by the device from other parameters: no default (SPEC 13)
 
     def to_unit(self, raw: int) -> float:
         """Raw wire value -> value in ``unit``."""
@@ -47,11 +48,12 @@ PARAMS: tuple[ParamDef, ...] = (
     ParamDef(3, "td", P.INT, "ms", 0, 0, 60_000, 20,
              "Derivative time Td (eq. 9)."),
     ParamDef(4, "pid_a", P.INT, "mm/s/deg", -3, -2**31, 2**31 - 1, 0,
-             "A = Kp(1 + T/Ti + Td/T) (eq. 10), derived from kp, ti, td.", read_only=True),
+             "A = Kp(1 + T/Ti + Td/T) (eq. 10), derived from kp, ti, td.", read_only=True,
+             derived=True),
     ParamDef(5, "pid_b", P.INT, "mm/s/deg", -3, -2**31, 2**31 - 1, 0,
-             "B = Kp(1 + 2 Td/T) (eq. 10), derived.", read_only=True),
+             "B = Kp(1 + 2 Td/T) (eq. 10), derived.", read_only=True, derived=True),
     ParamDef(6, "pid_c", P.INT, "mm/s/deg", -3, -2**31, 2**31 - 1, 0,
-             "C = Kp Td/T (eq. 10), derived.", read_only=True),
+             "C = Kp Td/T (eq. 10), derived.", read_only=True, derived=True),
     ParamDef(7, "dead_zone", P.INT, "mdeg", 0, 0, 10_000, 50,
              "Dead zone eps: the PID holds its output while |e(k)| <= eps (eq. 14)."),
     ParamDef(8, "gyro_enabled", P.BOOL, "", 0, 0, 1, 1,

@@ -54,6 +54,7 @@ class WireField:
     min: int | None = None
     max: int | None = None
     enum: type[enum.IntEnum] | None = None
+    since: tuple[int, int] = (1, 0)  # (major, minor) that appended the field (SPEC §5)
 
     @property
     def is_text(self) -> bool:
@@ -103,12 +104,14 @@ class _FieldSpec:
 
 def wire(type_: str, unit: str = "", doc: str = "", *, scale: float | None = None,
          si_unit: str = "", min: int | None = None, max: int | None = None,  # noqa: A002
-         enum: type[enum.IntEnum] | None = None) -> Any:
+         enum: type[enum.IntEnum] | None = None, since: tuple[int, int] = (1, 0)) -> Any:
     """Declare a message field: its wire type, unit, meaning, SI scale and range.
 
     Every field defaults to zero (or empty text): the append-only rule's "absent" value.
+    ``since`` is the protocol version that appended the field: the layout of an older minor
+    version is the prefix of fields whose ``since`` is not newer (a generator reads it as data).
     """
-    meta = WireField("", type_, unit, doc, scale, si_unit, min, max, enum)
+    meta = WireField("", type_, unit, doc, scale, si_unit, min, max, enum, since)
     return _FieldSpec(meta, "" if type_.startswith("char[") else 0)
 
 
@@ -126,6 +129,7 @@ class MessageDef:
     retry_safe: bool = False  # the host may retransmit it (the device suppresses duplicates)
     sim_only: bool = False  # only an emulator sends it; frames carry FLAG_SIM
     frozen: bool = False  # layout never changes across major versions (handshake)
+    since: tuple[int, int] = (1, 0)  # (major, minor) that added the message id
 
     @property
     def layout(self) -> struct.Struct:
@@ -134,6 +138,14 @@ class MessageDef:
     @property
     def size(self) -> int:
         return self.cls._struct.size
+
+    def fields_at(self, minor: int) -> tuple[WireField, ...]:
+        """The fields a peer of minor version ``minor`` (same major) knows: a prefix."""
+        return tuple(f for f in self.fields if f.since[1] <= minor)
+
+    def size_at(self, minor: int) -> int:
+        """Payload size of this message for a peer of minor version ``minor``."""
+        return sum(f.size for f in self.fields_at(minor))
 
 
 class Message:
@@ -195,7 +207,8 @@ REGISTRY: dict[int, MessageDef] = {}
 
 
 def message(msg_id: int, direction: Direction, *, command: bool = False, retry_safe: bool = False,
-            sim_only: bool = False, frozen: bool = False) -> Callable[[type[M]], type[M]]:
+            sim_only: bool = False, frozen: bool = False,
+            since: tuple[int, int] = (1, 0)) -> Callable[[type[M]], type[M]]:
     """Class decorator registering a message type in the table."""
 
     def wrap(cls: type[M]) -> type[M]:
@@ -216,11 +229,16 @@ def message(msg_id: int, direction: Direction, *, command: bool = False, retry_s
         dc.__hash__ = Message.__hash__  # type: ignore[method-assign]
         if command and (not fields or fields[0].name != "request_id"):
             raise ValueError(f"command {cls.__name__} must start with request_id")
+        versions = [f.since for f in fields]
+        if versions != sorted(versions) or any(v < since for v in versions):
+            raise ValueError(f"{cls.__name__}: fields are only appended (since in order)")
+        if frozen and any(v != since for v in versions):
+            raise ValueError(f"{cls.__name__} is frozen: no field may be appended")
         dc._struct = struct.Struct("<" + "".join(f.struct_code for f in fields))
         dc._has_text = any(f.is_text for f in fields)
         name = _upper_snake(cls.__name__)
         mdef = MessageDef(msg_id, name, dc, direction, (cls.__doc__ or "").strip(), fields,
-                          command, retry_safe, sim_only, frozen)
+                          command, retry_safe, sim_only, frozen, since)
         dc.DEF = mdef
         dc.MSG_ID = msg_id
         REGISTRY[msg_id] = mdef

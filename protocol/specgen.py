@@ -51,6 +51,8 @@ def _meaning(f: WireField) -> str:
     doc = f.doc
     if f.enum is not None:
         doc += f" ({f.enum.__name__})"
+    if f.since != (1, 0):
+        doc += f" **Since {f.since[0]}.{f.since[1]}** (§5)."
     return _esc(doc)
 
 
@@ -124,7 +126,8 @@ def param_table() -> str:
             "|---|---|---|---|---|---|---|---|---|---|"]
     for p in PARAMS:
         rows.append(f"| {p.param_id} | `{p.name}` | {p.type.name} | ×10^{p.scale_exp} | "
-                    f"{p.unit or '—'} | {p.min} | {p.max} | {p.default} | "
+                    f"{p.unit or '—'} | {p.min} | {p.max} | "
+                    f"{'derived (§13)' if p.derived else p.default} | "
                     f"{'read-only' if p.read_only else 'read/write'} | {_esc(p.doc)} |")
     return "\n".join(rows) + "\n"
 

@@ -10,7 +10,7 @@ from typing import Any
 from cobs import cobs
 
 from protocol import messages as m
-from protocol.constants import CRC_INIT, MAX_ENCODED, PROTOCOL_MAJOR, PROTOCOL_MINOR
+from protocol.constants import CRC_INIT, MAX_ENCODED, MAX_PAYLOAD, PROTOCOL_MAJOR, PROTOCOL_MINOR
 from protocol.errors import FrameError
 from protocol.framing import Frame, StreamDecoder, encode_frame, encode_raw_frame
 from protocol.hashing import schema_hash
@@ -123,6 +123,19 @@ def build_vectors() -> dict[str, Any]:
         [{"error": "length"}, _msg_outcome(big, 7, 0)],
         "an oversized run is dropped whole, the next frame decodes",
         {"frames": 1, "length_errors": 1}))
+    vectors += _boundary_vectors(hb)
+    vectors.append(_decode_vector(
+        "append-only/ack-from-1.0",
+        encode_raw_frame(1, 0x30, 12, 0, m.Ack(7, 0x10, 2, 100, 255, 0).DEF.layout.pack(
+            7, 0x10, 2, 100, 255, 0, 0)[:10]),
+        [_msg_outcome(m.Ack(7, 0x10, 2, 100, 255, 0, 0), 12, 0)],
+        "a 1.0 device's 10-byte ACK: time_ms (added in 1.1) reads as 0"))
+    vectors.append(_decode_vector(
+        "stream/unknown-id-between-frames",
+        encode_frame(hb, 1) + encode_raw_frame(1, 0x7E, 2, 0, b"\x01\x02") + encode_frame(hb, 3),
+        [_msg_outcome(hb, 1, 0), {"error": "unknown_id"}, _msg_outcome(hb, 3, 0)],
+        "1.1: the unknown id's sequence number (2) counts as seen, so no frame is missing",
+        {"frames": 2, "unknown_ids": 1, "seq_gaps": 0}))
     return {
         "format": FORMAT,
         "format_version": FORMAT_VERSION,
@@ -133,6 +146,72 @@ def build_vectors() -> dict[str, Any]:
         "message_ids": {mdef.name: mdef.msg_id for mdef in REGISTRY.values()},
         "vectors": vectors,
     }
+
+
+def _nonzero_frame(payload_size: int, *, flags: int) -> tuple[bytes, Message]:
+    """A SIM_TRUTH frame padded with trailing extra bytes to ``payload_size``, every byte of
+    it non-zero when ``flags`` is (so COBS has no zero to encode before the end)."""
+    truth = m.SimTruth(0x01020304, 0x05060708, 0x090A0B0C, 0x0D0E0F10, 0x11121314, 0x15161718,
+                       0x191A, 0x1B1C)
+    payload = truth.DEF.layout.pack(*truth) + b"\x5a" * (payload_size - truth.DEF.size)
+    for seq in range(1, 256):  # a sequence number whose CRC has no zero byte
+        wire = encode_raw_frame(1, truth.MSG_ID, seq, flags, payload)
+        if flags == 0 or len(wire) == len(payload) + 7 + 2:  # (no zero inside: +1 code +1 delim)
+            return wire, truth
+    raise AssertionError("no sequence number gives a CRC without a zero byte")
+
+
+def _boundary_vectors(hb: Message) -> list[dict[str, Any]]:
+    """Vectors at and around every length limit of SPEC §3-4 (COBS block of 254 bytes,
+    255-byte encoded frames, oversized runs with and without a delimiter)."""
+    out: list[dict[str, Any]] = []
+    sim = 0x01
+    for size, note in ((MAX_PAYLOAD, "254 non-zero bytes before COBS: one block, code 0xFF, "
+                        "255 encoded bytes: the largest frame"),
+                       (MAX_PAYLOAD - 1, "253 non-zero bytes: code 0xFE, 254 encoded bytes")):
+        wire, truth = _nonzero_frame(size, flags=sim)
+        assert wire[0] == (0xFF if size == MAX_PAYLOAD else 0xFE)
+        seq = cobs.decode(wire[:-1])[2]
+        out.append(_decode_vector(f"boundary/{size + 7}-nonzero-bytes", wire,
+                                  [_msg_outcome(truth, seq, 0)],
+                                  note + f"; payload {size} bytes, the extra trailing ones "
+                                  "ignored (§4 step 9)"))
+    wire = encode_raw_frame(1, hb.MSG_ID, 8, 0, hb.DEF.layout.pack(*hb)
+                            + b"\x5a" * (MAX_PAYLOAD - hb.DEF.size))
+    assert len(wire) == MAX_ENCODED + 1
+    out.append(_decode_vector(
+        "boundary/254-bytes-with-zeros", wire, [_msg_outcome(hb, 8, 0)],
+        "the largest frame, with zero bytes (flags 0, zero fields): several COBS blocks, "
+        "255 encoded bytes"))
+    payload = b"\x5a" * (MAX_PAYLOAD + 1)
+    out.append(_decode_vector(
+        "boundary/payload-248", encode_raw_frame(1, 0x03, 1, 0, payload),
+        [{"error": "length"}],
+        "248 payload bytes: 255 bytes before COBS, 257 encoded: oversized (§4 step 2)",
+        {"frames": 0, "length_errors": 1}))
+    out.append(_decode_vector(
+        "boundary/run-of-255-without-delimiter", b"\x42" * MAX_ENCODED, [],
+        "255 bytes and no delimiter yet: held, nothing reported"))
+    out.append(_decode_vector(
+        "boundary/run-of-256-without-delimiter", b"\x42" * (MAX_ENCODED + 1),
+        [{"error": "length"}],
+        "the 256th byte without a delimiter is reported at once (§4 step 2), not at the "
+        "delimiter", {"length_errors": 1}))
+    out.append(_decode_vector(
+        "boundary/run-of-255-is-decoded", b"\x42" * MAX_ENCODED + b"\x00",
+        [{"error": "framing"}],
+        "a 255-byte run is not oversized: it goes to COBS (which fails here)",
+        {"length_errors": 0, "framing_errors": 1}))
+    out.append(_decode_vector(
+        "boundary/run-of-256-then-frame", b"\x42" * (MAX_ENCODED + 1) + b"\x00"
+        + encode_frame(hb, 5), [{"error": "length"}, _msg_outcome(hb, 5, 0)],
+        "an oversized run by one byte, its delimiter, then a frame that decodes",
+        {"frames": 1, "length_errors": 1}))
+    out.append(_decode_vector(
+        "boundary/long-run-one-error", b"\x42" * 1000 + b"\x00" + encode_frame(hb, 6),
+        [{"error": "length"}, _msg_outcome(hb, 6, 0)],
+        "one length error per oversized run, however long", {"length_errors": 1}))
+    return out
 
 
 def render() -> str:

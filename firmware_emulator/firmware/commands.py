@@ -64,8 +64,12 @@ class CommandHandlers:
         if key in self.dedup:
             self.link.duplicates += 1
             latest = self.dedup.latest(key)
-            if latest is not None:  # None: a PARAM_LIST still sending its values
-                self._send(latest)
+            if latest is None:  # (1.0 only) a PARAM_LIST still sending its values
+                return
+            result = self.dedup.result(key)
+            if result is not None:  # a finished move: its result, then its final ACK
+                self.resend_from_memory(result)
+            self.resend_from_memory(latest)
             return
         self.dedup.remember(key)
         refusal = self._check(msg)
@@ -164,7 +168,9 @@ class CommandHandlers:
         self.ack(msg.request_id, msg.MSG_ID, ResultCode.COMPLETED, 100)
 
     def _cmd_param_list(self: Firmware, msg: ParamList) -> None:
-        self.queue_param_list(msg.request_id)  # ACK COMPLETED after the last PARAM_VALUE
+        if self._v11:  # a long command: ACCEPTED now, COMPLETED after the last PARAM_VALUE
+            self.ack(msg.request_id, msg.MSG_ID, ResultCode.ACCEPTED)
+        self.queue_param_list(msg.request_id)
 
     def _cmd_param_get(self: Firmware, msg: ParamGet) -> None:
         pdef = PARAMS_BY_ID.get(msg.param_id)

@@ -31,7 +31,6 @@ from numpy.typing import NDArray
 from protocol import (
     PROTOCOL_MAJOR,
     PROTOCOL_MINOR,
-    SCHEMA_HASH,
     Ack,
     Capability,
     DeviceInfo,
@@ -48,10 +47,13 @@ from protocol import (
     StatusFlags,
     StreamDecoder,
     Telemetry,
+    UnknownMessageError,
     VersionError,
     encode_frame,
 )
+from protocol.enums import FrameFlags
 from protocol.messages import Hello, SimTruth
+from protocol.versions import check_minor, encode_frame_at, schema_hash_at, seen_at
 
 from ..errors import DeviceError
 from .commands import CommandHandlers
@@ -80,8 +82,11 @@ SERVO_PERIOD_US = 10_000
 TICKS_PER_PERIOD = 100
 DEFAULT_CAPABILITIES = int(
     Capability.GYRO | Capability.ENCODERS | Capability.POLYGON_CLOSURE | Capability.SIM_TRUTH
-    | Capability.FAULT_INJECTION | Capability.LOCKSTEP
+    | Capability.FAULT_INJECTION
 )
+"""LOCKSTEP is not among them: the runtime adds it only when the lockstep rule is in force (an
+accelerated clock with lockstep on), fixed for the life of the device (SPEC section 7)."""
+_RETRANSMIT = int(FrameFlags.RETRANSMIT)
 REST_PERIODS = 5
 """Encoders unchanged this many periods (plus zero commands and speeds): the wheels are at rest."""
 _BULK_IDS = frozenset({Telemetry.MSG_ID, SimTruth.MSG_ID})
@@ -126,7 +131,7 @@ class Firmware(CommandHandlers, Reporting):
 
     def __init__(self, params: ParamStore, motor: MotorPort, *, transport: str = "wire",
                  tx_buffer_bytes: int = 1024, serial_number: int = 0,
-                 capabilities: int = DEFAULT_CAPABILITIES,
+                 capabilities: int = DEFAULT_CAPABILITIES, protocol_minor: int = PROTOCOL_MINOR,
                  on_epoch: Callable[[MoveKind], None] | None = None,
                  on_pose_reset: Callable[[], None] | None = None,
                  truth: Callable[[int], SimTruth | None] | None = None) -> None:
@@ -137,6 +142,9 @@ class Firmware(CommandHandlers, Reporting):
         self.transport = transport
         self.serial_number = serial_number
         self.capabilities = capabilities
+        # 1.0 is kept to prove interoperability (SPEC section 5): 1.0 layouts, hash and ACKs
+        self.protocol_minor = check_minor(protocol_minor)
+        self._v11 = protocol_minor >= 1
         self._on_epoch = on_epoch
         self._on_pose_reset = on_pose_reset
         self._truth = truth
@@ -285,9 +293,15 @@ class Firmware(CommandHandlers, Reporting):
         if self._rx_chunks:
             data = b"".join(self._rx_chunks)
             self._rx_chunks.clear()
+            old = not self._v11
             for item in self.decoder.feed(data):
                 if isinstance(item, Frame):
-                    self._host_frame(item.msg, item.seq, item.flags)
+                    msg = seen_at(item.msg, self.protocol_minor) if old else item.msg
+                    self._host_frame(msg, item.seq, item.flags)
+                elif isinstance(item, UnknownMessageError):
+                    if self._v11 and item.seq is not None:
+                        # sent (by a newer minor version), not lost: no sequence gap
+                        self.link.host_seq(item.seq)
                 elif isinstance(item, VersionError) and item.msg_id == Hello.MSG_ID:
                     self._foreign_hello(item)
                 # other FrameErrors are counted by the decoder's stats
@@ -326,7 +340,8 @@ class Firmware(CommandHandlers, Reporting):
 
     def _send_device_info(self) -> None:
         major, minor, patch = FW_VERSION
-        self._send(DeviceInfo(PROTOCOL_MAJOR, PROTOCOL_MINOR, SCHEMA_HASH, self.capabilities,
+        self._send(DeviceInfo(PROTOCOL_MAJOR, self.protocol_minor,
+                              schema_hash_at(self.protocol_minor), self.capabilities,
                               major, minor, patch, SERVO_PERIOD_US, self.serial_number,
                               FIRMWARE_NAME, BOARD_NAME))
 
@@ -429,7 +444,7 @@ class Firmware(CommandHandlers, Reporting):
         self.move = None
         mp = self.move_pose
         psi = self.psi_rel
-        self._send(MoveResult(
+        result = MoveResult(
             move.request_id, int(move.kind), int(code),
             (self.time_ms - move.start_ms) & _U32,
             sat32(div_round(self.s_rel, 1000)),
@@ -439,7 +454,10 @@ class Firmware(CommandHandlers, Reporting):
             sat32(div_round(mp.y_um, 1000)),
             sat32(mp.theta_mdeg),
             min(255, move.segments_done),
-        ))
+        )
+        self._send(result)
+        if self._v11:  # re-sent with the final ACK to a retransmission (SPEC section 8)
+            self.dedup.attach((move.request_id, move.command_id), result)
         progress = 100 if code == ResultCode.COMPLETED else \
             move.progress_permille(psi, self.s_rel) // 10
         self.ack(move.request_id, move.command_id, code, progress)
@@ -525,8 +543,12 @@ class Firmware(CommandHandlers, Reporting):
 
     def ack(self, request_id: int, command_id: int, result: ResultCode, progress: int = 0,
             field: int = 255, detail: int = 0) -> Ack:
-        """Send an ACK and remember it as the latest answer to that command."""
-        msg = Ack(request_id, command_id, int(result), progress, field, detail)
+        """Send an ACK and remember it as the latest answer to that command.
+
+        ``time_ms`` (1.1) is this servo period's device time: the period that handled the
+        command, so the host can check SPEC section 8's one-period deadline."""
+        msg = Ack(request_id, command_id, int(result), progress, field, detail,
+                  self.time_ms & _U32)
         self._send(msg)
         self.dedup.update((request_id, command_id), msg)
         return msg
@@ -534,14 +556,26 @@ class Firmware(CommandHandlers, Reporting):
     def _event(self, code: EventCode, severity: Severity, value: int, text: str) -> bool:
         return self._send(Event(self.time_ms & _U32, int(severity), int(code), value, text))
 
-    def _send(self, msg: Message) -> bool:
+    def resend_from_memory(self, msg: Message) -> bool:
+        """An answer re-sent from the duplicate memory (SPEC section 8): flag RETRANSMIT, and an
+        ACK re-stamped with the device time of this period."""
+        if not self._v11:
+            return self._send(msg)
+        if isinstance(msg, Ack):
+            msg = msg._replace(time_ms=self.time_ms & _U32)
+        return self._send(msg, _RETRANSMIT)
+
+    def _send(self, msg: Message, flags: int = 0) -> bool:
         """Queue a message for the host; False if the full TX buffer dropped it."""
         if self.transport == "messages":
             self._outbox.append(msg)
             self.link.frames_tx += 1
             self._seq = (self._seq + 1) & 0xFF
             return True
-        data = encode_frame(msg, self._seq)
+        if self._v11:
+            data = encode_frame(msg, self._seq, flags)
+        else:
+            data = encode_frame_at(msg, self._seq, flags, self.protocol_minor)
         bulk = msg.MSG_ID in _BULK_IDS
         tx = self.tx
         if not tx.fits(len(data), bulk):

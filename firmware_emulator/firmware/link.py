@@ -27,8 +27,12 @@ class LinkCounters:
     def host_frame(self, seq: int | None, *, new_session: bool) -> None:
         """A valid host frame; ``seq`` None for in-process messages (no wire header)."""
         self.frames_rx += 1
-        if seq is None:
-            return
+        if seq is not None:
+            self.host_seq(seq, new_session=new_session)
+
+    def host_seq(self, seq: int, *, new_session: bool = False) -> None:
+        """A host sequence number seen on a CRC-valid frame: a valid one, or one of an id this
+        device does not know (sent by a newer minor version: sent, so not missing)."""
         last = self._last_seq
         self._last_seq = seq
         if last is None or new_session:

@@ -33,6 +33,10 @@ STATUS_MIN_PERIODS = 10
 PROGRESS_PERIODS = 10
 IN_PROGRESS_PERIODS = 100
 PARAM_VALUES_PER_PERIOD = 2
+PARAM_PACE_BYTES = 256
+"""1.1: a PARAM_VALUE of a running PARAM_LIST is queued only while at most this many bytes wait
+in the TX buffer, so the list goes out at the line's pace beside the telemetry instead of
+filling the buffer (at 115200 baud, 2 per period on top of 100 Hz telemetry did, SPEC 13)."""
 EVENT_MIN_PERIODS = 100
 """Repeated EVENTs of one kind (overruns, overflows, saturation) at most once a second."""
 _U32 = 0xFFFFFFFF
@@ -121,11 +125,13 @@ class Reporting:
                           pdef.max, pdef.name, pdef.unit)
 
     def _send_param_values(self: Firmware) -> None:
-        """Two PARAM_VALUEs per period for the oldest PARAM_LIST, then its ACK (SPEC 13)."""
+        """Up to two PARAM_VALUEs per period for the oldest PARAM_LIST, each while the TX buffer
+        holds at most PARAM_PACE_BYTES; then its final ACK (SPEC 13)."""
         job = self._param_jobs[0]
         request_id, index = job
+        paced = self._v11 and self.transport == "wire"
         for _ in range(PARAM_VALUES_PER_PERIOD):
-            if index >= len(PARAMS):
+            if index >= len(PARAMS) or (paced and self.tx.pending > PARAM_PACE_BYTES):
                 break
             self._send(self.param_value(request_id, index))
             index += 1

@@ -12,6 +12,10 @@ gets out: a host that echoes every 100 ms of device time it has seen (SPEC secti
 then never waits for it. (Checking the period's *end* instead would stall such a host every
 window until its 100 ms wall-clock heartbeat: measured, max mode fell to about 1x.)
 
+Before the first valid host frame the device is held at t = 0, as simulators hold their
+lockstep for the first controller frame: an accelerated device with no host would otherwise run
+free and fill the line with stale frames that a host opening the port later must wade through.
+
 Two refinements keep the rule live (both bounded, both documented in the server):
 
 - *Anchor without an echo*: before the host's first HEARTBEAT (just after HELLO), the anchor is
@@ -88,6 +92,8 @@ class Lockstep:
                bytes_in_flight: bool) -> bool:
         """True if the servo period starting at ``device_ms`` must wait for the host."""
         block = self._blocks(now, device_ms, echo_ms, bytes_in_flight)
+        if self._last_frame_device_ms is None:
+            return block  # held at t = 0 for the first host frame: neither stall nor escape
         if block and not self._stalled:
             self.stats.stalls += 1
         elif self._stalled and not block and not self.host_alive(now):
@@ -97,7 +103,11 @@ class Lockstep:
 
     def _blocks(self, now: float, device_ms: int, echo_ms: int | None,
                 bytes_in_flight: bool) -> bool:
-        if not self.enabled or bytes_in_flight or not self.host_alive(now):
+        if not self.enabled or bytes_in_flight:
+            return False
+        if self._last_frame_device_ms is None:
+            return True  # no host frame yet: held at t = 0 (SPEC section 7), no stale flood
+        if not self.host_alive(now):
             return False
         anchor = echo_ms if echo_ms is not None else self._last_frame_device_ms
         if anchor is None:

@@ -30,6 +30,7 @@ tell when a client opens it: the client may get a partial first frame (COBS resy
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import enum
 import logging
 import math
@@ -38,6 +39,8 @@ import selectors
 import threading
 from collections.abc import Callable
 from typing import Any
+
+from protocol import Capability
 
 from .clock import PERIOD_MS, PaceClock, RateMeter, Speedup, describe_speedup, parse_speedup
 from .engine import DeviceLike, LinkEngine
@@ -73,6 +76,9 @@ class Blocked(enum.Enum):
     HOLD = "hold"
 
 
+LOCKSTEP_BIT = int(Capability.LOCKSTEP)
+
+
 def _default_device(config: Any) -> DeviceLike:
     from firmware_emulator.device import Device  # the firmware, by another module's owner
 
@@ -105,10 +111,16 @@ class EmulatorServer:
         self.timing = LineTiming(baud)
         self.faults = faults or FaultConfig()
         self.tcp_port = tcp_port
-        self.device: DeviceLike = (device_factory or _default_device)(self.config)
-        self.link = Link(self.faults, u_per_s=self.timing.u_per_s)
         self._clock = PaceClock(self.speedup)
         self._lockstep = Lockstep(enabled=lockstep and self._clock.accelerated)
+        # DEVICE_INFO advertises LOCKSTEP exactly when the rule is in force (SPEC section 7):
+        # decided here, before the device boots, and fixed for its life.
+        caps = getattr(self.config, "capabilities", None)
+        if caps is not None and dataclasses.is_dataclass(self.config):
+            caps = caps | LOCKSTEP_BIT if self._lockstep.enabled else caps & ~LOCKSTEP_BIT
+            self.config = dataclasses.replace(self.config, capabilities=caps)
+        self.device: DeviceLike = (device_factory or _default_device)(self.config)
+        self.link = Link(self.faults, u_per_s=self.timing.u_per_s)
         self._engine = LinkEngine(self.device, self.timing, self.link,
                                   isr_interval_us=isr_interval_us,
                                   out_limit=out_limit or host_buffer_bytes(baud),

@@ -28,6 +28,7 @@ from protocol import (
     StreamDecoder,
     encode_frame,
 )
+from protocol.messages import clock_ms
 
 #: Most frames a DUT keeps; a check needs seconds of history, not hours.
 HISTORY = 20_000
@@ -168,8 +169,8 @@ class DeviceUnderTest:
             with self._cond:
                 for item in items:
                     if isinstance(item, Frame):
-                        t = getattr(item.msg, "time_ms", None)
-                        if isinstance(t, int) and not isinstance(item.msg, Hello):
+                        t = clock_ms(item.msg)
+                        if t is not None:
                             self.device_time_ms = t
                             self.heartbeat.device_time(t)
                     self._history.append(Received(self._count, now, item))

@@ -69,6 +69,7 @@ from protocol import (
     StreamDecoder,
     VersionError,
 )
+from protocol.messages import clock_ms
 
 LINK_LOST_S = 0.5
 SERVICE_PERIOD_S = 0.02
@@ -331,7 +332,7 @@ class Link:
                 got_valid = True
                 msg = item.msg
                 count_rx(msg.DEF.name)
-                time_ms = getattr(msg, "time_ms", None)
+                time_ms = clock_ms(msg)  # the device clock (not ACK.time_ms: 0 from 1.0)
                 if time_ms is not None:
                     self._device_clock(time_ms)
                 self._route(msg)

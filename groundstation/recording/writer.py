@@ -35,6 +35,7 @@ from protocol import (
     SimTruth,
     Telemetry,
 )
+from protocol.messages import clock_ms
 
 CHUNK_SIZE = 32 * 1024
 FLUSH_INTERVAL_S = 1.0
@@ -156,7 +157,7 @@ class Recorder(LinkListener):
 
     def on_frame(self, frame: Frame, t_ns: int) -> None:
         msg = frame.msg
-        time_ms = getattr(msg, "time_ms", None)
+        time_ms = clock_ms(msg)
         with self._lock:
             if self._closed:
                 return

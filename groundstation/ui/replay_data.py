@@ -43,6 +43,7 @@ from protocol import (
     SimTruth,
     Telemetry,
 )
+from protocol.messages import clock_ms
 
 MOVES = (CmdStraight, CmdTurn, CmdPolygon)
 
@@ -147,7 +148,7 @@ def load_replay(path: str | os.PathLike[str]) -> ReplayData:
             if isinstance(msg, MOVES):
                 moves.append((now if now is not None else 0.0, msg))
             continue
-        time_ms = getattr(msg, "time_ms", None)
+        time_ms = clock_ms(msg)
         if time_ms is not None:
             now = clock.at(time_ms)
             host_dev.append((host, now))

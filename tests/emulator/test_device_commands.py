@@ -258,10 +258,14 @@ def test_duplicates_are_answered_from_memory_and_not_executed_again() -> None:
     assert [a.result for a in got] == [R.IN_PROGRESS]  # the latest ACK: the current progress
     msgs = run_to_final(host, rid)
     assert acks(msgs, rid)[-1].result == R.COMPLETED
+    (result,) = [m for m in msgs if isinstance(m, MoveResult)]
     host.send(CmdStraight(request_id=rid, distance_mm=800, speed_mm_s=300))
     msgs = host.run(5)
     assert [a.result for a in acks(msgs, rid)] == [R.COMPLETED]
-    assert not any(isinstance(m, MoveResult) for m in msgs) and dev.firmware.move is None
+    # 1.1: a lost MOVE_RESULT is recovered: re-sent, unchanged, before the final ACK from memory
+    # (1.0 sent it once only); the move does not run again
+    answer = [m for m in msgs if isinstance(m, (MoveResult, Ack)) and m.request_id == rid]
+    assert answer[0] == result and isinstance(answer[1], Ack) and dev.firmware.move is None
     assert _status(host).duplicates == 3
     # HELLO clears the memory: the same id is a new command again
     host.send(Hello(1, 0, SCHEMA_HASH, "pytest"))

@@ -64,7 +64,10 @@ def test_param_list_sends_every_parameter_two_per_period_then_the_ack() -> None:
     assert all(v.count == len(PARAMS) for v in values)
     flat = [m for b in per_period for m in b]
     assert isinstance(flat[-1], Ack) and flat[-1].result == R.COMPLETED
-    assert sum(isinstance(m, Ack) for m in flat) == 1
+    # 1.1: a long command, so ACCEPTED in the period that handled it, before any value
+    assert isinstance(flat[0], Ack) and flat[0].result == R.ACCEPTED
+    assert isinstance(per_period[0][0], Ack)
+    assert sum(isinstance(m, Ack) for m in flat) == 2
     kp = values[0]
     assert (kp.name, kp.unit, kp.scale_exp, kp.type, kp.read_only) == (
         "kp", "mm/s/deg", -3, ParamType.INT, 0)

@@ -122,8 +122,10 @@ def test_hello_bytes_get_device_info_within_one_period() -> None:
     assert info.proto_major == PROTOCOL_MAJOR and info.schema_hash == SCHEMA_HASH
     assert info.capabilities == DEFAULT_CAPABILITIES
     for cap in (Capability.GYRO, Capability.ENCODERS, Capability.POLYGON_CLOSURE,
-                Capability.SIM_TRUTH, Capability.FAULT_INJECTION, Capability.LOCKSTEP):
+                Capability.SIM_TRUTH, Capability.FAULT_INJECTION):
         assert info.capabilities & cap
+    # 1.1: LOCKSTEP only where the rule is in force (the runtime adds it when accelerated)
+    assert not info.capabilities & Capability.LOCKSTEP
     assert info.servo_period_us == 10_000
     assert any(isinstance(m, Event) and m.code == EventCode.HANDSHAKE for m in got)
 
@@ -201,11 +203,13 @@ def test_a_retransmitted_command_is_suppressed() -> None:
 
 
 def test_a_full_tx_buffer_drops_telemetry_but_acks_get_through() -> None:
-    dev, enc, dec = wire_session(tx_buffer_bytes=300)
+    # 310: the 1.1 ACK (23 bytes on the wire, 4 more than 1.0's) must fit beside the frames
+    # that telemetry cannot evict (DEVICE_INFO, EVENTs, HEARTBEATs)
+    dev, enc, dec = wire_session(tx_buffer_bytes=310)
     dev.receive(enc.encode(Hello(1, 0, SCHEMA_HASH, "pytest")))
     dev.advance(20)  # nobody drains: the buffer fills with telemetry
     fw = dev.firmware
-    assert dev.tx_pending <= 300 and fw.link.tx_overflows > 10
+    assert dev.tx_pending <= 310 and fw.link.tx_overflows > 10
     dev.receive(enc.encode(ParamGet(request_id=4, param_id=1)))
     dev.advance()
     got = [f.msg for f in frames(dev, dec)]

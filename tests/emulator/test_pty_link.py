@@ -18,6 +18,7 @@ from protocol import (
     PROTOCOL_MAJOR,
     SCHEMA_HASH,
     Capability,
+    DeviceInfo,
     DeviceStatus,
     FrameEncoder,
     Heartbeat,
@@ -38,7 +39,8 @@ def test_handshake_at_any_client_baud(make_server, make_host, client_baud: int) 
     info = host.handshake()
     assert info.proto_major == PROTOCOL_MAJOR
     assert info.schema_hash == SCHEMA_HASH
-    assert info.capabilities & Capability.LOCKSTEP
+    # 1.1 (issue 14.2): at 1x the lockstep rule is off, so LOCKSTEP is not advertised
+    assert not info.capabilities & Capability.LOCKSTEP
     assert host.wait_msg(Heartbeat, timeout=2.0) is not None
     assert not host.msgs(Hello)  # the slave is raw: nothing is echoed back
     # At most the frame the port was opened in the middle of is broken.
@@ -108,17 +110,29 @@ def test_host_to_device_is_paced_at_the_baud(make_server, make_host) -> None:
 def test_rx_fifo_overruns_are_counted(make_server, make_host, baud: int, isr_us: float,
                                       overruns: bool) -> None:
     server = make_server(baud=baud, isr_interval_us=isr_us, speedup="max")
-    host = make_host(server.address, heartbeats=False)  # no handshake: frames may be cut
+    host = make_host(server.address, heartbeats=False)  # no heartbeats: frames may be cut
+    # An accelerated device is held at t = 0 until a valid host frame (SPEC section 7): one
+    # HELLO starts its clock (and, with no heartbeats, it runs free once the host counts as
+    # gone), then the burst.
+    hello = b"\x00" + FrameEncoder().encode(Hello(1, 1, 0, "pytest"))
+    stats = server.engine.stats
+    for i in range(0, len(hello), 8):  # in pieces a slow ISR's FIFO can hold
+        host.write(hello[i:i + 8])
+        n = min(i + 8, len(hello))
+        assert server.wait_for(lambda n=n: stats.rx_delivered >= n, timeout=10)
+    assert host.wait_msg(DeviceInfo, timeout=10) is not None
+    assert stats.rx_overruns == 0
     burst = 2000
     host.write(bytes(burst))
-    assert server.wait_for(lambda: server.engine.stats.rx_wire_bytes >= burst, timeout=10)
+    total = burst + len(hello)
+    assert server.wait_for(lambda: server.engine.stats.rx_wire_bytes >= total, timeout=10)
     lost = server.engine.stats.rx_overruns
     assert (lost > 0) is overruns
     mark = host.mark()
     status = host.wait_msg(DeviceStatus, lambda m: m.uart_overruns == lost
-                           and m.bytes_rx + lost >= burst, since=mark, timeout=10)
+                           and m.bytes_rx + lost >= total, since=mark, timeout=10)
     assert status is not None  # the device reports exactly what the UART model lost
-    assert status.msg.bytes_rx + status.msg.uart_overruns == burst
+    assert status.msg.bytes_rx + status.msg.uart_overruns == total
 
 
 def test_fault_counts_over_the_pty(make_server, make_host) -> None:
@@ -173,7 +187,8 @@ def test_device_output_faults_are_deterministic_without_a_host(make_server) -> N
     faults = FaultConfig(drop=0.05, flip=0.05, dup=0.05, seed=21)
     stats = []
     for _ in range(2):
-        server = make_server(speedup="max", faults=faults, hold_at=3000)
+        # lockstep off: with it, a device with no host is held at t = 0 (SPEC section 7)
+        server = make_server(speedup="max", faults=faults, hold_at=3000, lockstep=False)
         assert server.wait_held(timeout=10)
         stats.append(server.link.to_host.stats.as_dict())
         server.release()

@@ -106,7 +106,10 @@ def test_lockstep_lets_the_device_run_when_the_host_is_gone() -> None:
 def test_lockstep_without_any_host_or_echo() -> None:
     wall = FakeWall()
     lock = Lockstep(enabled=True)
-    assert not lock.blocks(wall(), 10**6, None, False)  # nobody there: run
+    # 1.1 (issue 14.6): before the first valid host frame the device is held at t = 0 ...
+    assert lock.blocks(wall(), 0, None, False)
+    assert not lock.blocks(wall(), 0, None, True)  # ... except to parse bytes in flight
+    assert lock.stats.stalls == 0 and lock.stats.escapes == 0
     _alive(lock, wall, device_ms=2000)  # HELLO arrived at 2000 ms, no HEARTBEAT yet
     assert not lock.blocks(wall(), 2100, None, False)
     assert lock.blocks(wall(), 2110, None, False)
@@ -119,6 +122,14 @@ def test_lockstep_compares_modulo_2_32() -> None:
     echo = 0xFFFFFFF0  # the wire carries time_ms modulo 2^32
     assert not lock.blocks(wall(), (1 << 32) + 50, echo, False)
     assert lock.blocks(wall(), (1 << 32) + 200, echo, False)
+
+
+def test_a_host_that_has_gone_does_not_hold_the_device_again() -> None:
+    wall = FakeWall()
+    lock = Lockstep(enabled=True)
+    _alive(lock, wall, device_ms=0)
+    lock.forget_host()  # the client closed: the device runs on, so its failsafe can trigger
+    assert not lock.blocks(wall(), 10**6, None, False)
 
 
 def test_lockstep_disabled_never_blocks() -> None:
