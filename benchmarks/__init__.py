@@ -7,4 +7,4 @@ absolute rates drift from run to run, so every comparison is a ratio of figures 
 same run, with the two sides interleaved (see :mod:`benchmarks.timing`).
 """
 
-AREAS: tuple[str, ...] = ("codec", "link", "emulator", "recording", "ui")
+AREAS: tuple[str, ...] = ("codec", "link", "emulator", "recording", "ui", "soak")

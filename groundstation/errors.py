@@ -52,14 +52,22 @@ class HandshakeError(LinkError):
 class NoAnswer(HandshakeError):
     """No DEVICE_INFO after the last HELLO: nothing answers on that port."""
 
-    def __init__(self, port: str, attempts: int, bytes_seen: int, frames_seen: int) -> None:
+    def __init__(self, port: str, attempts: int, bytes_seen: int, frames_seen: int, *,
+                 device_rate: float | None = None, frames_per_s: float | None = None) -> None:
         if bytes_seen == 0:
             why = "nothing received"
         elif frames_seen == 0:
             why = f"{bytes_seen} bytes received but no valid frame (wrong baud rate or device?)"
         else:
             why = f"{frames_seen} valid frames received but no DEVICE_INFO"
+        if device_rate is not None and device_rate < 0.5:
+            why += (f"; the device runs slower than real time (its clock advanced "
+                    f"{device_rate:.3g} s per second): a slow emulator needs a longer wait")
+        elif frames_seen and frames_per_s is not None and frames_per_s < 2:
+            why += (f"; only {frames_per_s:.2g} frames/s arrive, where a device at real time "
+                    "sends at least 10 HEARTBEATs/s: it may run slower than real time")
         super().__init__(f"{port}: no answer to {attempts} HELLOs ({why})")
+        self.device_rate = device_rate
         self.port = port
         self.attempts = attempts
         self.bytes_seen = bytes_seen

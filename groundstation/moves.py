@@ -10,12 +10,13 @@ builds a report with the odometry result and, where SIM_TRUTH exists, the true d
 from __future__ import annotations
 
 import contextlib
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from groundstation import analysis
-from groundstation.errors import CommandRefused, GroundStationError
+from groundstation.errors import CommandRefused, CommandTimeout, GroundStationError
 from groundstation.link import CommandHandle as Handle
 from groundstation.link import Link
 from protocol import Capability, ParamValue, ResultCode, StatusFlags
@@ -58,18 +59,33 @@ def wait_status(link: Link, timeout: float = 3.0) -> None:
         raise GroundStationError(f"{link.port}: the device sends no status")
 
 
-def get_param(link: Link, name: str | int, *, attempts: int = 4,
+PARAM_READ_BUDGET_S = 10.0
+"""How long a parameter read keeps asking (SPEC §8: a lost PARAM_VALUE is recovered by asking
+again): a time budget, not a small count, so a lossy line (1 %) does not end a session."""
+
+
+def get_param(link: Link, name: str | int, *, budget_s: float = PARAM_READ_BUDGET_S,
               timeout: float = 5.0) -> ParamValue:
     """A parameter as the device reports it now.
 
-    The ACK can arrive while the PARAM_VALUE before it was lost on the line: a read is
-    harmless to repeat, so it is asked again (a new request) up to ``attempts`` times.
+    The ACK can arrive while the PARAM_VALUE before it was lost on the line, or the request can
+    time out unanswered: a read is harmless to repeat, so it is asked again (a new request)
+    until ``budget_s`` of host time has passed.
     """
-    for _ in range(attempts):
-        result = link.param_get(name).wait(timeout)
-        if result.param_values:
+    deadline = time.monotonic() + budget_s
+    tries = 0
+    while True:
+        tries += 1
+        try:
+            result = link.param_get(name).wait(timeout)
+        except CommandTimeout:
+            result = None
+        if result is not None and result.param_values:
             return result.param_values[-1]
-    raise GroundStationError(f"{name}: the device sent no PARAM_VALUE ({attempts} tries)")
+        if time.monotonic() >= deadline:
+            break
+    raise GroundStationError(f"{name}: the device sent no PARAM_VALUE ({tries} tries in "
+                             f"{budget_s:g} s)")
 
 
 def read_param(link: Link, name: str, timeout: float = 5.0) -> int:

@@ -5,10 +5,13 @@ SPEC §8 in host terms:
 * each new command gets the next ``request_id`` (1 … 65535, wrapping to 1);
 * no ``ACK`` within 250 ms -> retransmit the *same* message (same id, same payload) with flag
   ``RETRANSMIT``, at most 3 times, then :class:`CommandTimeout`; only ``retry_safe`` messages;
-* a long command (moves, calibration) is ``ACCEPTED``, then ``IN_PROGRESS`` / ``MOVE_PROGRESS``,
-  then exactly one final ``ACK``; after 1 s of silence the host re-sends it as a probe every
-  250 ms (the device answers a duplicate from memory with its latest ``ACK``, so a lost final
-  ``ACK`` is recovered), and after 3 s of silence it reports :class:`CommandLost`.
+* a long command (moves, calibration, PARAM_LIST) is ``ACCEPTED``, then ``IN_PROGRESS`` /
+  ``MOVE_PROGRESS`` / ``PARAM_VALUE``, then exactly one final ``ACK``; a retransmission may
+  get ``IN_PROGRESS`` or the final ``ACK`` first (answered from the device's memory, §8);
+  after 1 s of silence the host re-sends it as a probe every 250 ms (the device answers a
+  duplicate from memory with its latest ``ACK``, and a 1.1 device with the ``MOVE_RESULT`` of
+  an ended move, so a lost final ``ACK`` or result is recovered), and after 3 s of silence it
+  reports :class:`CommandLost`.
 
 The device executes a ``(request_id, command_id)`` pair at most once while it is among its last
 16 (§8). The host therefore never re-sends a command once 12 newer commands were issued after it,
@@ -48,6 +51,7 @@ from protocol import (
     Message,
     MoveProgress,
     MoveResult,
+    ParamList,
     ParamValue,
     ResultCode,
     validate,
@@ -61,7 +65,8 @@ DEDUP_WINDOW = 16  # pairs the device remembers (SPEC §8)
 RETRY_HORIZON = 12  # newer commands after which a command is never re-sent (margin below 16)
 
 LONG_COMMANDS: frozenset[int] = frozenset(
-    c.MSG_ID for c in (CmdStraight, CmdTurn, CmdPolygon, CmdCalibrate))
+    c.MSG_ID for c in (CmdStraight, CmdTurn, CmdPolygon, CmdCalibrate, ParamList))
+"""ACCEPTED, then a final ACK later (PARAM_LIST since protocol 1.1, SPEC §13)."""
 
 _REFUSALS = frozenset({
     ResultCode.REJECTED_BUSY, ResultCode.INVALID_ARGUMENT, ResultCode.UNSUPPORTED,
@@ -305,6 +310,9 @@ class CommandManager:
         if handle is not None:
             with self._lock:
                 handle.param_values.append(pv)
+                if handle.state == CommandState.PENDING and handle.msg.MSG_ID == ParamList.MSG_ID:
+                    # a 1.0 device sends no ACCEPTED: its values say the list runs (SPEC §13)
+                    handle.state = CommandState.RUNNING
                 self._heard(handle, self._clock())
 
     def _find(self, request_id: int) -> CommandHandle | None:

@@ -14,8 +14,11 @@ the heartbeat that carried it was lost, the device would wait the full 100 ms fo
 and a run of losses would reach the device's "host gone" rule (SPEC §7), after which it runs
 free, fills the host buffer and may enter failsafe. So while its clock runs slower than ours
 (held back: it only creeps a period per host frame it parses), such a device gets one every
-20 ms (the service tick). Measured on a link losing 1 % of bytes both ways at ``--speedup max``:
-the 100-command lossy-link test ran in about 3 s instead of 6-8 s, with no lockstep releases.
+20 ms (the service tick). "Slower" has a tolerance (SPEC §7, protocol 1.1): less than half of
+our time since the last heartbeat, so jitter alone never triggers it; and a 1.1 device that
+does not advertise LOCKSTEP never gets these extra heartbeats. Measured on a link losing 1 %
+of bytes both ways at ``--speedup max``: the 100-command lossy-link test ran in about 3 s
+instead of 6-8 s, with no lockstep releases.
 """
 
 from __future__ import annotations
@@ -52,6 +55,9 @@ class HeartbeatService:
         self.enabled = False
         self.sent = 0
         self.accelerated = False  # the device clock has been seen running ahead of ours
+        # False for a 1.1 device that does not advertise LOCKSTEP: then the lockstep host
+        # rules never apply (a 1.0 device advertised it even at 1x: its clock decides)
+        self.lockstep_possible = True
         self._first: tuple[float, int] | None = None  # (wall, device ms) of the first time seen
 
     def host_time_ms(self) -> int:
@@ -86,7 +92,7 @@ class HeartbeatService:
         """
         if not self.enabled:
             return
-        if not self.accelerated:
+        if not self.accelerated and self.lockstep_possible:
             self._check_accelerated()
         advanced = self._advanced()
         if advanced is None:
@@ -132,8 +138,10 @@ class HeartbeatService:
         if self.accelerated:
             # held back, the device clock runs slower than ours (it may still creep a period
             # per host frame that is parsed, even a corrupted one)
+            # with a tolerance (SPEC §7): less than half our time, so jitter never counts
             advanced = self._advanced()
-            if advanced is not None and advanced < elapsed * 1e3:
+            if (advanced is not None and advanced < 0.5 * elapsed * 1e3
+                    and elapsed >= self.stall_period_s - 1e-6):
                 period = self.stall_period_s
         if elapsed >= period - 1e-6:
             self.send_now()

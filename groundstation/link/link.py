@@ -27,6 +27,7 @@ from groundstation.errors import (
 from groundstation.link.commands import CommandHandle, CommandManager
 from groundstation.link.handshake import (
     HELLO_ATTEMPTS,
+    HELLO_BUDGET_S,
     HELLO_INTERVAL_S,
     HOST_NAME,
     HandshakeWaiter,
@@ -41,6 +42,7 @@ from protocol import (
     PARAMS_BY_ID,
     PARAMS_BY_NAME,
     Ack,
+    Capability,
     CmdCalibrate,
     CmdClearEstop,
     CmdEstop,
@@ -156,7 +158,8 @@ class Link:
                  lost_after_s: float = LINK_LOST_S,
                  heartbeat_period_s: float = HEARTBEAT_PERIOD_S,
                  lockstep_step_ms: int = LOCKSTEP_STEP_MS,
-                 handshake_attempts: int = HELLO_ATTEMPTS,
+                 handshake_attempts: int | None = HELLO_ATTEMPTS,
+                 handshake_budget_s: float = HELLO_BUDGET_S,
                  handshake_interval_s: float = HELLO_INTERVAL_S,
                  command_options: dict[str, float] | None = None) -> None:
         self.transport = transport
@@ -164,6 +167,7 @@ class Link:
         self.host_name = host_name
         self.lost_after_s = lost_after_s
         self.handshake_attempts = handshake_attempts
+        self.handshake_budget_s = handshake_budget_s
         self.handshake_interval_s = handshake_interval_s
         self._listeners: list[LinkListener] = list(listeners)
         self._decoder = StreamDecoder()
@@ -242,9 +246,13 @@ class Link:
         info, warnings = run_handshake(
             self.port, self.send, self._waiter, lambda: (stats.bytes, stats.frames),
             attempts=self.handshake_attempts, interval=self.handshake_interval_s,
-            host_name=self.host_name)
+            budget_s=self.handshake_budget_s, host_name=self.host_name,
+            device_ms=lambda: self._device_time)
         self.device_info = info
         self.warnings = warnings
+        # 1.1 advertises LOCKSTEP exactly when it is in force (SPEC §7); 1.0 always did
+        self.heartbeat.lockstep_possible = bool(
+            info.proto_minor < 1 or info.capabilities & Capability.LOCKSTEP)
         for text in warnings:
             self.store.note(Severity.WARNING, "SCHEMA", text)
         self.heartbeat.enabled = True

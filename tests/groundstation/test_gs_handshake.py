@@ -9,6 +9,7 @@ from gs_fakedevice import FakeDevice, PtyPort, device_info
 
 from groundstation.errors import NoAnswer, PortError, SchemaMismatch, VersionMismatch
 from groundstation.link import Link, LinkState, SerialTransport
+from groundstation.link.handshake import HELLO_BUDGET_S, _DeviceRate
 from protocol import PROTOCOL_MINOR, SCHEMA_HASH, Hello
 
 
@@ -30,7 +31,9 @@ def test_handshake_succeeds_and_starts_heartbeats(pty_device: FakeDevice) -> Non
 
 def test_no_answer_on_a_silent_pty_names_the_port() -> None:
     port = PtyPort()  # nobody reads or writes the master end
-    link = Link(SerialTransport(port.path))
+    # the budget, 10 s by default (issue 13.15), cut to 1 s here: four HELLOs 250 ms apart
+    assert HELLO_BUDGET_S == 10.0
+    link = Link(SerialTransport(port.path), handshake_budget_s=1.0)
     try:
         t0 = time.monotonic()
         with pytest.raises(NoAnswer) as info:
@@ -43,6 +46,20 @@ def test_no_answer_on_a_silent_pty_names_the_port() -> None:
     assert str(err).startswith(f"{port.path}: no answer to 4 HELLOs (nothing received)")
     assert 0.9 < elapsed < 6.0  # four HELLOs, 250 ms apart (and closing the link's threads)
     assert link.state == LinkState.CLOSED
+
+
+def test_no_answer_from_a_device_slower_than_real_time_says_so() -> None:
+    wall = [0.0]
+    dev = [1000]
+    rate = _DeviceRate(lambda: dev[0], lambda: wall[0])
+    rate.sample()
+    wall[0], dev[0] = 10.0, 1010  # 10 ms of device time in 10 s: --speedup 0.001
+    rate.sample()
+    err = NoAnswer("/dev/x", 40, 500, 3, device_rate=rate.rate(), frames_per_s=0.3)
+    assert "runs slower than real time" in str(err) and "0.001 s per second" in str(err)
+    err = NoAnswer("/dev/x", 40, 500, 3, frames_per_s=0.3)  # one device time seen: by rate
+    assert "may run slower than real time" in str(err)
+    assert "slower" not in str(NoAnswer("/dev/x", 40, 5000, 900, frames_per_s=90.0))
 
 
 def test_major_version_mismatch_names_the_device_version() -> None:
