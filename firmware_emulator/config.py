@@ -14,7 +14,8 @@ from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any
 
-from protocol import PARAMS_BY_NAME
+from protocol import PARAMS_BY_NAME, PROTOCOL_MINOR
+from protocol.versions import MINORS
 
 from .errors import ConfigError
 from .firmware.core import DEFAULT_CAPABILITIES
@@ -44,7 +45,9 @@ class EmulatorConfig:
     - ``capabilities``: DEVICE_INFO capability bits (also gate CMD_CALIBRATE / closure);
     - ``serial_number``: DEVICE_INFO serial number;
     - ``firmware``: ``"model"`` (the Python reference model) or ``"native"`` (the C firmware
-      of firmware/core, wire transport only).
+      of firmware/core, wire transport only);
+    - ``protocol_minor``: the protocol minor version the device speaks (1.0 kept to prove that
+      peers of different minor versions interoperate, SPEC section 5).
     """
 
     seed: int = 0
@@ -55,8 +58,11 @@ class EmulatorConfig:
     capabilities: int = DEFAULT_CAPABILITIES
     serial_number: int = 0
     firmware: str = DEFAULT_FIRMWARE
+    protocol_minor: int = PROTOCOL_MINOR
 
     def __post_init__(self) -> None:
+        if self.protocol_minor not in MINORS:
+            raise ConfigError(f"protocol_minor must be one of {MINORS}")
         if self.transport not in TRANSPORTS:
             raise ConfigError(f"transport must be one of {TRANSPORTS}, not {self.transport!r}")
         if self.firmware not in FIRMWARES:

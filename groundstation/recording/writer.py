@@ -42,6 +42,7 @@ from protocol import (
     SimTruth,
     Telemetry,
 )
+from protocol.messages import clock_ms
 
 CHUNK_SIZE = 32 * 1024
 FLUSH_INTERVAL_S = 1.0
@@ -192,7 +193,7 @@ class Recorder(LinkListener):
 
     def on_frame(self, frame: Frame, t_ns: int) -> None:
         msg = frame.msg
-        time_ms = getattr(msg, "time_ms", None)
+        time_ms = clock_ms(msg)
         with self._lock, self._writing():
             if self._stopped:
                 return
