@@ -134,13 +134,16 @@ static gp_outcome_t end_run(gp_decoder_t *d, gp_frame_t *frame)
         s->length_errors++;
         return GP_ERR_LENGTH;
     }
+    /* Sequence accounting as SPEC section 3: (b - a - 1) mod 256 missing, 255 meaning a
+     * repeat. An unknown id (step 8) was sent, not lost (a newer minor version's message), so
+     * its sequence number counts as seen too. */
+    gp_outcome_t outcome = GP_FRAME;
     if (gp_msg_size(d->buf[1]) < 0) { /* step 8 */
         s->unknown_ids++;
-        return GP_ERR_UNKNOWN_ID;
+        outcome = GP_ERR_UNKNOWN_ID;
+    } else {
+        s->frames++; /* step 9 (zero-fill, truncation) is the generated gp_decode_*()'s */
     }
-    /* Step 9 (zero-fill, truncation) is the generated gp_decode_*()'s. Sequence accounting as
-     * SPEC section 3: (b - a - 1) mod 256 missing, 255 meaning a repeat. */
-    s->frames++;
     uint8_t seq = d->buf[2];
     if (d->has_last_seq) {
         uint8_t step = (uint8_t)(seq - d->last_seq);
@@ -152,7 +155,7 @@ static gp_outcome_t end_run(gp_decoder_t *d, gp_frame_t *frame)
     }
     d->has_last_seq = 1;
     d->last_seq = seq;
-    return GP_FRAME;
+    return outcome;
 }
 
 gp_outcome_t gp_decoder_feed(gp_decoder_t *d, uint8_t byte, gp_frame_t *frame)
