@@ -16,11 +16,10 @@ HOST := $(BUILD)/host
 ARM := $(BUILD)/lpc2294
 
 # C99 and warnings as errors on both targets. -Wconversion is left out: on uint8_t/int16_t
-# arithmetic (promoted to int) it flags every compound assignment. -Wmissing-prototypes is
-# left out for the boards' symbols that only the emulator looks up (core/ and protocol/ are
-# clean with it).
-WARN := -std=c99 -pedantic -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes -Wcast-qual \
-        -Wundef -Wvla -Wdouble-promotion
+# arithmetic (promoted to int) it flags every compound assignment. -Wmissing-prototypes: every
+# external function is declared in a header (or made static).
+WARN := -std=c99 -pedantic -Wall -Wextra -Werror -Wshadow -Wstrict-prototypes \
+        -Wmissing-prototypes -Wcast-qual -Wundef -Wvla -Wdouble-promotion
 INC := -Iinclude -Iprotocol -Icore -I.
 
 CORE_SRC := $(wildcard core/*.c)

@@ -77,11 +77,11 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=lambda a: _fuzz(a))
     p = sub.add_parser("cfuzz", help="fuzz the firmware's C decoder (UBSan, ASan) and cross-check "
                        "it against the Python decoder (build it first: make firmware)")
-    p.add_argument("--runs", type=int, default=1_000_000,
+    p.add_argument("--runs", type=_count, default=1_000_000,
                    help="inputs per harness, generated in C (default 1000000)")
-    p.add_argument("--cross-check", type=int, default=100_000, metavar="N",
+    p.add_argument("--cross-check", type=_count, default=100_000, metavar="N",
                    help="inputs also compared with StreamDecoder's outcomes (default 100000)")
-    p.add_argument("--seed", type=int, default=1, help="random seed (default 1)")
+    p.add_argument("--seed", type=_count, default=1, help="random seed, >= 0 (default 1)")
     p.add_argument("--crash-dir", type=Path, default=None,
                    help="save crashing inputs here (default firmware/fuzz/regressions)")
     p.add_argument("--json", action="store_true", help="print each report as a JSON object")
@@ -99,13 +99,20 @@ def _fuzz(args: argparse.Namespace) -> int:
     return fuzz.main(args.runs, args.engine, args.seed, args.crash_dir, args.json)
 
 
+def _count(text: str) -> int:
+    """A whole number >= 0 (argparse prints the usage and exits 2 otherwise)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number: {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, not {value}")
+    return value
+
+
 def _cfuzz(args: argparse.Namespace) -> int:
     from protocol import cfuzz
 
-    if args.runs < 0 or args.cross_check < 0 or args.seed < 0:
-        print("python -m protocol cfuzz: --runs, --cross-check and --seed must be >= 0",
-              file=sys.stderr)
-        return 2
     return cfuzz.main(args.runs, args.cross_check, args.seed, args.crash_dir, args.json)
 
 

@@ -97,3 +97,20 @@ def test_a_crashing_input_is_saved(harnesses: dict[str, Path], tmp_path: Path,
     corpus = seed_frames()
     inputs = [mutate(rng, corpus) for _ in range(58)]
     assert Path(report.crash_file).read_bytes() == inputs[57]
+
+
+def test_cfuzz_command_line(harnesses: dict[str, Path], tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    run = [sys.executable, "-m", "protocol", "cfuzz"]
+    proc = subprocess.run([*run, "--runs", "2000", "--cross-check", "200", "--seed", "4",
+                           "--crash-dir", str(tmp_path)], capture_output=True, text=True,
+                          check=False, timeout=120)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "fuzz_ubsan: 2000 inputs (seed 4)" in proc.stdout
+    assert "cross-checked" in proc.stdout and proc.stdout.count(": ok") == 2 * len(harnesses)
+    assert list(tmp_path.iterdir()) == []
+    for bad in (["--runs", "-1"], ["--seed", "x"], ["--cross-check", "1.5"]):
+        proc = subprocess.run([*run, *bad], capture_output=True, text=True, check=False)
+        assert proc.returncode == 2 and "usage:" in proc.stderr, bad
