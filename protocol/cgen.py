@@ -245,7 +245,8 @@ def messages_h() -> str:
         o.append(f"/* {d.name} (0x{d.msg_id:02X}, {d.direction.value}"
                  f"{', ' + kind if kind else ''}): {_comment(d.doc.splitlines()[0])} */")
         o.append(f"typedef struct gp_{_lower(d)} {{")
-        o += [_field_decl(f) for f in d.fields]
+        o += [_field_decl(f) for f in d.fields] or [
+            "    uint8_t unused_; /* no fields: C has no empty structs; not on the wire */"]
         o.append(f"}} gp_{_lower(d)}_t;")
     o += ["", "/* Any message, by id. */", "typedef union gp_message {"]
     o += [f"    gp_{_lower(d)}_t {_lower(d)};" for d in defs]
@@ -312,19 +313,24 @@ def messages_c() -> str:
         n = _lower(d)
         size = f"GP_{d.name}_SIZE"
         o += ["", f"size_t gp_encode_{n}(const gp_{n}_t *m, uint8_t *out)", "{"]
-        o += [_encode_stmt(off, f) for off, f in _offsets(d)]
+        o += [_encode_stmt(off, f) for off, f in _offsets(d)] or ["    (void)m;", "    (void)out;"]
         o += [f"    return {size};", "}", ""]
-        o += [f"void gp_decode_{n}(gp_{n}_t *m, const uint8_t *p, size_t n)", "{",
-              f"    uint8_t padded[{size}];",
-              f"    if (n < {size}) {{ /* an older sender: zero-fill the missing trailing bytes */",
-              "        memset(padded, 0, sizeof padded);",
-              "        if (n != 0u) {",
-              "            memcpy(padded, p, n);",
-              "        }",
-              "        p = padded;",
-              "    }"]
-        o += [_decode_stmt(off, f) for off, f in _offsets(d)]
-        o += ["}", ""]
+        if not d.fields:
+            o += [f"void gp_decode_{n}(gp_{n}_t *m, const uint8_t *p, size_t n)", "{",
+                  "    m->unused_ = 0;", "    (void)p;", "    (void)n;", "}", ""]
+        else:
+            o += [f"void gp_decode_{n}(gp_{n}_t *m, const uint8_t *p, size_t n)", "{",
+                  f"    uint8_t padded[{size}];",
+                  f"    if (n < {size}) {{ /* an older sender: zero-fill the missing trailing "
+                  "bytes */",
+                  "        memset(padded, 0, sizeof padded);",
+                  "        if (n != 0u) {",
+                  "            memcpy(padded, p, n);",
+                  "        }",
+                  "        p = padded;",
+                  "    }"]
+            o += [_decode_stmt(off, f) for off, f in _offsets(d)]
+            o += ["}", ""]
         o += [f"int gp_validate_{n}(const gp_{n}_t *m, int64_t *limit)", "{"]
         checks = [(i, c) for i, f in enumerate(d.fields) for c in _checks(f)]
         if not checks:
@@ -336,6 +342,8 @@ def messages_c() -> str:
     # descriptors
     for d in defs:
         n = _lower(d)
+        if not d.fields:
+            continue
         o += ["", f"static const gp_field_desc_t fields_{n}[] = {{"]
         for off, f in _offsets(d):
             kind = "TEXT" if f.is_text else f.type.upper()
@@ -345,7 +353,8 @@ def messages_c() -> str:
     o += ["", "const gp_msg_desc_t gp_msg_descs[GP_MSG_COUNT] = {"]
     for d in defs:
         o.append(f'    {{GP_MSG_{d.name}, GP_{d.name}_SIZE, {len(d.fields)}u, {int(d.sim_only)}u, '
-                 f'{int(d.command)}u, "{d.name}", fields_{_lower(d)}}},')
+                 f'{int(d.command)}u, "{d.name}", '
+                 f'{"fields_" + _lower(d) if d.fields else "NULL"}}},')
     o += ["};", "",
           "const gp_msg_desc_t *gp_msg_desc(uint8_t msg_id)", "{", "    switch (msg_id) {"]
     for i, d in enumerate(defs):
@@ -458,7 +467,7 @@ def _fields_init(mdef: MessageDef, fields: dict[str, Any]) -> str:
             parts.append(f".{f.name} = {_c_text(raw, f.size)}")
         else:
             parts.append(f".{f.name} = {_int_literal(int(value))}")
-    return f"{{.{_lower(mdef)} = {{{', '.join(parts)}}}}}"
+    return f"{{.{_lower(mdef)} = {{{', '.join(parts) or '0'}}}}}"
 
 
 def vectors_c(doc: dict[str, Any]) -> str:
