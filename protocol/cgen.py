@@ -77,9 +77,9 @@ def _comment(text: str) -> str:
 
 
 def _since(f: WireField) -> str:
-    since = getattr(f, "since", None)
+    since = getattr(f, "since", None)  # (major, minor) that appended the field
     if isinstance(since, tuple):
-        since = ".".join(str(part) for part in since)
+        since = None if tuple(since) == (1, 0) else ".".join(str(part) for part in since)
     return f" (since {since})" if since else ""
 
 

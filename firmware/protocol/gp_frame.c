@@ -107,6 +107,21 @@ static void fill_header(const gp_decoder_t *d, gp_frame_t *f)
     f->payload = &d->buf[GP_HEADER_SIZE];
 }
 
+/* Sequence accounting as SPEC section 3: (b - a - 1) mod 256 missing, 255 meaning a repeat. */
+static void count_seq(gp_decoder_t *d, uint8_t seq)
+{
+    if (d->has_last_seq) {
+        uint8_t step = (uint8_t)(seq - d->last_seq);
+        if (step == 0u) {
+            d->stats.seq_repeats++;
+        } else {
+            d->stats.seq_gaps += (uint32_t)step - 1u;
+        }
+    }
+    d->has_last_seq = 1;
+    d->last_seq = seq;
+}
+
 /* SPEC section 4 steps 3 to 9 for the run just ended by a delimiter. */
 static gp_outcome_t end_run(gp_decoder_t *d, gp_frame_t *frame)
 {
@@ -136,22 +151,16 @@ static gp_outcome_t end_run(gp_decoder_t *d, gp_frame_t *frame)
     }
     if (gp_msg_size(d->buf[1]) < 0) { /* step 8 */
         s->unknown_ids++;
+#if GP_PROTOCOL_MINOR >= 1
+        /* 1.1 made it exact: the frame was sent, not lost, so its sequence number counts as
+         * seen (protocol.StreamDecoder of 1.0 skipped it, and this follows the table's version) */
+        count_seq(d, d->buf[2]);
+#endif
         return GP_ERR_UNKNOWN_ID;
     }
-    /* Step 9 (zero-fill, truncation) is the generated gp_decode_*()'s. Sequence accounting as
-     * SPEC section 3: (b - a - 1) mod 256 missing, 255 meaning a repeat. */
+    /* Step 9 (zero-fill, truncation) is the generated gp_decode_*()'s. */
     s->frames++;
-    uint8_t seq = d->buf[2];
-    if (d->has_last_seq) {
-        uint8_t step = (uint8_t)(seq - d->last_seq);
-        if (step == 0u) {
-            s->seq_repeats++;
-        } else {
-            s->seq_gaps += (uint32_t)step - 1u;
-        }
-    }
-    d->has_last_seq = 1;
-    d->last_seq = seq;
+    count_seq(d, d->buf[2]);
     return GP_FRAME;
 }
 
