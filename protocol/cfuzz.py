@@ -58,6 +58,7 @@ class CFuzzError(Exception):
 @dataclass
 class CFuzzReport:
     harness: str
+    mode: str = "gen"  # "gen": inputs generated in C; "check": inputs cross-checked
     seed: int = 0
     inputs: int = 0
     frames_decoded: int = 0
@@ -250,7 +251,7 @@ def _compare(data: bytes, c: tuple[Any, ...]) -> str | None:
 def cross_check(harness: Path, inputs: Sequence[bytes], crash_dir: Path | None = None,
                 batch: int = 20_000) -> CFuzzReport:
     """Every input through the harness's ``check`` mode and through StreamDecoder."""
-    report = CFuzzReport(harness.name)
+    report = CFuzzReport(harness.name, mode="check")
     crash_file = None if crash_dir is None else crash_dir / f"crash-{harness.name}-check.bin"
     t0 = time.monotonic()
     for start in range(0, len(inputs), batch):
@@ -296,27 +297,31 @@ def main(runs: int, cross: int, seed: int, crash_dir: Path | None, as_json: bool
         print("AddressSanitizer: skipped (no system gcc or clang built fuzz_asan; ziglang's cc "
               "does not link the ASan run-time)", file=sys.stderr)
     crash_dir = REGRESSIONS if crash_dir is None else crash_dir
-    reports = []
     rng = random.Random(seed)
     corpus = seed_frames()
     cross_inputs = [mutate(rng, corpus) for _ in range(cross)]
     kept = [data for _, data in regression_inputs()]
-    for path in found.values():
-        reports.append(run_generated(path, runs, seed, crash_dir))
-        reports.append(cross_check(path, kept + cross_inputs, crash_dir))
-    ok = all(r.ok for r in reports)
-    for r in reports:
-        if as_json:
-            print(json.dumps(r.as_dict()))
-            continue
-        what = (f"cross-checked {r.cross_checked} inputs against StreamDecoder"
-                if r.cross_checked else f"{r.inputs} inputs (seed {r.seed}), "
-                f"{r.frames_decoded} frames decoded, errors {r.errors_by_kind}")
-        status = "CRASH" if r.crashed else f"{len(r.mismatches)} MISMATCHES" if r.mismatches \
-            else "ok"
-        print(f"{r.harness}: {what} in {r.seconds:.1f} s: {status}")
-        if r.crashed:
-            print(f"  {r.detail}\n  input saved to {r.crash_file or '(not saved)'}")
-        for line in r.mismatches[:10]:
-            print(f"  {line}")
+    ok = True
+    for path in found.values():  # each report as soon as it is known: a long run shows progress
+        for report in (run_generated(path, runs, seed, crash_dir),
+                       cross_check(path, kept + cross_inputs, crash_dir)):
+            ok = ok and report.ok
+            _print(report, as_json)
     return 0 if ok else 1
+
+
+def _print(r: CFuzzReport, as_json: bool) -> None:
+    if as_json:
+        print(json.dumps(r.as_dict()), flush=True)
+        return
+    what = (f"cross-checked {r.cross_checked} inputs against StreamDecoder" if r.mode == "check"
+            else f"{r.inputs} inputs (seed {r.seed}), {r.frames_decoded} frames decoded, "
+            f"errors {r.errors_by_kind}")
+    status = ("CRASH" if r.crashed else f"{len(r.mismatches)} MISMATCHES" if r.mismatches
+              else "ok")
+    print(f"{r.harness}: {what} in {r.seconds:.1f} s: {status}")
+    if r.crashed:
+        print(f"  {r.detail}\n  input saved to {r.crash_file or '(not saved)'}")
+    for line in r.mismatches[:10]:
+        print(f"  {line}")
+    sys.stdout.flush()
