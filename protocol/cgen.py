@@ -407,6 +407,7 @@ def params_h() -> str:
          "    uint8_t type;       /* gp_param_type_t */",
          "    int8_t scale_exp;",
          "    uint8_t read_only;",
+         "    uint8_t derived;    /* computed from other parameters: default_value is 0 */",
          "    int32_t min;",
          "    int32_t max;",
          "    int32_t default_value;",
@@ -433,7 +434,8 @@ def params_c() -> str:
     for p in PARAMS:
         o.append(f"    /* {_comment(p.doc)} */")
         o.append(f"    {{GP_PARAM_{p.name.upper()}, GP_PARAM_TYPE_{p.type.name}, {p.scale_exp}, "
-                 f"{int(p.read_only)}u, {_int_literal(p.min)}, {_int_literal(p.max)}, "
+                 f"{int(p.read_only)}u, {int(getattr(p, 'derived', False))}u, "
+                 f"{_int_literal(p.min)}, {_int_literal(p.max)}, "
                  f"{_int_literal(p.default)}, {_c_string(p.name.encode())}, "
                  f"{_c_string(p.unit.encode())}}},")
     o += ["};", "",

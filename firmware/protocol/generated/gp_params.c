@@ -10,41 +10,41 @@
 
 const gp_param_def_t gp_params[GP_PARAM_COUNT] = {
     /* Proportional gain Kp of the heading PID: differential speed per degree of error. */
-    {GP_PARAM_KP, GP_PARAM_TYPE_INT, -3, 0u, 0, 1000000L, 18000, "kp", "mm/s/deg"},
+    {GP_PARAM_KP, GP_PARAM_TYPE_INT, -3, 0u, 0u, 0, 1000000L, 18000, "kp", "mm/s/deg"},
     /* Integral time Ti (eq. 9); 0 disables the integral term. */
-    {GP_PARAM_TI, GP_PARAM_TYPE_INT, 0, 0u, 0, 600000L, 2000, "ti", "ms"},
+    {GP_PARAM_TI, GP_PARAM_TYPE_INT, 0, 0u, 0u, 0, 600000L, 2000, "ti", "ms"},
     /* Derivative time Td (eq. 9). */
-    {GP_PARAM_TD, GP_PARAM_TYPE_INT, 0, 0u, 0, 60000L, 20, "td", "ms"},
+    {GP_PARAM_TD, GP_PARAM_TYPE_INT, 0, 0u, 0u, 0, 60000L, 20, "td", "ms"},
     /* A = Kp(1 + T/Ti + Td/T) (eq. 10), derived from kp, ti, td. */
-    {GP_PARAM_PID_A, GP_PARAM_TYPE_INT, -3, 1u, (-2147483647L - 1L), 2147483647L, 0, "pid_a", "mm/s/deg"},
+    {GP_PARAM_PID_A, GP_PARAM_TYPE_INT, -3, 1u, 0u, (-2147483647L - 1L), 2147483647L, 0, "pid_a", "mm/s/deg"},
     /* B = Kp(1 + 2 Td/T) (eq. 10), derived. */
-    {GP_PARAM_PID_B, GP_PARAM_TYPE_INT, -3, 1u, (-2147483647L - 1L), 2147483647L, 0, "pid_b", "mm/s/deg"},
+    {GP_PARAM_PID_B, GP_PARAM_TYPE_INT, -3, 1u, 0u, (-2147483647L - 1L), 2147483647L, 0, "pid_b", "mm/s/deg"},
     /* C = Kp Td/T (eq. 10), derived. */
-    {GP_PARAM_PID_C, GP_PARAM_TYPE_INT, -3, 1u, (-2147483647L - 1L), 2147483647L, 0, "pid_c", "mm/s/deg"},
+    {GP_PARAM_PID_C, GP_PARAM_TYPE_INT, -3, 1u, 0u, (-2147483647L - 1L), 2147483647L, 0, "pid_c", "mm/s/deg"},
     /* Dead zone eps: the PID holds its output while |e(k)| <= eps (eq. 14). */
-    {GP_PARAM_DEAD_ZONE, GP_PARAM_TYPE_INT, 0, 0u, 0, 10000, 50, "dead_zone", "mdeg"},
+    {GP_PARAM_DEAD_ZONE, GP_PARAM_TYPE_INT, 0, 0u, 0u, 0, 10000, 50, "dead_zone", "mdeg"},
     /* 1: the heading loop uses the gyro; 0: encoders only (the paper's baseline). */
-    {GP_PARAM_GYRO_ENABLED, GP_PARAM_TYPE_BOOL, 0, 0u, 0, 1, 1, "gyro_enabled", ""},
+    {GP_PARAM_GYRO_ENABLED, GP_PARAM_TYPE_BOOL, 0, 0u, 0u, 0, 1, 1, "gyro_enabled", ""},
     /* Motors stop when no valid host frame arrives for this long. */
-    {GP_PARAM_FAILSAFE_TIMEOUT, GP_PARAM_TYPE_INT, 0, 0u, 100, 10000, 500, "failsafe_timeout", "ms"},
+    {GP_PARAM_FAILSAFE_TIMEOUT, GP_PARAM_TYPE_INT, 0, 0u, 0u, 100, 10000, 500, "failsafe_timeout", "ms"},
     /* Largest speed a move command may ask for. */
-    {GP_PARAM_MAX_SPEED, GP_PARAM_TYPE_INT, 0, 0u, 10, 2000, 800, "max_speed", "mm/s"},
+    {GP_PARAM_MAX_SPEED, GP_PARAM_TYPE_INT, 0, 0u, 0u, 10, 2000, 800, "max_speed", "mm/s"},
     /* Smallest speed a move command may ask for. */
-    {GP_PARAM_MIN_SPEED, GP_PARAM_TYPE_INT, 0, 0u, 1, 500, 20, "min_speed", "mm/s"},
+    {GP_PARAM_MIN_SPEED, GP_PARAM_TYPE_INT, 0, 0u, 0u, 1, 500, 20, "min_speed", "mm/s"},
     /* Acceleration limit of the speed ramps at start and stop. */
-    {GP_PARAM_MAX_ACCEL, GP_PARAM_TYPE_INT, 0, 0u, 50, 5000, 400, "max_accel", "mm/s^2"},
+    {GP_PARAM_MAX_ACCEL, GP_PARAM_TYPE_INT, 0, 0u, 0u, 50, 5000, 400, "max_accel", "mm/s^2"},
     /* TELEMETRY rate (SIM_TRUTH at half): every round(100/rate)-th servo period. */
-    {GP_PARAM_TELEMETRY_RATE, GP_PARAM_TYPE_INT, 0, 0u, 0, 100, 100, "telemetry_rate", "Hz"},
+    {GP_PARAM_TELEMETRY_RATE, GP_PARAM_TYPE_INT, 0, 0u, 0u, 0, 100, 100, "telemetry_rate", "Hz"},
     /* Nominal wheel separation b used by odometry and the turn feed-forward. */
-    {GP_PARAM_WHEELBASE, GP_PARAM_TYPE_INT, -1, 0u, 500, 20000, 4000, "wheelbase", "mm"},
+    {GP_PARAM_WHEELBASE, GP_PARAM_TYPE_INT, -1, 0u, 0u, 500, 20000, 4000, "wheelbase", "mm"},
     /* Nominal wheel diameter used to turn encoder counts into distance. */
-    {GP_PARAM_WHEEL_DIAMETER, GP_PARAM_TYPE_INT, -2, 0u, 1000, 100000L, 15000, "wheel_diameter", "mm"},
+    {GP_PARAM_WHEEL_DIAMETER, GP_PARAM_TYPE_INT, -2, 0u, 0u, 1000, 100000L, 15000, "wheel_diameter", "mm"},
     /* Encoder counts per wheel revolution (after quadrature). */
-    {GP_PARAM_ENCODER_CPR, GP_PARAM_TYPE_INT, 0, 0u, 16, 1000000L, 2048, "encoder_cpr", "count"},
+    {GP_PARAM_ENCODER_CPR, GP_PARAM_TYPE_INT, 0, 0u, 0u, 16, 1000000L, 2048, "encoder_cpr", "count"},
     /* Clamp on the PID's differential speed |du|. */
-    {GP_PARAM_MAX_DU, GP_PARAM_TYPE_INT, 0, 0u, 0, 1000, 150, "max_du", "mm/s"},
+    {GP_PARAM_MAX_DU, GP_PARAM_TYPE_INT, 0, 0u, 0u, 0, 1000, 150, "max_du", "mm/s"},
     /* A turn ends when |target - yaw| is within this and the robot has slowed. */
-    {GP_PARAM_TURN_TOLERANCE, GP_PARAM_TYPE_INT, 0, 0u, 10, 10000, 250, "turn_tolerance", "mdeg"},
+    {GP_PARAM_TURN_TOLERANCE, GP_PARAM_TYPE_INT, 0, 0u, 0u, 10, 10000, 250, "turn_tolerance", "mdeg"},
 };
 
 const gp_param_def_t *gp_param_find(uint8_t id)

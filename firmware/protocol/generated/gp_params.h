@@ -13,6 +13,7 @@ typedef struct gp_param_def {
     uint8_t type;       /* gp_param_type_t */
     int8_t scale_exp;
     uint8_t read_only;
+    uint8_t derived;    /* computed from other parameters: default_value is 0 */
     int32_t min;
     int32_t max;
     int32_t default_value;
