@@ -107,6 +107,21 @@ static void fill_header(const gp_decoder_t *d, gp_frame_t *f)
     f->payload = &d->buf[GP_HEADER_SIZE];
 }
 
+/* Sequence accounting as SPEC section 3: (b - a - 1) mod 256 missing, 255 meaning a repeat. */
+static void count_seq(gp_decoder_t *d, uint8_t seq)
+{
+    if (d->has_last_seq) {
+        uint8_t step = (uint8_t)(seq - d->last_seq);
+        if (step == 0u) {
+            d->stats.seq_repeats++;
+        } else {
+            d->stats.seq_gaps += (uint32_t)step - 1u;
+        }
+    }
+    d->has_last_seq = 1;
+    d->last_seq = seq;
+}
+
 /* SPEC section 4 steps 3 to 9 for the run just ended by a delimiter. */
 static gp_outcome_t end_run(gp_decoder_t *d, gp_frame_t *frame)
 {
@@ -134,28 +149,19 @@ static gp_outcome_t end_run(gp_decoder_t *d, gp_frame_t *frame)
         s->length_errors++;
         return GP_ERR_LENGTH;
     }
-    /* Sequence accounting as SPEC section 3: (b - a - 1) mod 256 missing, 255 meaning a
-     * repeat. An unknown id (step 8) was sent, not lost (a newer minor version's message), so
-     * its sequence number counts as seen too. */
-    gp_outcome_t outcome = GP_FRAME;
     if (gp_msg_size(d->buf[1]) < 0) { /* step 8 */
         s->unknown_ids++;
-        outcome = GP_ERR_UNKNOWN_ID;
-    } else {
-        s->frames++; /* step 9 (zero-fill, truncation) is the generated gp_decode_*()'s */
+#if GP_PROTOCOL_MINOR >= 1
+        /* 1.1 made it exact: the frame was sent, not lost, so its sequence number counts as
+         * seen (protocol.StreamDecoder of 1.0 skipped it, and this follows the table's version) */
+        count_seq(d, d->buf[2]);
+#endif
+        return GP_ERR_UNKNOWN_ID;
     }
-    uint8_t seq = d->buf[2];
-    if (d->has_last_seq) {
-        uint8_t step = (uint8_t)(seq - d->last_seq);
-        if (step == 0u) {
-            s->seq_repeats++;
-        } else {
-            s->seq_gaps += (uint32_t)step - 1u;
-        }
-    }
-    d->has_last_seq = 1;
-    d->last_seq = seq;
-    return outcome;
+    /* Step 9 (zero-fill, truncation) is the generated gp_decode_*()'s. */
+    s->frames++;
+    count_seq(d, d->buf[2]);
+    return GP_FRAME;
 }
 
 gp_outcome_t gp_decoder_feed(gp_decoder_t *d, uint8_t byte, gp_frame_t *frame)
