@@ -45,7 +45,7 @@ class EmulatorConfig:
     - ``capabilities``: DEVICE_INFO capability bits (also gate CMD_CALIBRATE / closure);
     - ``serial_number``: DEVICE_INFO serial number;
     - ``firmware``: ``"model"`` (the Python reference model) or ``"native"`` (the C firmware
-      of firmware/core, wire transport only);
+      of firmware/core; with the messages transport it is fed and read through frames);
     - ``protocol_minor``: the protocol minor version the device speaks (1.0 kept to prove that
       peers of different minor versions interoperate, SPEC section 5).
     """
@@ -67,9 +67,6 @@ class EmulatorConfig:
             raise ConfigError(f"transport must be one of {TRANSPORTS}, not {self.transport!r}")
         if self.firmware not in FIRMWARES:
             raise ConfigError(f"firmware must be one of {FIRMWARES}, not {self.firmware!r}")
-        if self.firmware == "native" and self.transport != "wire":
-            raise ConfigError("firmware='native' speaks bytes only: use transport='wire' "
-                              "(transport='messages' needs firmware='model')")
         if self.tx_buffer_bytes < 64:
             raise ConfigError("tx_buffer_bytes must be at least 64")
         if not 0 <= self.serial_number <= 0xFFFFFFFF:

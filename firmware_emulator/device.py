@@ -156,7 +156,7 @@ class Device:
 
         The native firmware takes bytes only: the message is framed (numbered by the device's
         own host-side encoder) and received as the UART would deliver it."""
-        if self.config.firmware == "native":
+        if self.config.firmware == "native" and self.config.transport == "wire":
             if self._host_encoder is None:
                 self._host_encoder = FrameEncoder()
             self.receive(self._host_encoder.encode(msg))

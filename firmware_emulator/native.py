@@ -10,7 +10,10 @@ missing or older than its sources; the toolchain is the ``ziglang`` package's cl
 
 The board operations (wheel commands, emergency cut, epochs, pose resets, SIM_TRUTH) come back
 as ctypes callbacks, synchronously and in the order the C core makes them, exactly where the
-model calls its hooks. Only the wire transport exists: the C firmware speaks bytes.
+model calls its hooks. The C firmware speaks bytes: with transport='messages' (in-process use)
+the messages are framed on the way in and decoded on the way out, so the firmware code is the
+same; only the link counters in DEVICE_STATUS then count those bytes (the model's in-process
+transport counts none).
 """
 
 from __future__ import annotations
@@ -27,7 +30,19 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from protocol import PARAMS, PARAMS_BY_NAME, MoveKind, MoveState, ParamDef, StatusFlags
+from protocol import (
+    PARAMS,
+    PARAMS_BY_NAME,
+    PROTOCOL_MINOR,
+    FrameEncoder,
+    Message,
+    MoveKind,
+    MoveState,
+    ParamDef,
+    StatusFlags,
+    StreamDecoder,
+)
+from protocol.framing import Frame
 from protocol.messages import SimTruth
 
 from .errors import ConfigError, FirmwareError
@@ -135,6 +150,7 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
         "host_init": (ctypes.c_int, [p, u32, u32, ctypes.c_char_p, u32, _MOTOR_FN, _EVENT_FN,
                                      _EPOCH_FN, _EVENT_FN, _TRUTH_FN]),
         "host_boot_param": (ctypes.c_int, [p, u8, i32]),
+        "host_set_protocol_minor": (ctypes.c_int, [p, u8]),
         "host_period": (None, [p, ctypes.c_int, i32, i32, i32, i16, i16]),
         "host_rx": (None, [p, ctypes.c_char_p, u32]),
         "host_note_uart_overruns": (None, [p, u32]),
@@ -187,13 +203,12 @@ class NativeFirmware:
 
     def __init__(self, params: ParamStore, motor: MotorPort, *, transport: str = "wire",
                  tx_buffer_bytes: int = 1024, serial_number: int = 0,
-                 capabilities: int = DEFAULT_CAPABILITIES,
+                 capabilities: int = DEFAULT_CAPABILITIES, protocol_minor: int = PROTOCOL_MINOR,
                  on_epoch: Callable[[MoveKind], None] | None = None,
                  on_pose_reset: Callable[[], None] | None = None,
                  truth: Callable[[int], SimTruth | None] | None = None) -> None:
-        if transport != "wire":
-            raise ConfigError("the native firmware speaks bytes only: transport='wire' "
-                              "(transport='messages' needs firmware='model')")
+        if transport not in ("wire", "messages"):
+            raise ConfigError(f"unknown transport {transport!r}")
         lib = library()
         if tx_buffer_bytes > lib.host_tx_buffer_max():
             raise ConfigError(f"tx_buffer_bytes {tx_buffer_bytes} is more than the native "
@@ -217,6 +232,10 @@ class NativeFirmware:
         if not lib.host_init(self._h, serial_number, capabilities, BOARD_NAME, tx_buffer_bytes,
                              *self._cbs):
             raise ConfigError("the native firmware refused its configuration")
+        if not lib.host_set_protocol_minor(self._h, protocol_minor):
+            raise ConfigError(f"protocol minor version {protocol_minor} is not one the native "
+                              "firmware speaks")
+        self.protocol_minor = protocol_minor
         for pdef in PARAMS:
             if pdef.read_only:
                 continue
@@ -224,6 +243,8 @@ class NativeFirmware:
             if raw != pdef.default and not lib.host_boot_param(self._h, pdef.param_id, raw):
                 raise ConfigError(f"parameter {pdef.name}={raw} refused by the native firmware")
         self.params = NativeParams(self)
+        self._host_encoder = FrameEncoder()  # transport='messages': frames in, frames out
+        self._decoder = StreamDecoder()
         self._period = lib.host_period
         self._rx = lib.host_rx
         self._take = lib.host_take_tx
@@ -297,8 +318,10 @@ class NativeFirmware:
             b = bytes(data)
             self._rx(self._h, b, len(b))
 
-    def rx_message(self, msg: object) -> None:
-        raise ConfigError("the native firmware takes bytes only (transport='wire')")
+    def rx_message(self, msg: Message) -> None:
+        """In-process use (transport='messages'): the C firmware takes bytes, so the message is
+        framed (by a host-side encoder of our own) and received as the UART would deliver it."""
+        self.rx_bytes(self._host_encoder.encode(msg))
 
     def note_uart_overruns(self, n: int) -> None:
         if n > 0:
@@ -314,8 +337,10 @@ class NativeFirmware:
     def tx_pending(self) -> int:
         return int(self._pending(self._h))
 
-    def drain_messages(self) -> list[object]:
-        raise ConfigError("the native firmware takes bytes only (transport='wire')")
+    def drain_messages(self) -> list[Message]:
+        """In-process use (transport='messages'): everything queued, decoded."""
+        data = self.take_tx(self.tx_pending)
+        return [f.msg for f in self._decoder.feed(data) if isinstance(f, Frame)]
 
     @property
     def host_echo_time_ms(self) -> int | None:

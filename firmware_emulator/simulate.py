@@ -1,7 +1,7 @@
 """``simulate``: rerun the paper's experiments in-process, as fast as the CPU allows.
 
-Each run boots a :class:`~firmware_emulator.device.Device` (``--firmware model``: in-process,
-no encoding; ``--firmware native``: the C firmware, fed encoded frames), plays
+Each run boots a :class:`~firmware_emulator.device.Device` with the in-process transport (the
+C firmware of ``--firmware native`` is fed and read through frames), plays
 the host's part (HELLO, a HEARTBEAT every 100 ms of device time so failsafe never triggers,
 CMD_CALIBRATE at rest unless the gyro is off), sends one move and returns a JSON-able dict of
 the TRUE results measured on the plant, next to what the firmware believed (MOVE_RESULT).
@@ -137,9 +137,7 @@ def _prepare(config: EmulatorConfig | None, seed: int, gyro: bool) -> EmulatorCo
     params = dict(cfg.params)
     params["gyro_enabled"] = 1 if gyro else 0
     params.setdefault("telemetry_rate", 0)  # the host reads the plant directly: no telemetry
-    # the model runs in-process without encoding; the C firmware speaks bytes only
-    transport = "messages" if cfg.firmware == "model" else "wire"
-    return replace(cfg, seed=seed, transport=transport, params=params)
+    return replace(cfg, seed=seed, transport="messages", params=params)
 
 
 def _boot(cfg: EmulatorConfig, gyro: bool, calibrate_ms: int) -> tuple[Device, InProcessHost]:

@@ -181,6 +181,8 @@ static void param_list(fw_t *fw, uint16_t request_id)
         fw_ack(fw, request_id, GP_MSG_PARAM_LIST, GP_RESULT_REJECTED_BUSY, 0, FW_NO_FIELD, 0);
         return;
     }
+    if (fw->v11) /* a long command: ACCEPTED now, COMPLETED after the last PARAM_VALUE */
+        fw_ack(fw, request_id, GP_MSG_PARAM_LIST, GP_RESULT_ACCEPTED, 0, FW_NO_FIELD, 0);
     uint8_t slot = (uint8_t)((fw->job_first + fw->job_count) % FW_PARAM_JOBS);
     fw->job_request[slot] = request_id;
     fw->job_index[slot] = 0;
@@ -294,8 +296,8 @@ void fw_handle_command(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_
     const dedup_entry_t *e = dedup_find(&fw->dedup, request_id, msg_id);
     if (e != NULL) {
         fw->link.duplicates++;
-        if (e->has_ack) /* none yet: a PARAM_LIST still sending its values */
-            fw_resend_ack(fw, &e->ack);
+        if (e->has_ack) /* none yet: a (1.0) PARAM_LIST still sending its values */
+            fw_resend_from_memory(fw, e); /* a finished move's result first, then its ACK */
         return;
     }
     dedup_remember(&fw->dedup, request_id, msg_id);

@@ -37,6 +37,7 @@ void dedup_remember(dedup_t *d, uint16_t request_id, uint8_t command_id)
     e->request_id = request_id;
     e->command_id = command_id;
     e->has_ack = false;
+    e->has_result = false;
 }
 
 void dedup_update(dedup_t *d, const dedup_ack_t *ack)
@@ -45,5 +46,14 @@ void dedup_update(dedup_t *d, const dedup_ack_t *ack)
     if (i >= 0) {
         d->entries[i].has_ack = true;
         d->entries[i].ack = *ack;
+    }
+}
+
+void dedup_attach(dedup_t *d, const gp_move_result_t *result, uint8_t command_id)
+{
+    int i = find(d, result->request_id, command_id);
+    if (i >= 0) {
+        d->entries[i].has_result = true;
+        d->entries[i].result = *result;
     }
 }

@@ -10,6 +10,7 @@
 #include "fw_string.h"
 
 #include "fw_internal.h"
+#include "versions.h"
 
 /* the host frames the core keeps whole (see FW_RX_PAYLOAD_MAX) */
 FW_STATIC_ASSERT(GP_HELLO_SIZE <= FW_RX_PAYLOAD_MAX && GP_HEARTBEAT_SIZE <= FW_RX_PAYLOAD_MAX,
@@ -59,6 +60,8 @@ void fw_init(fw_t *fw, const fw_config_t *cfg, const board_ops_t *board)
 {
     memset(fw, 0, sizeof *fw);
     fw->board = *board;
+    fw->protocol_minor = GP_PROTOCOL_MINOR;
+    fw->v11 = GP_PROTOCOL_MINOR >= 1;
     fw->serial_number = cfg->serial_number;
     fw->capabilities = cfg->capabilities;
     if (cfg->board_name != NULL) {
@@ -100,6 +103,15 @@ bool fw_boot_param(fw_t *fw, uint8_t param_id, int32_t raw)
     return true;
 }
 
+bool fw_set_protocol_minor(fw_t *fw, uint8_t minor)
+{
+    if (minor >= FW_PROTOCOL_MINORS)
+        return false;
+    fw->protocol_minor = minor;
+    fw->v11 = minor >= 1;
+    return true;
+}
+
 uint32_t fw_sizeof(void)
 {
     return (uint32_t)sizeof(fw_t);
@@ -111,21 +123,36 @@ void fw_rx(fw_t *fw, const uint8_t *data, uint32_t n)
 {
     for (uint32_t i = 0; i < n; i++) {
         gp_frame_t f;
-        gp_outcome_t kind = gp_decoder_feed(&fw->decoder, data[i], &f);
-        bool foreign_hello = kind == GP_ERR_VERSION && f.msg_id == GP_MSG_HELLO;
-        if (kind != GP_FRAME && !foreign_hello)
+        gp_outcome_t out = gp_decoder_feed(&fw->decoder, data[i], &f);
+        uint8_t kind;
+        if (out == GP_FRAME)
+            kind = FW_RX_FRAME;
+        else if (out == GP_ERR_VERSION && f.msg_id == GP_MSG_HELLO)
+            kind = FW_RX_FOREIGN_HELLO;
+        else if (out == GP_ERR_UNKNOWN_ID && fw->v11)
+            kind = FW_RX_UNKNOWN_ID; /* sent by a newer minor version, not lost */
+        else
             continue; /* other errors are counted by the decoder's stats */
         if (fw->rx_count >= FW_RX_FRAMES) {
             fw->link.uart_overruns += 1; /* more frames in one period than the core holds */
             continue;
         }
         fw_rx_frame_t *q = &fw->rx[fw->rx_count++];
-        q->foreign_hello = foreign_hello;
+        q->kind = kind;
         q->msg_id = f.msg_id;
         q->seq = f.seq;
         q->flags = f.flags;
-        q->n = (uint8_t)(f.length < FW_RX_PAYLOAD_MAX ? f.length : FW_RX_PAYLOAD_MAX);
-        memcpy(q->payload, f.payload, q->n);
+        uint32_t len = f.length < FW_RX_PAYLOAD_MAX ? f.length : FW_RX_PAYLOAD_MAX;
+        if (kind == FW_RX_FRAME) {
+            /* what a receiver of our minor version decodes: the fields it knows */
+            uint32_t known = fw_size_at(f.msg_id, fw->protocol_minor);
+            if (len > known)
+                len = known;
+        } else if (kind == FW_RX_UNKNOWN_ID) {
+            len = 0;
+        }
+        q->n = (uint8_t)len;
+        memcpy(q->payload, f.payload, len);
     }
 }
 
@@ -210,8 +237,8 @@ static void send_device_info(fw_t *fw)
     gp_device_info_t m;
     memset(&m, 0, sizeof m);
     m.proto_major = GP_PROTOCOL_MAJOR;
-    m.proto_minor = GP_PROTOCOL_MINOR;
-    m.schema_hash = GP_SCHEMA_HASH;
+    m.proto_minor = fw->protocol_minor;
+    m.schema_hash = fw_schema_hash_at[fw->protocol_minor];
     m.capabilities = fw->capabilities;
     m.fw_major = FW_VERSION_MAJOR;
     m.fw_minor = FW_VERSION_MINOR;
@@ -318,9 +345,8 @@ static void on_hello(fw_t *fw, const gp_hello_t *m)
     fw_event(fw, GP_EVENT_HANDSHAKE, GP_SEVERITY_INFO, m->proto_major, text);
 }
 
-static void link_host_frame(fw_link_t *ln, uint8_t seq, bool new_session)
+static void link_host_seq(fw_link_t *ln, uint8_t seq, bool new_session)
 {
-    ln->frames_rx++;
     int16_t last = ln->last_seq;
     ln->last_seq = seq;
     if (last < 0 || new_session)
@@ -333,7 +359,8 @@ static void link_host_frame(fw_link_t *ln, uint8_t seq, bool new_session)
 static void host_frame(fw_t *fw, const fw_rx_frame_t *f)
 {
     bool is_hello = f->msg_id == GP_MSG_HELLO;
-    link_host_frame(&fw->link, f->seq, is_hello);
+    fw->link.frames_rx++;
+    link_host_seq(&fw->link, f->seq, is_hello);
     fw->last_rx_ms = fw->time_ms;
     if (is_hello) {
         gp_hello_t m;
@@ -356,8 +383,10 @@ static void receive(fw_t *fw)
 {
     for (uint8_t i = 0; i < fw->rx_count; i++) {
         const fw_rx_frame_t *f = &fw->rx[i];
-        if (f->foreign_hello)
+        if (f->kind == FW_RX_FOREIGN_HELLO)
             send_device_info(fw); /* another major version: answered, no session of ours */
+        else if (f->kind == FW_RX_UNKNOWN_ID)
+            link_host_seq(&fw->link, f->seq, false); /* a newer minor version's message */
         else
             host_frame(fw, f);
     }
@@ -452,6 +481,8 @@ void fw_finish_move(fw_t *fw, uint8_t code)
     m.theta_mdeg = fx_sat32(mp->theta_mdeg);
     m.segments_done = (uint8_t)(mv->segments_done > 255 ? 255 : mv->segments_done);
     FW_SEND(fw, move_result, MOVE_RESULT, &m);
+    if (fw->v11) /* re-sent with the final ACK to a retransmission (SPEC section 8) */
+        dedup_attach(&fw->dedup, &m, mv->command_id);
     uint8_t progress = code == GP_RESULT_COMPLETED
         ? 100 : (uint8_t)(move_progress_permille(mv, psi, fw->s_rel) / 10);
     fw_ack(fw, mv->request_id, mv->command_id, code, progress, FW_NO_FIELD, 0);
@@ -589,13 +620,22 @@ void fw_ack(fw_t *fw, uint16_t request_id, uint8_t command_id, uint8_t result, u
     m.progress = progress;
     m.field = field;
     m.detail = detail;
+    m.time_ms = fw->time_ms; /* 1.1: the period that handled it (SPEC section 8's deadline) */
     FW_SEND(fw, ack, ACK, &m);
-    dedup_ack_t a = {request_id, command_id, result, progress, field, detail};
+    dedup_ack_t a = {request_id, command_id, result, progress, field, detail, fw->time_ms};
     dedup_update(&fw->dedup, &a);
 }
 
-void fw_resend_ack(fw_t *fw, const dedup_ack_t *a)
+/* An answer re-sent from the duplicate memory (SPEC section 8): 1.1 flags it RETRANSMIT and
+ * re-stamps an ACK with this period's device time; 1.0 sends it as it was. */
+void fw_resend_from_memory(fw_t *fw, const dedup_entry_t *e)
 {
+    uint8_t flags = fw->v11 ? GP_FLAG_RETRANSMIT : 0;
+    if (e->has_result) {
+        uint32_t n = (uint32_t)gp_encode_move_result(&e->result, fw->scratch);
+        fw_send_payload(fw, GP_MSG_MOVE_RESULT, fw->scratch, n, flags);
+    }
+    const dedup_ack_t *a = &e->ack;
     gp_ack_t m;
     memset(&m, 0, sizeof m);
     m.request_id = a->request_id;
@@ -604,7 +644,9 @@ void fw_resend_ack(fw_t *fw, const dedup_ack_t *a)
     m.progress = a->progress;
     m.field = a->field;
     m.detail = a->detail;
-    FW_SEND(fw, ack, ACK, &m);
+    m.time_ms = fw->v11 ? fw->time_ms : a->time_ms;
+    uint32_t n = (uint32_t)gp_encode_ack(&m, fw->scratch);
+    fw_send_payload(fw, GP_MSG_ACK, fw->scratch, n, flags);
 }
 
 void fw_text(char *dst, size_t size, const char *src)
@@ -626,11 +668,16 @@ bool fw_event(fw_t *fw, uint16_t code, uint8_t severity, int32_t value, const ch
     return FW_SEND(fw, event, EVENT, &m);
 }
 
-bool fw_send_payload(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n)
+bool fw_send_payload(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
+                     uint8_t flags)
 {
     uint8_t frame[FW_MAX_WIRE];
     bool bulk = msg_id == GP_MSG_TELEMETRY || msg_id == GP_MSG_SIM_TRUTH;
-    uint8_t flags = msg_id == GP_MSG_SIM_TRUTH ? GP_FLAG_SIM : 0;
+    uint32_t known = fw_size_at(msg_id, fw->protocol_minor);
+    if (n > known)
+        n = known; /* an older minor version sends the prefix of fields it knows */
+    if (gp_msg_sim_only(msg_id))
+        flags |= GP_FLAG_SIM;
     uint32_t size = (uint32_t)gp_frame_encode(msg_id, fw->seq, flags, payload, n, frame);
     if (!txq_fits(&fw->tx, size, bulk)) {
         fw->link.tx_overflows++;

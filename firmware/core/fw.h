@@ -47,6 +47,10 @@ void fw_init(fw_t *fw, const fw_config_t *cfg, const board_ops_t *board);
 /* Before the first fw_period() only: a parameter's boot value (a board's stored settings, the
  * emulator's overrides). False if the id is unknown, read-only or the value out of range. */
 bool fw_boot_param(fw_t *fw, uint8_t param_id, int32_t raw);
+/* Before the first fw_period() only: speak an older minor version of the protocol (its
+ * layouts, schema hash and rules; SPEC section 5), as compatibility tests need. The default is
+ * the table's own minor version. False if the minor version is not one the table can speak. */
+bool fw_set_protocol_minor(fw_t *fw, uint8_t minor);
 /* One 10 ms servo period; sense = the period that just ended, NULL the first time. */
 void fw_period(fw_t *fw, const fw_sense_t *sense);
 /* Host bytes from the UART (copied; parsed at the next period). Bytes beyond the core's

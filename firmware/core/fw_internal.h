@@ -24,12 +24,14 @@
 #define FW_PROGRESS_PERIODS 10
 #define FW_IN_PROGRESS_PERIODS 100
 #define FW_PARAM_VALUES_PER_PERIOD 2
+#define FW_PARAM_PACE_BYTES 256 /* 1.1: PARAM_VALUEs only while at most this much waits to go */
 #define FW_EVENT_MIN_PERIODS 100
 
 
 /* encode a message struct and queue its frame: FW_SEND(fw, ack, ACK, &msg) */
 #define FW_SEND(fw, name, NAME, m) \
-    fw_send_payload((fw), GP_MSG_##NAME, (fw)->scratch, gp_encode_##name((m), (fw)->scratch))
+    fw_send_payload((fw), GP_MSG_##NAME, (fw)->scratch, \
+                    (uint32_t)gp_encode_##name((m), (fw)->scratch), 0)
 
 /* C99 has no _Static_assert: a negative array size fails the build instead */
 #define FW_STATIC_ASSERT(cond, name) typedef char fw_static_assert_##name[(cond) ? 1 : -1]
@@ -58,9 +60,10 @@ void fw_finish_calibration(fw_t *fw, uint8_t code);
 void fw_reset_pose(fw_t *fw);
 void fw_ack(fw_t *fw, uint16_t request_id, uint8_t command_id, uint8_t result, uint8_t progress,
             uint8_t field, int32_t detail);
-void fw_resend_ack(fw_t *fw, const dedup_ack_t *a);
+void fw_resend_from_memory(fw_t *fw, const dedup_entry_t *e);
 bool fw_event(fw_t *fw, uint16_t code, uint8_t severity, int32_t value, const char *text);
-bool fw_send_payload(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n);
+bool fw_send_payload(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
+                     uint8_t flags);
 void fw_text(char *dst, size_t size, const char *src);
 
 /* commands.c */

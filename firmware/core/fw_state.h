@@ -26,8 +26,14 @@
 #define FW_RX_PAYLOAD_MAX 24
 #define FW_EVENT_CODES 16 /* EventCode values are below this */
 
+enum fw_rx_kind {
+    FW_RX_FRAME = 0,      /* a valid frame */
+    FW_RX_FOREIGN_HELLO,  /* a HELLO in another major version (answered, opens no session) */
+    FW_RX_UNKNOWN_ID      /* 1.1: a CRC-valid frame of an unknown id: its seq counts as seen */
+};
+
 typedef struct fw_rx_frame {
-    bool foreign_hello;  /* a HELLO in another major version (answered, opens no session) */
+    uint8_t kind;        /* enum fw_rx_kind */
     uint8_t msg_id, seq, flags, n;
     uint8_t payload[FW_RX_PAYLOAD_MAX]; /* truncated to what this version decodes */
 } fw_rx_frame_t;
@@ -46,6 +52,8 @@ typedef struct fw_link {
 
 struct fw {
     board_ops_t board;
+    uint8_t protocol_minor; /* the minor version spoken: GP_PROTOCOL_MINOR, or older (SPEC 5) */
+    bool v11;               /* protocol_minor >= 1 */
     uint32_t serial_number, capabilities;
     char board_name[17];
     /* clock: periods since boot (497 days to wrap); time_ms wraps like the wire's u32 */

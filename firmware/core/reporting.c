@@ -122,14 +122,15 @@ void fw_send_param_value(fw_t *fw, uint16_t request_id, int index)
     FW_SEND(fw, param_value, PARAM_VALUE, &m);
 }
 
-/* Two PARAM_VALUEs per period for the oldest PARAM_LIST, then its ACK (SPEC section 13). */
+/* Up to two PARAM_VALUEs per period for the oldest PARAM_LIST, each (1.1) while the TX buffer
+ * holds at most FW_PARAM_PACE_BYTES, then its final ACK (SPEC section 13). */
 static void send_param_values(fw_t *fw)
 {
     uint8_t slot = fw->job_first;
     uint16_t request_id = fw->job_request[slot];
     int index = fw->job_index[slot];
     for (int i = 0; i < FW_PARAM_VALUES_PER_PERIOD; i++) {
-        if (index >= (int)GP_PARAM_COUNT)
+        if (index >= (int)GP_PARAM_COUNT || (fw->v11 && fw->tx.used > FW_PARAM_PACE_BYTES))
             break;
         fw_send_param_value(fw, request_id, index);
         index++;

@@ -1,7 +1,13 @@
-"""The firmware's constant tables as C source: firmware/core/sin_table.{h,c}, the sine table
-the odometry uses, from the expression the model evaluates at import (fixedpoint._SIN_Q30), so
-both firmwares read one table. ``python -m firmware_emulator.firmware.ctables [--check]``
-writes (or checks) them; ``make generate`` runs it and a test fails when they are stale.
+"""The firmware's constant tables as C source, from what the Python model reads:
+
+- firmware/core/sin_table.{h,c}: the sine table the odometry uses, from the expression the
+  model evaluates at import (fixedpoint._SIN_Q30), so both firmwares read one table;
+- firmware/core/versions.{h,c}: each message's payload size and the schema hash at every minor
+  version the table can speak (protocol.versions), so the C firmware can play an older minor
+  version exactly as the model does (SPEC section 5).
+
+``python -m firmware_emulator.firmware.ctables [--check]`` writes (or checks) them;
+``make generate`` runs it and a test fails when they are stale.
 """
 
 from __future__ import annotations
@@ -9,6 +15,10 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+
+from protocol.constants import PROTOCOL_MINOR
+from protocol.hashing import schema_hash
+from protocol.schema import REGISTRY
 
 from . import fixedpoint as fx
 
@@ -39,7 +49,42 @@ def render() -> dict[str, str]:
         _BANNER + '#include "sin_table.h"\n\n'
         + "const int32_t fx_sin_q30_table[FX_SIN_TABLE_SIZE] = {\n" + "\n".join(rows) + "\n};\n"
     )
-    return {"sin_table.h": header, "sin_table.c": source}
+    return {"sin_table.h": header, "sin_table.c": source, **_render_versions()}
+
+
+def _render_versions() -> dict[str, str]:
+    minors = range(PROTOCOL_MINOR + 1)
+    header = (
+        _BANNER.replace("firmware_emulator/firmware/fixedpoint.py", "the message table")
+        + "#ifndef GYROBOT_VERSIONS_H\n#define GYROBOT_VERSIONS_H\n\n#include <stdint.h>\n\n"
+        + f"#define FW_PROTOCOL_MINORS {len(minors)} /* 0 .. the table's minor version */\n\n"
+        + "/* The schema hash a peer of each minor version announces (SPEC section 5). */\n"
+        + "extern const uint32_t fw_schema_hash_at[FW_PROTOCOL_MINORS];\n"
+        + "/* The payload size of msg_id as a peer of `minor` sends it: the prefix of fields it\n"
+        + " * knows; 0 for an id unknown at that minor. */\n"
+        + "uint8_t fw_size_at(uint8_t msg_id, uint8_t minor);\n\n"
+        + "#endif /* GYROBOT_VERSIONS_H */\n"
+    )
+    hashes = ", ".join(f"0x{schema_hash(REGISTRY, m):08X}u" for m in minors)
+    rows = []
+    for msg_id in sorted(REGISTRY):
+        mdef = REGISTRY[msg_id]
+        known = getattr(mdef, "since", (1, 0))[1]
+        sizes = ", ".join(str(mdef.size_at(m) if m >= known else 0) for m in minors)
+        rows.append(f"    {{0x{msg_id:02X}, {{{sizes}}}}}, /* {mdef.name} */")
+    source = (
+        _BANNER.replace("firmware_emulator/firmware/fixedpoint.py", "the message table")
+        + '#include "versions.h"\n\n'
+        + f"const uint32_t fw_schema_hash_at[FW_PROTOCOL_MINORS] = {{{hashes}}};\n\n"
+        + "static const struct {\n    uint8_t msg_id;\n    uint8_t size[FW_PROTOCOL_MINORS];\n"
+        + f"}} sizes[{len(rows)}] = {{\n" + "\n".join(rows) + "\n};\n\n"
+        + "uint8_t fw_size_at(uint8_t msg_id, uint8_t minor)\n{\n"
+        + "    if (minor >= FW_PROTOCOL_MINORS)\n        return 0;\n"
+        + f"    for (int i = 0; i < {len(rows)}; i++)\n"
+        + "        if (sizes[i].msg_id == msg_id)\n            return sizes[i].size[minor];\n"
+        + "    return 0;\n}\n"
+    )
+    return {"versions.h": header, "versions.c": source}
 
 
 def stale(core: Path = CORE) -> list[str]:

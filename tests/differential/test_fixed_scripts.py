@@ -161,7 +161,7 @@ def test_parameter_changes_live_and_at_rest() -> None:
     ]
     t = assert_same(script, 1500, config=EmulatorConfig(seed=10))
     msgs = messages(t)
-    assert _results(msgs, 10) == [R.COMPLETED]
+    assert _results(msgs, 10) == [R.ACCEPTED, R.COMPLETED]  # 1.1: PARAM_LIST is long
     assert _results(msgs, 15) == [R.REJECTED_BUSY]
     assert _results(msgs, 17) == _results(msgs, 18) == _results(msgs, 19) == [R.COMPLETED]
     assert _results(msgs, 20) == [R.READ_ONLY] and _results(msgs, 21) == [R.UNKNOWN_PARAM]
@@ -234,3 +234,18 @@ def test_a_device_without_gyro_or_closure_and_a_saturated_gyro() -> None:
     script = [*BOOT, (60, CmdTurn(2, 720_000, 2000))]
     msgs = messages(assert_same(script, 400, config=fast))
     assert any(isinstance(m, Event) and m.code == EventCode.GYRO_SATURATED for m in msgs)
+
+
+def test_protocol_1_1_answers_from_memory_and_a_1_0_device() -> None:
+    straight = encode_frame(CmdStraight(2, 200, 300), 40)
+    unknown = encode_raw_frame(1, 0x7E, 41, 0, b"\x01\x02")  # a newer minor version's message
+    script = [*BOOT, (56, ParamList(3)), (60, straight), (62, unknown),
+              (64, encode_frame(CmdStop(4), 42)), (70, encode_frame(CmdStop(4), 43)),
+              (300, straight),  # the move ended: MOVE_RESULT again, then the final ACK
+              (302, encode_frame(ParamList(3), 44))]
+    for minor in (1, 0):
+        cfg = EmulatorConfig(seed=16, protocol_minor=minor)
+        msgs = messages(assert_same(script, 340, config=cfg))
+        results = [m for m in msgs if isinstance(m, MoveResult)]
+        assert len(results) == (2 if minor else 1), results
+        assert [m.proto_minor for m in msgs if isinstance(m, DeviceInfo)] == [minor]

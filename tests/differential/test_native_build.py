@@ -27,8 +27,6 @@ def test_a_native_device_runs_the_c_library() -> None:
 
 
 def test_native_refuses_what_it_cannot_do() -> None:
-    with pytest.raises(ConfigError, match="transport='wire'"):
-        EmulatorConfig(firmware="native", transport="messages")
     with pytest.raises(ConfigError, match="firmware must be one of"):
         EmulatorConfig(firmware="verilog")
     with pytest.raises(ConfigError, match="tx_buffer_bytes"):

@@ -70,6 +70,11 @@ int host_boot_param(host_board_t *h, uint8_t param_id, int32_t raw)
     return fw_boot_param(&h->fw, param_id, raw) ? 1 : 0;
 }
 
+int host_set_protocol_minor(host_board_t *h, uint8_t minor)
+{
+    return fw_set_protocol_minor(&h->fw, minor) ? 1 : 0;
+}
+
 void host_period(host_board_t *h, int has_sense, int32_t adc_sum, int32_t enc_left,
                  int32_t enc_right, int16_t meas_left, int16_t meas_right)
 {

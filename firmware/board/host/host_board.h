@@ -39,6 +39,8 @@ int host_init(host_board_t *h, uint32_t serial_number, uint32_t capabilities,
               host_truth_fn truth);
 uint32_t host_tx_buffer_max(void);
 int host_boot_param(host_board_t *h, uint8_t param_id, int32_t raw);
+/* before the first period: speak an older minor version (1 on success) */
+int host_set_protocol_minor(host_board_t *h, uint8_t minor);
 /* One servo period; has_sense 0 the first time (nothing measured yet). */
 void host_period(host_board_t *h, int has_sense, int32_t adc_sum, int32_t enc_left,
                  int32_t enc_right, int16_t meas_left, int16_t meas_right);
