@@ -152,7 +152,7 @@ def test_not_calibrated_only_with_the_gyro_enabled() -> None:
 
 
 def test_rejected_busy_while_a_move_runs_and_live_tunable_parameters() -> None:
-    dev, host = session(params={"gyro_enabled": 0})
+    dev, host = session(params={"gyro_enabled": 0}, firmware="model")
     assert answer(host, CmdStraight, distance_mm=2000, speed_mm_s=300).result == R.ACCEPTED
     host.run(20)
     assert answer(host, CmdTurn, angle_mdeg=1000, speed_mm_s=100).result == R.REJECTED_BUSY
@@ -205,7 +205,7 @@ def test_stop_while_idle_completes_and_while_moving_aborts_at_rest() -> None:
 
 
 def test_stop_aborts_a_calibration() -> None:
-    dev, host = session()
+    dev, host = session(firmware="model")
     rid = host.command(CmdCalibrate, duration_ms=2000)
     host.run(10)
     host.command(CmdStop)
@@ -216,7 +216,7 @@ def test_stop_aborts_a_calibration() -> None:
 
 def test_calibration_that_sees_motion_fails_and_keeps_the_old_null() -> None:
     shaky = replace(PlantParams(), gyro=GyroParams(noise_density_dps_rt_hz=2.0))
-    dev, host = session(plant=shaky)
+    dev, host = session(plant=shaky, firmware="model")
     dev.firmware.gyro.null_q8 = 4_194_000 << 8  # an earlier calibration
     rid = host.command(CmdCalibrate, duration_ms=300)
     msgs = run_to_final(host, rid)
@@ -227,7 +227,7 @@ def test_calibration_that_sees_motion_fails_and_keeps_the_old_null() -> None:
 
 
 def test_calibration_succeeds_at_rest_and_sets_the_flag() -> None:
-    dev, host = session()
+    dev, host = session(firmware="model")
     assert not dev.firmware.flags & StatusFlags.CALIBRATED
     rid = host.command(CmdCalibrate, duration_ms=500)
     msgs = run_to_final(host, rid)
@@ -247,7 +247,7 @@ def _status(host: InProcessHost) -> DeviceStatus:
 
 
 def test_duplicates_are_answered_from_memory_and_not_executed_again() -> None:
-    dev, host = session(params={"gyro_enabled": 0})
+    dev, host = session(params={"gyro_enabled": 0}, firmware="model")
     rid = host.command(CmdStraight, distance_mm=800, speed_mm_s=300)
     assert [a.result for a in acks(host.step(), rid)] == [R.ACCEPTED]
     host.send(CmdStraight(request_id=rid, distance_mm=800, speed_mm_s=300))  # a retransmission
@@ -274,7 +274,7 @@ def test_duplicates_are_answered_from_memory_and_not_executed_again() -> None:
 
 
 def test_duplicate_memory_holds_the_last_16_commands() -> None:
-    dev, host = session()
+    dev, host = session(firmware="model")
     first = host.command(CmdSetTelemetryRate, rate_hz=50)
     host.step()
     for _ in range(16):
@@ -287,7 +287,7 @@ def test_duplicate_memory_holds_the_last_16_commands() -> None:
 
 
 def test_refusals_are_remembered_too() -> None:
-    dev, host = session()
+    dev, host = session(firmware="model")
     rid = host.command(CmdStraight, distance_mm=100, speed_mm_s=100)
     assert acks(host.step(), rid)[0].result == R.NOT_CALIBRATED
     calibrate(host)

@@ -96,7 +96,7 @@ def test_the_ack_carries_the_device_time_of_the_period_that_handled_it() -> None
 
 
 def test_a_retransmitted_finished_move_gets_its_result_again_flagged_retransmit() -> None:
-    host = WireHost(params={"gyro_enabled": 0})
+    host = WireHost(params={"gyro_enabled": 0}, firmware="model")
     host.hello()
     cmd = CmdStraight(request_id=3, distance_mm=150, speed_mm_s=300)
     host.send(cmd)
@@ -119,7 +119,7 @@ def test_a_retransmitted_finished_move_gets_its_result_again_flagged_retransmit(
 
 
 def test_param_list_is_accepted_at_once_then_paced_to_the_line_without_overflow() -> None:
-    host = WireHost()
+    host = WireHost(firmware="model")
     host.hello()
     host.step(20)
     overflows = host.dev.firmware.link.tx_overflows

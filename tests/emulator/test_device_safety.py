@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 from firmware_emulator.config import EmulatorConfig
@@ -34,9 +35,9 @@ from protocol import (
 R = ResultCode
 
 
-def device(**params: int) -> tuple[Device, InProcessHost]:
-    dev = Device(EmulatorConfig(transport="messages", seed=5,
-                                params={"gyro_enabled": 0, **params}))
+def device(firmware: str | None = None, **params: int) -> tuple[Device, InProcessHost]:
+    cfg = EmulatorConfig(transport="messages", seed=5, params={"gyro_enabled": 0, **params})
+    dev = Device(cfg if firmware is None else replace(cfg, firmware=firmware))
     return dev, InProcessHost(dev, heartbeats=False)
 
 
@@ -110,7 +111,7 @@ def test_any_valid_frame_keeps_failsafe_away_and_the_timeout_is_a_parameter() ->
 
 
 def test_failsafe_aborts_a_move_and_stops_the_wheels_at_once() -> None:
-    dev, host = device()
+    dev, host = device("model")
     host.heartbeats = True
     host.send(Hello(1, 0, SCHEMA_HASH, "pytest"))
     host.step()
@@ -166,7 +167,7 @@ def test_estop_latches_cuts_and_is_released_only_by_clear_estop() -> None:
 
 
 def test_estop_is_checked_before_failsafe() -> None:
-    dev, host = device()
+    dev, host = device("model")
     host.send(Hello(1, 0, SCHEMA_HASH, "pytest"))
     host.step()
     answer(host, CmdEstop)

@@ -131,7 +131,7 @@ def test_hello_bytes_get_device_info_within_one_period() -> None:
 
 
 def test_hello_in_another_major_version_is_answered_anyway() -> None:
-    dev, _enc, dec = wire_session()
+    dev, _enc, dec = wire_session(firmware="model")
     payload = encode_payload(Hello(2, 0, 0xDEADBEEF, "future host"))
     frame = encode_frame(Hello(2, 0, 0xDEADBEEF, "future host"), 0, version=2)
     assert payload  # the frozen layout
@@ -163,7 +163,7 @@ def _status_after(dev: Device, dec: StreamDecoder, periods: int = 101) -> Device
 
 
 def test_link_counters_in_device_status() -> None:
-    dev, enc, dec = wire_session(params={"failsafe_timeout": 10_000})
+    dev, enc, dec = wire_session(params={"failsafe_timeout": 10_000}, firmware="model")
     dev.receive(enc.encode(Hello(1, 0, SCHEMA_HASH, "pytest")))
     bad = bytearray(enc.encode(Heartbeat(1, 0, 0, 0)))
     bad[3] ^= 0x40  # corrupt a byte: CRC error
@@ -205,7 +205,7 @@ def test_a_retransmitted_command_is_suppressed() -> None:
 def test_a_full_tx_buffer_drops_telemetry_but_acks_get_through() -> None:
     # 310: the 1.1 ACK (23 bytes on the wire, 4 more than 1.0's) must fit beside the frames
     # that telemetry cannot evict (DEVICE_INFO, EVENTs, HEARTBEATs)
-    dev, enc, dec = wire_session(tx_buffer_bytes=310)
+    dev, enc, dec = wire_session(tx_buffer_bytes=310, firmware="model")
     dev.receive(enc.encode(Hello(1, 0, SCHEMA_HASH, "pytest")))
     dev.advance(20)  # nobody drains: the buffer fills with telemetry
     fw = dev.firmware

@@ -10,6 +10,7 @@ import threading
 import pytest
 from lossy import LOSSY_HELLO_ATTEMPTS
 
+from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.firmware.dedup import DuplicateTable
 from firmware_emulator.server import EmulatorServer, FaultConfig
 from groundstation.errors import CommandError
@@ -45,7 +46,8 @@ class CountingTable(DuplicateTable):
 
 def test_hundred_commands_over_a_lossy_link() -> None:
     faults = FaultConfig(drop=0.01, flip=0.001, seed=2026)
-    server = EmulatorServer(speedup="max", faults=faults)
+    # counts executions inside the Python model's duplicate table
+    server = EmulatorServer(EmulatorConfig(firmware="model"), speedup="max", faults=faults)
     table = CountingTable()
     server.device.firmware.dedup = table
     executions = table.executions

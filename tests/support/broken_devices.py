@@ -7,6 +7,7 @@ a Device, for ``EmulatorServer(device_factory=...)``.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from typing import Any
 
 from cobs import cobs
@@ -54,25 +55,25 @@ class _LosesSync(StreamDecoder):
 
 
 def executes_duplicates(config: Any) -> Device:
-    dev = Device(config)
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
     dev.firmware.dedup = _NeverDuplicate()
     return dev
 
 
 def ignores_crc(config: Any) -> Device:
-    dev = Device(config)
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
     dev.firmware.decoder = _CrcBlindDecoder()
     return dev
 
 
 def never_failsafe(config: Any) -> Device:
-    dev = Device(config)
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
     dev.firmware._enter_failsafe = lambda: None  # type: ignore[method-assign]
     return dev
 
 
 def loses_sync(config: Any) -> Device:
-    dev = Device(config)
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
     dev.firmware.decoder = _LosesSync()
     return dev
 
