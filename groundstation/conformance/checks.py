@@ -9,15 +9,17 @@ from __future__ import annotations
 
 import statistics
 import struct
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import pairwise
 
-from groundstation.conformance.dut import DeviceUnderTest
+from groundstation.conformance.dut import DeviceUnderTest, Received
 from protocol import (
     PARAMS_BY_NAME,
     SCHEMA_HASH,
     Ack,
+    Capability,
     CmdCalibrate,
     CmdClearEstop,
     CmdEstop,
@@ -46,7 +48,10 @@ from protocol import (
     Telemetry,
     encode_frame,
 )
+from protocol.constants import PROTOCOL_MINOR
 from protocol.framing import encode_raw_frame
+from protocol.messages import clock_ms
+from protocol.versions import MINORS, schema_hash_at
 
 R = ResultCode
 
@@ -166,8 +171,11 @@ def handshake(ctx: Context) -> str:
     ctx.info = info
     if info.proto_major != 1:
         raise CheckFailed(f"device reports protocol major {info.proto_major}")
-    if info.schema_hash != SCHEMA_HASH:
-        raise CheckFailed(f"schema hash 0x{info.schema_hash:08X} != 0x{SCHEMA_HASH:08X}")
+    if info.schema_hash != SCHEMA_HASH and not (
+            info.proto_minor in MINORS and info.proto_minor < PROTOCOL_MINOR
+            and info.schema_hash == schema_hash_at(info.proto_minor)):
+        raise CheckFailed(f"schema hash 0x{info.schema_hash:08X} != 0x{SCHEMA_HASH:08X}, and "
+                          f"not the hash of protocol 1.{info.proto_minor}'s table either")
     ctx.dut.beating(True)
     return (f"{info.firmware_name} {info.fw_major}.{info.fw_minor}.{info.fw_patch} on "
             f"{info.board}, protocol {info.proto_major}.{info.proto_minor}")
@@ -286,8 +294,6 @@ def not_calibrated(ctx: Context) -> str:
 @check("unsupported", "§8")
 def unsupported(ctx: Context) -> str:
     """A device without a capability refuses the command that needs it with UNSUPPORTED."""
-    from protocol import Capability
-
     caps = ctx.info.capabilities if ctx.info is not None else 0
     if caps & Capability.POLYGON_CLOSURE:
         raise CheckSkipped("the device has every capability a v1 command needs")
@@ -609,3 +615,185 @@ def version_mismatch(ctx: Context) -> str:
     if after - before != 1:
         raise CheckFailed(f"version_errors +{after - before}, expected +1")
     return "counted, not executed"
+
+
+# --- protocol 1.1 (issue 14) ------------------------------------------------------------------
+
+
+def _minor(ctx: Context) -> int:
+    return ctx.info.proto_minor if ctx.info is not None else 0
+
+
+def _need_1_1(ctx: Context, what: str) -> None:
+    if _minor(ctx) < 1:
+        raise CheckSkipped(f"{what} is a protocol 1.1 rule; the device speaks 1.{_minor(ctx)}")
+
+
+@check("unknown-id-sequence", "§3, §4")
+def unknown_id_sequence(ctx: Context) -> str:
+    """A CRC-valid frame of an unknown id is not a loss: its sequence number counts as seen."""
+    _need_1_1(ctx, "an unknown id's sequence number counting as seen")
+    before = _status_after(ctx, ctx.dut.count)
+    with ctx.dut.write_lock:  # no heartbeat between: the sequence numbers are ours to set
+        ctx.dut.send(Heartbeat(0, ctx.dut.device_time_ms, 0, 0))
+        for msg_id in (0x7E, 0x7F):
+            ctx.dut.send_raw(encode_raw_frame(1, msg_id, ctx.dut.next_seq(), 0, b"\x01\x02"))
+        ctx.dut.send(Heartbeat(0, ctx.dut.device_time_ms, 0, 0))
+    _still_answers(ctx, "unknown ids")
+    after = _status_after(ctx, ctx.dut.count)
+    if after.unknown_ids - before.unknown_ids != 2:
+        raise CheckFailed(f"unknown_ids +{after.unknown_ids - before.unknown_ids}, expected +2")
+    if after.seq_gaps != before.seq_gaps:
+        raise CheckFailed(f"seq_gaps +{after.seq_gaps - before.seq_gaps} for 2 frames of "
+                          "unknown ids that were sent, not lost")
+    return "2 unknown ids counted, no sequence gap"
+
+
+@check("lockstep-advertised", "§7")
+def lockstep_advertised(ctx: Context) -> str:
+    """LOCKSTEP is advertised only when it is in force: such a device runs faster than us."""
+    _need_1_1(ctx, "advertising LOCKSTEP only when in force")
+    caps = ctx.info.capabilities if ctx.info is not None else 0
+    first = ctx.dut.wait_msg(Telemetry, ctx.timeout)
+    if not isinstance(first, Telemetry):
+        raise CheckFailed("no TELEMETRY")
+    t0 = time.monotonic()
+    last = ctx.dut.wait_msg(Telemetry, ctx.timeout + 2, where=lambda m: (
+        time.monotonic() - t0 >= 1.0 or ((m.time_ms - first.time_ms) & 0xFFFFFFFF) >= 5000))
+    if not isinstance(last, Telemetry):
+        raise CheckFailed("TELEMETRY stopped")
+    rate = ((last.time_ms - first.time_ms) & 0xFFFFFFFF) / 1e3 / (time.monotonic() - t0)
+    if caps & Capability.LOCKSTEP and rate < 1.5:
+        raise CheckFailed(f"LOCKSTEP advertised, but the device clock runs at {rate:.2f}x "
+                          "real time: a host would pace a device that is not accelerated")
+    return f"clock {rate:.1f}x real time, LOCKSTEP {'on' if caps & Capability.LOCKSTEP else 'off'}"
+
+
+def _wait_stalled(ctx: Context, quiet_s: float = 0.05, limit_s: float = 0.5) -> None:
+    """Until no device frame with a later time has come for ``quiet_s`` (a device in lockstep
+    at its window's edge), at most ``limit_s``: well inside the 1 s 'host gone' rule."""
+    deadline = time.monotonic() + limit_s
+    while time.monotonic() < deadline:
+        def later(r: Received, held: int = ctx.dut.device_time_ms) -> bool:
+            return r.msg is not None and clock_ms(r.msg) not in (None, held)
+
+        if ctx.dut.wait_for(later, quiet_s) is None:
+            return
+
+
+@check("ack-deadline", "§8")
+def ack_deadline(ctx: Context) -> str:
+    """ACK.time_ms shows each command handled within one servo period of its arrival."""
+    _need_1_1(ctx, "ACK.time_ms")
+    lockstep = bool(ctx.info is not None and ctx.info.capabilities & Capability.LOCKSTEP)
+    p = next(iter(ctx.params.values()), None)
+    delays: list[int] = []
+    for _ in range(7):
+        if lockstep:
+            # An accelerated device runs up to 100 ms ahead of our echo: silent, it waits at
+            # the window's edge, so the device time seen is the time at which our frame
+            # arrives (well inside the 1 s after which it would count us as gone).
+            ctx.dut.beating(False)
+            _wait_stalled(ctx)
+        else:
+            ctx.dut.wait_msg(Telemetry, ctx.timeout)  # send just after a fresh device time
+        seen = ctx.dut.device_time_ms
+        rid, start, ack = command(ctx, ParamGet, param_id=p.param_id if p else 1)
+        ctx.dut.beating(True)
+        if ack is None:
+            ack = ctx.dut.wait_ack(rid, ctx.timeout, start)
+        if ack is None:
+            raise CheckFailed("PARAM_GET: no ACK")
+        if ack.time_ms == 0:
+            raise CheckFailed("ACK.time_ms is 0 from a 1.1 device")
+        delays.append((ack.time_ms - seen) & 0xFFFFFFFF)
+    if any(d >= 0x80000000 for d in delays):
+        raise CheckFailed("ACK.time_ms earlier than the device time seen before the command")
+    median = statistics.median(delays)
+    # 10 ms of deadline, 30 ms for the age of the time seen, the command's way to the UART
+    # (an adapter's or the emulator's line entry: up to a period) and its wire time (§8)
+    if median > 40:
+        raise CheckFailed(f"ACK.time_ms a median {median:.0f} ms after the device time seen "
+                          "when sending: later than one servo period after arrival")
+    return f"handled {median:.0f} ms (median) after the device time seen, {len(delays)} ACKs"
+
+
+@check("param-list-accepted", "§8, §10, §13")
+def param_list_accepted(ctx: Context) -> str:
+    """PARAM_LIST is ACCEPTED at once, then its values paced without a TX overflow."""
+    _need_1_1(ctx, "PARAM_LIST as a long command")
+    before = _status_after(ctx, ctx.dut.count)
+    rid, start, ack = command(ctx, ParamList)
+    first = _expect(ack, R.ACCEPTED, "PARAM_LIST's first ACK")
+    _expect(ctx.dut.wait_ack(rid, 3 * ctx.timeout + 2, start, final=True), R.COMPLETED,
+            "PARAM_LIST")
+    seen = ctx.dut.since(start)
+    order = [r.msg for r in seen if (isinstance(r.msg, (Ack, ParamValue))
+                                     and r.msg.request_id == rid)]
+    if order[0] is not first:
+        raise CheckFailed("a PARAM_VALUE came before ACCEPTED")
+    values = [m for m in order if isinstance(m, ParamValue)]
+    after = _status_after(ctx, ctx.dut.count)
+    if after.tx_overflows != before.tx_overflows:
+        raise CheckFailed(f"tx_overflows +{after.tx_overflows - before.tx_overflows} while "
+                          "sending the list on a clean line: it is not paced")
+    return f"ACCEPTED, {len(values)} values, COMPLETED, no TX overflow"
+
+
+@check("result-recovery", "§8", moves=True)
+def result_recovery(ctx: Context) -> str:
+    """A retransmitted move that ended gets MOVE_RESULT and its final ACK again, flagged."""
+    _need_1_1(ctx, "re-sending MOVE_RESULT")
+    rid = ctx.dut.request_id()
+    start = ctx.dut.count
+    msg = CmdStraight(request_id=rid, distance_mm=120, speed_mm_s=250)
+    ctx.dut.send(msg)
+    _expect(final_ack(ctx, rid, start), R.COMPLETED, "move")
+    results = [r.msg for r in ctx.dut.since(start)
+               if isinstance(r.msg, MoveResult) and r.msg.request_id == rid]
+    if len(results) != 1:
+        raise CheckFailed(f"{len(results)} MOVE_RESULTs for one move")
+    again = ctx.dut.count
+    ctx.dut.send(msg, flags=FrameFlags.RETRANSMIT)
+    ack = _expect(ctx.dut.wait_ack(rid, ctx.timeout, again), R.COMPLETED, "retransmission")
+    answer = [r for r in ctx.dut.since(again)
+              if isinstance(r.msg, (MoveResult, Ack)) and r.msg.request_id == rid]
+    kinds = [type(r.msg).__name__ for r in answer[:2]]
+    if kinds != ["MoveResult", "Ack"]:
+        raise CheckFailed(f"the retransmission got {kinds}, expected MOVE_RESULT then ACK")
+    if answer[0].msg != results[0]:
+        raise CheckFailed("the MOVE_RESULT re-sent differs from the original")
+    if not all(r.item.flags & FrameFlags.RETRANSMIT for r in answer[:2]):  # type: ignore[union-attr]
+        raise CheckFailed("the answer from memory lacks flag RETRANSMIT")
+    del ack
+    return "MOVE_RESULT and final ACK re-sent, flagged RETRANSMIT"
+
+
+@check("zero-ids", "§8, §13")
+def zero_ids(ctx: Context) -> str:
+    """request_id 0 and param_id 0 are refused INVALID_ARGUMENT naming the field (detail 1)."""
+    start = ctx.dut.count
+    ctx.dut.send(CmdStop(request_id=0))
+    ack = _expect(ctx.dut.wait_ack(0, ctx.timeout, start), R.INVALID_ARGUMENT, "request_id 0")
+    if (ack.field, ack.detail) != (0, 1):
+        raise CheckFailed(f"request_id 0: field {ack.field} detail {ack.detail}, expected 0, 1")
+    _, _, ack = command(ctx, ParamGet, param_id=0)
+    ack = _expect(ack, R.INVALID_ARGUMENT, "PARAM_GET param_id 0")
+    if (ack.field, ack.detail) != (1, 1):
+        raise CheckFailed(f"param_id 0: field {ack.field} detail {ack.detail}, expected 1, 1")
+    return "INVALID_ARGUMENT field 0 / field 1, detail 1"
+
+
+@check("foreign-hello", "§4, §6")
+def foreign_hello(ctx: Context) -> str:
+    """A HELLO framed in major version 2 is answered DEVICE_INFO and counted a version error."""
+    before = _status_after(ctx, ctx.dut.count).version_errors
+    start = ctx.dut.count
+    ctx.dut.send_raw(encode_frame(Hello(2, 0, 0, "conformance-v2"), 0, version=2))
+    info = ctx.dut.wait_msg(DeviceInfo, ctx.timeout, start)
+    if not isinstance(info, DeviceInfo):
+        raise CheckFailed("a version-2 HELLO got no DEVICE_INFO (§6 step 2)")
+    after = _status_after(ctx, ctx.dut.count).version_errors
+    if after - before != 1:
+        raise CheckFailed(f"version_errors +{after - before} for a version-2 HELLO, expected +1")
+    return "answered, counted as a version error"

@@ -97,6 +97,13 @@ class DeviceUnderTest:
         self._next_request = rid % 0xFFFF + 1
         return rid
 
+    def next_seq(self) -> int:
+        """Take the next sequence number (for a frame built by hand)."""
+        with self.write_lock:
+            seq = self._seq
+            self._seq = (seq + 1) & 0xFF
+            return seq
+
     def send_raw(self, data: bytes) -> None:
         with self.write_lock:
             self.transport.write(data)

@@ -7,7 +7,7 @@ import subprocess
 import sys
 
 import pytest
-from broken_devices import BROKEN
+from broken_devices import BROKEN, SERVER_OPTIONS
 
 from firmware_emulator.server import EmulatorServer
 from groundstation.conformance.checks import CHECKS
@@ -46,8 +46,9 @@ def test_missing_port_fails_cleanly() -> None:
     assert "/dev/ttyNOPE9" in res.stderr
 
 
-def _subset(factory: object, checks: set[str]) -> list:
-    server = EmulatorServer(speedup="max", device_factory=factory)  # type: ignore[arg-type]
+def _subset(factory: object, checks: set[str], **options: object) -> list:
+    options.setdefault("speedup", "max")
+    server = EmulatorServer(device_factory=factory, **options)  # type: ignore[arg-type]
     path = server.start()
     try:
         return run_suite(SerialTransport(path), only=checks, timeout=2.0, move_timeout=15)
@@ -58,10 +59,11 @@ def _subset(factory: object, checks: set[str]) -> list:
 @pytest.mark.parametrize("name", sorted(BROKEN))
 def test_broken_device_fails_its_check(name: str) -> None:
     factory, must_fail = BROKEN[name]
-    results = _subset(factory, must_fail)
+    options = SERVER_OPTIONS.get(name, {})
+    results = _subset(factory, must_fail, **options)
     failed = {r.name for r in results if r.status == "fail"}
     assert must_fail <= failed, render_table(results)
     # the same checks pass on the conformant emulator: the failure is the fault's, not the
     # subset's (a check that moves the robot gets its calibration first)
-    control = _subset(None, must_fail)
+    control = _subset(None, must_fail, **options)
     assert all(r.status == "pass" for r in control), render_table(control)

@@ -13,7 +13,18 @@ from cobs import cobs
 
 from firmware_emulator.device import Device
 from firmware_emulator.firmware.dedup import DuplicateTable
-from protocol import CrcError, FramingError, StreamDecoder, decode_frame
+from firmware_emulator.firmware.link import LinkCounters
+from firmware_emulator.firmware.txqueue import TxQueue
+from protocol import (
+    Capability,
+    CrcError,
+    FramingError,
+    ParamGet,
+    ParamList,
+    ResultCode,
+    StreamDecoder,
+    decode_frame,
+)
 from protocol.framing import seal
 
 
@@ -83,4 +94,131 @@ BROKEN: dict[str, tuple[Callable[[Any], Device], set[str]]] = {
     "ignores-crc": (ignores_crc, {"corruption"}),
     "never-failsafe": (never_failsafe, {"failsafe"}),
     "loses-sync": (loses_sync, {"corruption"}),
+}
+
+
+# --- protocol 1.1 rules (issue 14): one device each that breaks a new check -------------------
+
+
+class _UnknownIdsAreLosses(LinkCounters):
+    """1.0's fault: an unknown id's sequence number is not recorded, so it shows as a gap."""
+
+    def host_frame(self, seq: int | None, *, new_session: bool) -> None:
+        self.frames_rx += 1
+        if seq is not None:
+            LinkCounters.host_seq(self, seq, new_session=new_session)
+
+    def host_seq(self, seq: int, *, new_session: bool = False) -> None:
+        pass  # called for unknown ids only (valid frames go through host_frame above)
+
+
+def unknown_ids_are_losses(config: Any) -> Device:
+    dev = Device(config)
+    dev.firmware.link = _UnknownIdsAreLosses()
+    return dev
+
+
+def always_lockstep(config: Any) -> Device:
+    """Advertises LOCKSTEP whatever the runtime has in force (1.0's fault at 1x)."""
+    dev = Device(config)
+    dev.firmware.capabilities |= int(Capability.LOCKSTEP)
+    return dev
+
+
+def late_acks(config: Any) -> Device:
+    """Handles every command five servo periods after it arrived."""
+    dev = Device(config)
+    fw = dev.firmware
+    handle = fw.handle_command
+    receive = fw._receive
+    waiting: list[tuple[int, Any]] = []
+
+    def defer(msg: Any) -> None:
+        waiting.append((fw.period_index + 5, msg))
+
+    def receive_then_due() -> None:
+        receive()
+        due = [m for p, m in waiting if p <= fw.period_index]
+        waiting[:] = [(p, m) for p, m in waiting if p > fw.period_index]
+        for msg in due:
+            handle(msg)
+
+    fw.handle_command = defer  # type: ignore[method-assign]
+    fw._receive = receive_then_due  # type: ignore[method-assign]
+    return dev
+
+
+class _UnpacedQueue(TxQueue):
+    @property
+    def pending(self) -> int:
+        return 0  # the PARAM_LIST pacing never sees the queue fill
+
+
+def unpaced_param_list(config: Any) -> Device:
+    """1.0's PARAM_LIST: no ACCEPTED first, two values per period however full the buffer."""
+    dev = Device(config)
+    fw = dev.firmware
+    old = fw.tx
+    fw.tx = _UnpacedQueue(old.capacity)
+    fw.tx._frames, fw.tx.used = old._frames, old.used  # the boot EVENT already queued
+    ack = fw.ack
+
+    def no_accepted(request_id: int, command_id: int, result: Any, *args: Any,
+                    **kw: Any) -> Any:
+        if command_id == ParamList.MSG_ID and result == ResultCode.ACCEPTED:
+            return None
+        return ack(request_id, command_id, result, *args, **kw)
+
+    fw.ack = no_accepted  # type: ignore[method-assign]
+    return dev
+
+
+class _ForgetsResults(DuplicateTable):
+    def attach(self, key: tuple[int, int], result: Any) -> None:
+        pass  # 1.0's memory: only the ACK
+
+
+def forgets_results(config: Any) -> Device:
+    """1.0's duplicate memory: a retransmitted ended move gets only its final ACK."""
+    dev = Device(config)
+    dev.firmware.dedup = _ForgetsResults()
+    return dev
+
+
+def unknown_param_for_zero(config: Any) -> Device:
+    """Answers PARAM_GET param_id 0 UNKNOWN_PARAM instead of the range check's refusal."""
+    dev = Device(config)
+    fw = dev.firmware
+    handle = fw.handle_command
+
+    def zero_unknown(msg: Any) -> None:
+        if isinstance(msg, ParamGet) and msg.param_id == 0:
+            fw.ack(msg.request_id, msg.MSG_ID, ResultCode.UNKNOWN_PARAM)
+            return
+        handle(msg)
+
+    fw.handle_command = zero_unknown  # type: ignore[method-assign]
+    return dev
+
+
+def ignores_foreign_hello(config: Any) -> Device:
+    """Does not answer a HELLO framed in another major version."""
+    dev = Device(config)
+    dev.firmware._foreign_hello = lambda err: None  # type: ignore[method-assign]
+    return dev
+
+
+BROKEN.update({
+    "unknown-ids-are-losses": (unknown_ids_are_losses, {"unknown-id-sequence"}),
+    "late-acks": (late_acks, {"ack-deadline"}),
+    "unpaced-param-list": (unpaced_param_list, {"param-list-accepted"}),
+    "forgets-results": (forgets_results, {"result-recovery"}),
+    "unknown-param-for-zero": (unknown_param_for_zero, {"zero-ids"}),
+    "ignores-foreign-hello": (ignores_foreign_hello, {"foreign-hello"}),
+    "always-lockstep": (always_lockstep, {"lockstep-advertised"}),
+})
+
+#: server options a broken device needs to show its fault (default: speedup max)
+SERVER_OPTIONS: dict[str, dict[str, Any]] = {
+    "always-lockstep": {"speedup": 1.0},  # at 1x the rule is off, so LOCKSTEP is a lie
 }
