@@ -91,6 +91,35 @@ def test_real_time_device_is_never_taken_for_accelerated() -> None:
     assert 40 <= len(sent) <= 110  # 100 ms wall-clock beats and 100 ms device-time beats
 
 
+def test_the_20_ms_rule_has_a_tolerance_for_jitter() -> None:
+    # issue 14.2: an accelerated device whose clock runs a little behind ours for a moment
+    # (jitter) is not stalled: only less than half our time counts as "more slowly"
+    hb, sent, clock = _service()
+    for t in range(100, 1101, 100):
+        clock.t += 0.001
+        hb.device_time(t)
+        hb.after_chunk()
+    assert hb.accelerated
+    n = len(sent)
+    t = 1100
+    for _ in range(10):  # 200 ms of wall time, the device clock 15 ms per 20 ms: jitter
+        clock.t += 0.02
+        t += 15
+        hb.device_time(t)
+        hb.tick()
+    assert len(sent) - n <= 3  # (was 10: one every 20 ms)
+
+
+def test_no_lockstep_rules_for_a_1_1_device_that_does_not_advertise_lockstep() -> None:
+    hb, _sent, clock = _service()
+    hb.lockstep_possible = False  # DEVICE_INFO 1.1 without LOCKSTEP (SPEC section 7)
+    for t in range(100, 1101, 100):  # a clock that runs ahead of ours is still not lockstep
+        clock.t += 0.001
+        hb.device_time(t)
+        hb.after_chunk()
+    assert not hb.accelerated
+
+
 def _pair(**device_kw: object) -> tuple[Link, FakeDevice]:
     host, device = MemoryTransport.pair()
     dev = FakeDevice(MemoryPort(device), **device_kw).start()  # type: ignore[arg-type]
