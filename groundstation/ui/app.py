@@ -61,7 +61,7 @@ from groundstation.ui.screens.dashboard import DashboardScreen
 from groundstation.ui.screens.dialogs import HelpScreen, OpenRecordingScreen
 from groundstation.ui.screens.link import LinkScreen
 from groundstation.ui.screens.log import LogScreen
-from groundstation.ui.screens.params import ParamsScreen
+from groundstation.ui.screens.params import DERIVING, ParamsScreen
 from groundstation.ui.screens.replay import ReplayScreen
 from groundstation.ui.series import TelemetrySource
 from groundstation.ui.validation import PLACEHOLDER_REQUEST_ID, SpeedLimits
@@ -532,6 +532,8 @@ class GroundStationApp(App[int]):
         view = self.views.get("params")
         if isinstance(view, ParamsScreen):
             view.update_param(p)
+        if p.name in DERIVING:  # pid_a/b/c changed on the device too: read them again
+            self.action_load_params()
 
     @on(ParamRefused)
     def _param_refused(self, message: ParamRefused) -> None:

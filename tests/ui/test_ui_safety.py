@@ -8,14 +8,17 @@ import os
 from typing import Any
 
 import pytest
-from ui_support import log_texts, press, wait_until
+from textual.widgets import DataTable
+from ui_support import log_texts, press, screen_text, wait_until
 
 from firmware_emulator.server import EmulatorServer
 from groundstation.link import SerialTransport
 from groundstation.recording import writer as writer_mod
 from groundstation.ui.app import GroundStationApp
 from groundstation.ui.backend import Health
+from groundstation.ui.fake import FakeBackend
 from groundstation.ui.link_backend import LinkBackend
+from groundstation.ui.screens.params import ParamsScreen
 
 SIZE = (100, 30)
 
@@ -85,3 +88,58 @@ async def test_the_ui_does_not_take_a_port_another_station_holds(tmp_path: Any) 
         backend.close()
         holder.close()
         server.stop()
+
+
+# --- items 5 and 16: the parameters screen --------------------------------------------------------
+
+
+async def test_parameters_screen_navigates_at_once_and_writes_the_row_shown(
+        make_fake_app: Any) -> None:
+    backend = FakeBackend()
+    app = make_fake_app(backend)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await wait_until(pilot, lambda: app.connected and app.params, what="connect + params")
+        await pilot.press("f4")
+        await wait_until(pilot, lambda: isinstance(app.screen, ParamsScreen), what="F4")
+        screen = app.screen
+        table = screen.query_one(DataTable)
+        assert app.focused is table  # first visit: Down acts on the table
+        for _ in range(6):  # kp -> ... -> dead_zone (id 7)
+            await pilot.press("down")
+        assert screen.current is not None and screen.current.name == "dead_zone"
+        await pilot.press("e")
+        assert "Set dead_zone" in screen_text(app)
+        await pilot.press("ctrl+a", "ctrl+k", *"30", "enter")
+        await wait_until(pilot, lambda: backend.params[6].value == 30, what="dead_zone set")
+        assert backend.params[0].value == 18_000  # kp untouched
+
+
+async def test_edit_on_a_read_only_row_says_why(make_fake_app: Any) -> None:
+    app = make_fake_app()
+    async with app.run_test(size=(100, 30)) as pilot:
+        await wait_until(pilot, lambda: app.connected and app.params, what="connect + params")
+        await pilot.press("f4")
+        await wait_until(pilot, lambda: isinstance(app.screen, ParamsScreen), what="F4")
+        for _ in range(3):  # pid_a
+            await pilot.press("down")
+        await pilot.press("e")
+        await wait_until(pilot, lambda: "pid_a is read-only: A = Kp" in screen_text(app),
+                         what="why not")
+
+
+async def test_a_kp_write_refreshes_the_derived_pid_rows(emulator_backend: LinkBackend,
+                                                       tmp_path: Any) -> None:
+    app = GroundStationApp(emulator_backend, log_dir=tmp_path)
+    async with app.run_test(size=(100, 30)) as pilot:
+        await wait_until(pilot, lambda: app.connected and app.params, timeout=20,
+                         what="connect + params")
+        pid_a = {p.name: p for p in app.params}["pid_a"].value
+        await press(pilot, "f4")
+        await wait_until(pilot, lambda: isinstance(app.screen, ParamsScreen), what="F4")
+        await press(pilot, "e", "ctrl+a", "ctrl+k", *"9", "enter")  # kp, the first row
+        await wait_until(pilot, lambda: {p.name: p for p in app.params}["kp"].value == 9000,
+                         timeout=10, what="kp written")
+        await wait_until(pilot, lambda: {p.name: p for p in app.params}["pid_a"].value != pid_a,
+                         timeout=10, what="pid_a read again without ctrl+g")
+        shown = {p.name: p for p in app.params}["pid_a"].shown
+        await wait_until(pilot, lambda: shown in screen_text(app), what="the new pid_a shown")

@@ -51,6 +51,15 @@ def check_edit(param: ParamInfo, text: str) -> ParamEdit:
     return ParamEdit(raw)
 
 
+def _why_read_only(p: ParamInfo) -> str:
+    """The doc line of a read-only parameter says what it is derived from."""
+    return p.doc.rstrip(".") if p.doc else "the device computes it"
+
+
+#: Parameters whose change makes the device recompute others (pid_a/b/c from kp, ti, td).
+DERIVING = frozenset({"kp", "ti", "td"})
+
+
 class ParamsScreen(GsScreen):
     DEFAULT_CSS = """
     ParamsScreen DataTable { height: 1fr; }
@@ -61,6 +70,9 @@ class ParamsScreen(GsScreen):
     ParamsScreen #edit Button { width: auto; min-width: 8; }
     ParamsScreen #param-status { height: auto; padding: 0 1; }
     """
+    # The table has the focus from the start: Down moves its cursor at once, and the row the
+    # cursor is on is the one 'e' edits ('e' and ctrl+g are not keys of the DataTable).
+    AUTO_FOCUS = "#param-table"
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("e", "edit", "Edit"),
         Binding("ctrl+g", "app.load_params", "Reload"),
@@ -70,6 +82,7 @@ class ParamsScreen(GsScreen):
     def __init__(self) -> None:
         super().__init__(name="params")
         self._params: list[ParamInfo] = []
+        self._editing: int | None = None  # the param_id the edit line was filled for
 
     def compose(self) -> ComposeResult:
         yield StatusBar()
@@ -143,6 +156,7 @@ class ParamsScreen(GsScreen):
         return self._params[min(table.cursor_row, len(self._params) - 1)]
 
     def _select(self, p: ParamInfo) -> None:
+        self._editing = p.param_id
         self.query_one("#edit-label", Label).update(f"Set {p.name}")
         value = self.query_one("#edit-value", Input)
         value.value = p.shown if p.type != ParamType.BOOL else str(p.value)
@@ -163,7 +177,13 @@ class ParamsScreen(GsScreen):
     # --- editing ----------------------------------------------------------------------------
 
     def action_edit(self) -> None:
+        p = self.current
+        if p is not None and p.param_id != self._editing:
+            self._select(p)  # the edit line always names the row the cursor is on
         field = self.query_one("#edit-value", Input)
+        if p is not None and p.read_only:
+            self.show_refusal(f"{p.name} is read-only: {_why_read_only(p)}")
+            return
         if not field.disabled:
             field.focus()
 
@@ -183,6 +203,11 @@ class ParamsScreen(GsScreen):
     def apply(self) -> None:
         p = self.current
         if p is None:
+            return
+        if p.param_id != self._editing:  # the cursor moved since the line was filled
+            self._select(p)
+            self.show_refusal(f"not sent: the selection is now {p.name}; check the value and "
+                              "press Enter again")
             return
         text = self.query_one("#edit-value", Input).value
         edit = check_edit(p, text)
