@@ -73,6 +73,7 @@ from groundstation.ui.widgets.command_panel import (
 )
 from groundstation.ui.widgets.event_log import EventLogModel
 from protocol import (
+    PARAMS_BY_ID,
     CmdClearEstop,
     CmdEstop,
     CmdPolygon,
@@ -159,6 +160,10 @@ class GroundStationApp(App[int]):
         self._active_move: str | None = None
         self._last_health: Health | None = None
         self._reopen_attempts = 0  # automatic reopen attempts in the current outage
+        self._toasts: dict[str, float] = {}  # text -> monotonic time it stops showing
+        self._device_time_seen: float | None = None  # last device time while the link was up
+        self._device_time_before_outage: float | None = None  # checked after a reconnect
+        self._params_before_outage: list[ParamInfo] = []
         self._next_reopen = 0.0
         self._tick_errors = 0
         self.ticks = 0
@@ -214,8 +219,18 @@ class GroundStationApp(App[int]):
 
     def _report(self, text: str, *, severity: Severity = Severity.ERROR) -> None:
         self.log_ui(severity, "ui", text)
-        self.notify(text, severity="error" if severity >= Severity.ERROR else "warning",
-                    timeout=6)
+        self.toast(text, severity="error" if severity >= Severity.ERROR else "warning",
+                   timeout=6)
+
+    def toast(self, text: str, *, severity: str = "information", timeout: float = 5) -> None:
+        """``notify`` once: the same text again while the first is still showing would only
+        stack an identical toast over it (and over the plots)."""
+        now = time.monotonic()
+        if self._toasts.get(text, 0.0) > now:
+            return
+        self._toasts = {t: end for t, end in self._toasts.items() if end > now}
+        self._toasts[text] = now + timeout
+        self.notify(text, severity=severity, timeout=timeout)  # type: ignore[arg-type]
 
     # --- the tick ---------------------------------------------------------------------------
 
@@ -234,6 +249,7 @@ class GroundStationApp(App[int]):
                     self._report(f"link error: {exc!r}")
                 return
             self.snapshot = snap
+            self._check_reboot(snap)
             for entry in entries:
                 self.log_model.add(entry)
                 if entry.source == "recording":  # a failed write: the operator must know
@@ -255,13 +271,40 @@ class GroundStationApp(App[int]):
         last, self._last_health = self._last_health, snap.health
         if last is None or last == snap.health:
             return
+        if snap.health in (Health.LOST, Health.FAILED) and self._device_time_seen is not None:
+            if self._device_time_before_outage is None:
+                self._params_before_outage = list(self.params)
+            self._device_time_before_outage = self._device_time_seen
         if snap.health == Health.LOST:
-            self.notify("Link lost: nothing valid for 500 ms (the robot enters failsafe)",
-                        severity="error", timeout=6)
+            self.toast("Link lost: nothing valid for 500 ms (the robot enters failsafe)",
+                       severity="error", timeout=6)
         elif snap.health == Health.FAILED and self._reopen_attempts <= 1:  # once per outage
-            self.notify(f"Link failed: {snap.reason}", severity="error", timeout=8)
+            self.toast(f"Link failed: {snap.reason}", severity="error", timeout=8)
         elif snap.health == Health.OK and last == Health.LOST:
-            self.notify("Link recovered", timeout=3)
+            self.toast("Link recovered", timeout=3)
+
+    def _check_reboot(self, snap: LinkSnapshot) -> None:
+        """After an outage, a device whose clock is behind where it was has rebooted: its gyro
+        is uncalibrated and its parameters are back at their defaults. Say so once."""
+        if snap.health not in (Health.OK, Health.DEGRADED) or snap.device_time_s is None:
+            return
+        before = self._device_time_before_outage
+        self._device_time_seen = snap.device_time_s
+        if before is None:
+            return
+        self._device_time_before_outage = None
+        if snap.device_time_s >= before:
+            return
+        changed = [p for p in self._params_before_outage if not p.read_only
+                   and (d := PARAMS_BY_ID.get(p.param_id)) is not None and p.value != d.default]
+        text = ("device rebooted: parameters are at their defaults and the gyro is "
+                f"uncalibrated (device clock {snap.device_time_s:.1f} s, {before:.1f} s before "
+                "the outage)")
+        if changed:
+            text += "; set before: " + ", ".join(f"{p.name} {p.shown}" for p in changed)
+        self.log_ui(Severity.WARNING, "link", text)
+        self.toast("Device rebooted: parameters are at their defaults, gyro uncalibrated",
+                   severity="warning", timeout=8)
 
     def _maybe_reopen(self, snap: LinkSnapshot) -> None:
         """A real port that failed (unplugged, or not there yet) is tried again every
@@ -538,7 +581,9 @@ class GroundStationApp(App[int]):
     @on(ParamRefused)
     def _param_refused(self, message: ParamRefused) -> None:
         self.log_ui(Severity.WARNING, "command", message.reason)
-        self.notify(message.reason, severity="warning", timeout=5)
+        if message.param_id == 0 and self.snapshot.health not in (Health.OK, Health.DEGRADED):
+            return  # a read cut short by the link failing: the link's own toast says it
+        self.toast(message.reason, severity="warning", timeout=5)
         view = self.views.get("params")
         if isinstance(view, ParamsScreen):
             view.show_refusal(message.reason)

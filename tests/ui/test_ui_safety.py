@@ -143,3 +143,42 @@ async def test_a_kp_write_refreshes_the_derived_pid_rows(emulator_backend: LinkB
                          timeout=10, what="pid_a read again without ctrl+g")
         shown = {p.name: p for p in app.params}["pid_a"].shown
         await wait_until(pilot, lambda: shown in screen_text(app), what="the new pid_a shown")
+
+
+# --- item 17: a device that dies and comes back fresh ---------------------------------------------
+
+
+async def test_a_killed_device_is_one_toast_and_its_reboot_is_said(tmp_path: Any) -> None:
+    first = EmulatorServer(speedup=10, tcp_port=0)
+    url = first.start()
+    again: EmulatorServer | None = None
+    backend = LinkBackend(url, reopen_s=0.3)
+    app = GroundStationApp(backend, log_dir=tmp_path)
+    toasts = _toasts(app)
+    try:
+        async with app.run_test(size=SIZE) as pilot:
+            await wait_until(pilot, lambda: app.connected and app.params, timeout=20,
+                             what="connected")
+            app.set_param(7, 30, "dead_zone")  # a value the reboot will lose
+            await wait_until(pilot, lambda: {p.name: p for p in app.params}["dead_zone"].value
+                             == 30, timeout=10, what="dead_zone set")
+            await wait_until(pilot, lambda: (app.snapshot.device_time_s or 0) > 3, timeout=20,
+                             what="some device time")
+            first.stop()  # the device dies
+            await wait_until(pilot, lambda: app.snapshot.health == Health.FAILED, timeout=10,
+                             what="FAILED")
+            await wait_until(pilot, lambda: app._reopen_attempts >= 3, timeout=10,
+                             what="reopen attempts")
+            again = EmulatorServer(speedup=10, tcp_port=int(url.rsplit(":", 1)[1]))
+            again.start()  # a fresh device on the same port: it booted a moment ago
+            await wait_until(pilot, lambda: any("device rebooted" in t for t in log_texts(app)),
+                             timeout=20, what="the reboot said")
+        assert sum(t.startswith("Link failed") for t in toasts) == 1
+        assert not any("cannot read parameters" in t for t in toasts)
+        (line,) = [t for t in log_texts(app) if "device rebooted" in t]
+        assert "parameters are at their defaults" in line and "dead_zone 30" in line
+    finally:
+        backend.close()
+        first.stop()
+        if again is not None:
+            again.stop()
