@@ -181,7 +181,7 @@ def run_move(link: Link, spec: MoveSpec, *, gyro: bool = True, calibrate_s: floa
     try:
         return _run(link, spec, gyro, calibrate_s, progress)
     except (KeyboardInterrupt, SystemExit) as exc:  # Ctrl-C or SIGTERM: stop the robot first
-        exc.stop_outcome = stop_robot(link)  # type: ignore[union-attr]  # main() prints it
+        exc.stop_outcome = stop_robot(link)  # main() prints it
         raise
     finally:
         if restore is not None:

@@ -16,6 +16,7 @@ import argparse
 import math
 import re
 from collections.abc import Callable
+from typing import Any
 
 from protocol.schema import Message
 
@@ -47,8 +48,8 @@ class ArgumentParser(argparse.ArgumentParser):
     test_argtypes.py fails loudly if argparse stops reading it); sub-parsers inherit the class.
     """
 
-    def __init__(self, *args: object, **kwargs: object) -> None:
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
         self._negative_number_matcher = _NEGATIVE_NUMBER
 
 

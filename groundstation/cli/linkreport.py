@@ -57,7 +57,7 @@ class LinkWatch(LinkListener):
                 failsafes = max(failsafes, self._device_failsafes[1] - self._device_failsafes[0])
         stats = link.stats
         snap = stats.snapshot()
-        rx: dict[str, Any] = snap["rx"]  # type: ignore[assignment]
+        rx: dict[str, Any] = snap["rx"]
         return {"outages": len(outages), "outage_s": round(sum(outages), 3),
                 "lost_frames": int(rx["seq_gaps"]), "bad_frames": int(stats.rx_errors),
                 "loss_percent": round(float(rx["loss_percent"]), 3),

@@ -230,7 +230,7 @@ class GroundStationApp(App[int]):
             return
         self._toasts = {t: end for t, end in self._toasts.items() if end > now}
         self._toasts[text] = now + timeout
-        self.notify(text, severity=severity, timeout=timeout)  # type: ignore[arg-type]
+        self.notify(text, severity=severity, timeout=timeout)
 
     # --- the tick ---------------------------------------------------------------------------
 

@@ -42,7 +42,7 @@ def lossy_stop_link() -> Iterator[tuple[Link, _LosesStops]]:
     dev = FakeDevice(MemoryPort(device)).start()
     link = Link(host)
     link.open()
-    yield link, host  # type: ignore[misc]
+    yield link, host
     link.close()
     dev.stop()
 

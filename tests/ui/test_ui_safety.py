@@ -31,7 +31,7 @@ def _toasts(app: GroundStationApp) -> list[str]:
         shown.append(message)
         notify(message, *args, **kwargs)
 
-    app.notify = spy  # type: ignore[method-assign]
+    app.notify = spy
     return shown
 
 
