@@ -164,6 +164,8 @@ class GroundStationApp(App[int]):
         self._device_time_seen: float | None = None  # last device time while the link was up
         self._device_time_before_outage: float | None = None  # checked after a reconnect
         self._params_before_outage: list[ParamInfo] = []
+        #: "opening s.mcap 42 %" while a recording loads (the status bar shows it)
+        self.replay_loading = ""
         self._next_reopen = 0.0
         self._tick_errors = 0
         self.ticks = 0
@@ -643,12 +645,16 @@ class GroundStationApp(App[int]):
 
     def open_replay(self, path: Path) -> None:
         self.log_ui(Severity.INFO, "replay", f"opening {path}")
+        self.replay_loading = f"opening {path.name}"
         self._replay_worker(path)
 
     @work(thread=True, exclusive=True, group="replay", exit_on_error=False)
     def _replay_worker(self, path: Path) -> None:
+        def progress(fraction: float) -> None:  # read by the status bar on the next tick
+            self.replay_loading = f"opening {path.name} {fraction * 100:3.0f} %"
+
         try:
-            data = load_replay(path)
+            data = load_replay(path, progress)
         except GroundStationError as exc:
             self.post_message(ReplayFailed(str(exc)))
             return
@@ -659,6 +665,7 @@ class GroundStationApp(App[int]):
 
     @on(ReplayLoaded)
     async def _replay_loaded(self, message: ReplayLoaded) -> None:
+        self.replay_loading = ""
         data = message.data
         self.replay_player = ReplayPlayer(data, clock=self.replay_clock)
         self.log_ui(Severity.INFO, "replay", f"loaded {data.path.name}: {data.frames} frames, "
@@ -672,6 +679,7 @@ class GroundStationApp(App[int]):
 
     @on(ReplayFailed)
     def _replay_failed(self, message: ReplayFailed) -> None:
+        self.replay_loading = ""
         self._report(f"cannot replay: {message.reason}")
 
     # --- screens ----------------------------------------------------------------------------

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -35,6 +36,7 @@ from protocol import (
     Event,
     EventCode,
     Frame,
+    FrameError,
     FrameFlags,
     Message,
     MoveResult,
@@ -70,9 +72,15 @@ class ReplayData:
     device: str = ""
     note: str = ""  # e.g. "truncated file: read up to the break"
     log_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    #: Host-clock span of the recording, first to last frame: what ``groundstation info``
+    #: calls its duration. It differs from :attr:`duration` (device time, telemetry first to
+    #: last): the handshake comes before the first telemetry, and a reboot restarts the device
+    #: clock.
+    host_duration: float = 0.0
 
     @property
     def duration(self) -> float:
+        """Device-time span of the telemetry."""
         return self.end - self.start
 
 
@@ -109,16 +117,59 @@ def _result_text(mr: MoveResult) -> str:
             f"{fmt_duration(mr.duration_ms / 1000)}")
 
 
-def load_replay(path: str | os.PathLike[str]) -> ReplayData:
-    """Decode a whole recording. Raises :class:`RecordingLoadError` with the reason."""
+PROGRESS_EVERY = 2000  # frames between two progress calls
+
+
+def _device_from_metadata(recording: Recording) -> str:
+    """The device a recording's metadata names (the UI and CLI write ``device_info``)."""
+    try:
+        dev = recording.metadata().get("device_info", {})
+    except GroundStationError:
+        return ""
+    name = dev.get("firmware_name", "")
+    if not name:
+        return ""
+    version = ".".join(dev.get(k, "?") for k in ("fw_major", "fw_minor", "fw_patch"))
+    return f"{name} {version}"
+
+
+def _read_frames(recording: Recording, progress: Callable[[float], None] | None,
+                 span: tuple[int, int] | None) -> Iterator[tuple[int, str, Frame | FrameError]]:
+    """The recording's raw frames, calling ``progress`` every PROGRESS_EVERY of them; a read
+    error is a :class:`RecordingLoadError`."""
+    try:
+        for k, item in enumerate(recording.raw_frames()):
+            if progress is not None and span is not None and k % PROGRESS_EVERY == 0:
+                progress(min(1.0, max(0.0, (item[0] - span[0]) / span[1])))
+            yield item
+    except GroundStationError as exc:
+        raise RecordingLoadError(str(exc)) from None
+    except Exception as exc:  # a foreign or damaged file: say so, never crash the UI
+        raise RecordingLoadError(f"{recording.path}: cannot read ({exc})") from None
+
+
+def load_replay(path: str | os.PathLike[str],
+                progress: Callable[[float], None] | None = None) -> ReplayData:
+    """Decode a whole recording. Raises :class:`RecordingLoadError` with the reason.
+
+    ``progress(fraction)`` is called as the frames are read (by host time, when the file's
+    summary gives its span): a long recording takes seconds to open.
+    """
     path = Path(path)
     try:
         recording = Recording(path)
-        items = list(recording.raw_frames())
+        span = None
+        if progress is not None and recording.complete:
+            info = recording.info()
+            start, end = info.start_ns, info.end_ns
+            if start is not None and end is not None and end > start:
+                span = (start, end - start)
     except GroundStationError as exc:
         raise RecordingLoadError(str(exc)) from None
     except Exception as exc:  # a foreign or damaged file: say so, never crash the UI
         raise RecordingLoadError(f"{path}: cannot read ({exc})") from None
+    items = _read_frames(recording, progress, span)
+    first_ns = last_ns = 0
     clock = DeviceClock()
     tel_t: list[float] = []
     tel_rows: list[tuple[int, ...]] = []
@@ -131,7 +182,9 @@ def load_replay(path: str | os.PathLike[str]) -> ReplayData:
     now: float | None = None
     frames = bad = 0
     device = ""
-    for t_ns, direction, item in items:
+    for t_ns, direction, item in items:  # decoded as they are read: one pass, with progress
+        first_ns = first_ns or t_ns
+        last_ns = t_ns
         host = t_ns / 1e9
         if not isinstance(item, Frame):
             bad += 1
@@ -186,11 +239,15 @@ def load_replay(path: str | os.PathLike[str]) -> ReplayData:
     log.sort(key=lambda e: (e.device_time_s, e.wall_time))  # type: ignore[arg-type, return-value]
     recorded = tuple(RecordedMove(t, m, intended_path(m, _pose_at(telemetry, t)))
                      for t, m in moves)
+    if not device:
+        device = _device_from_metadata(recording)
+    host_duration = (last_ns - first_ns) / 1e9
     note = ""
     if recording.truncated:
         note = f"truncated file, read up to the break: {recording.error or 'no summary'}"
     return ReplayData(path, telemetry, truth, tuple(log), recorded, start, end, frames, bad,
-                      device, note, np.array([e.device_time_s for e in log], dtype=np.float64))
+                      device, note, np.array([e.device_time_s for e in log], dtype=np.float64),
+                      host_duration)
 
 
 def _pose_at(telemetry: Columns, t: float) -> Pose:

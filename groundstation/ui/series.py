@@ -183,8 +183,24 @@ class DeviceClock:
         return out
 
     def at(self, time_ms: int) -> float:
-        """Convert one stamp (advancing the clock)."""
-        return float(self.convert(np.array([time_ms]))[0])
+        """Convert one stamp (advancing the clock): :meth:`convert` of a one-element batch,
+        in plain Python, because replaying a recording calls it once per message (a numpy
+        round trip per stamp was a third of the time to open a long recording)."""
+        r = int(time_ms)
+        last_raw = self._last_raw
+        if last_raw is None or r - last_raw > -self.REBOOT_MS:
+            ms = r + self._offset_ms
+        else:
+            if r - last_raw < -(1 << 31):  # u32 wrap
+                self._offset_ms += 1 << 32
+            else:  # reboot: continue 10 ms after the last time shown
+                assert self._last_ms is not None
+                self._offset_ms = self._last_ms + 10 - r
+            ms = r + self._offset_ms
+            if self._last_ms is not None and ms < self._last_ms:
+                ms = self._last_ms
+        self._last_raw, self._last_ms = r, ms
+        return ms / 1000.0
 
     @property
     def now(self) -> float | None:

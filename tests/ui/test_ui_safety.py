@@ -5,20 +5,26 @@ from __future__ import annotations
 import errno
 import io
 import os
+import random
 from typing import Any
 
+import numpy as np
 import pytest
-from textual.widgets import DataTable
+from textual.widgets import DataTable, Static
 from ui_support import log_texts, press, screen_text, wait_until
 
 from firmware_emulator.server import EmulatorServer
 from groundstation.link import SerialTransport
 from groundstation.recording import writer as writer_mod
 from groundstation.ui.app import GroundStationApp
-from groundstation.ui.backend import Health
+from groundstation.ui.backend import Health, LinkSnapshot
 from groundstation.ui.fake import FakeBackend
 from groundstation.ui.link_backend import LinkBackend
+from groundstation.ui.replay_data import load_replay
 from groundstation.ui.screens.params import ParamsScreen
+from groundstation.ui.screens.replay import ReplayScreen
+from groundstation.ui.series import DeviceClock
+from groundstation.ui.widgets.status_bar import status_text
 
 SIZE = (100, 30)
 
@@ -182,3 +188,58 @@ async def test_a_killed_device_is_one_toast_and_its_reboot_is_said(tmp_path: Any
         first.stop()
         if again is not None:
             again.stop()
+
+
+# --- items 18 and 20: opening a recording ---------------------------------------------------------
+
+
+def test_a_ui_recording_replays_with_its_device_and_both_clocks_named(
+        emulator_backend: LinkBackend, tmp_path: Any) -> None:
+    emulator_backend.connect()
+    status = emulator_backend.start_recording(tmp_path)  # after the handshake, as the UI does
+    link = emulator_backend.link
+    assert link is not None
+    frames = link.stats.rx.frames
+    assert link.wait_for(lambda: link.stats.rx.frames > frames + 300, 20)
+    emulator_backend.stop_recording()
+    seen: list[float] = []
+    data = load_replay(status.path, seen.append)
+    assert data.device == "gyrobot-fw 1.0.0"  # from the metadata: no DEVICE_INFO frame in it
+    assert data.duration > 0 and data.host_duration > 0
+    assert seen and all(0.0 <= f <= 1.0 for f in seen) and seen == sorted(seen)
+
+
+async def test_the_replay_screen_labels_which_clock_a_duration_is_in(
+        emulator_backend: LinkBackend, tmp_path: Any) -> None:
+    app = GroundStationApp(emulator_backend, log_dir=tmp_path)
+    async with app.run_test(size=(120, 30)) as pilot:
+        await wait_until(pilot, lambda: app.connected, timeout=20, what="connected")
+        await press(pilot, "ctrl+r")
+        await wait_until(pilot, lambda: app.snapshot.recording is not None
+                         and app.snapshot.recording.messages > 300, timeout=20, what="recorded")
+        await press(pilot, "ctrl+r")
+        await wait_until(pilot, lambda: any("recording saved" in t for t in log_texts(app)),
+                         timeout=10, what="saved")
+        (path,) = tmp_path.glob("*.mcap")
+        app.open_replay(path)
+        await wait_until(pilot, lambda: isinstance(app.screen, ReplayScreen)
+                         and app.screen.player is not None, timeout=20, what="replay loaded")
+        await pilot.pause()
+        info = str(app.screen.query_one("#replay-info", Static).render())
+        assert "gyrobot-fw 1.0.0 · " in info and "unknown device" not in info
+        assert " device time · " in info and " recorded (host clock)" in info
+
+
+def test_the_status_bar_shows_a_recording_being_opened() -> None:
+    text = status_text(LinkSnapshot(health=Health.IDLE), loading="opening s.mcap  42 %")
+    assert "⧗ opening s.mcap  42 %" in text.plain
+
+
+def test_device_clock_at_is_convert_of_one_stamp() -> None:
+    rng = random.Random(7)
+    for _ in range(200):
+        a, b = DeviceClock(), DeviceClock()
+        t = rng.randrange(0, 2**32)
+        for _ in range(40):
+            t = (t + rng.choice([10, 10, 10, -5, -300, 1000, 2**31, -(2**31) - 5])) % 2**32
+            assert a.at(t) == float(b.convert(np.array([t]))[0])

@@ -131,7 +131,8 @@ class ReplayScreen(GsScreen):
         info = Text()
         info.append(data.path.name, "bold")
         info.append(f"\n{data.device or 'unknown device'} · {data.frames} frames"
-                    f" · {fmt_duration(data.duration)}", "dim")
+                    f" · {fmt_duration(data.duration)} device time"
+                    f" · {fmt_duration(data.host_duration)} recorded (host clock)", "dim")
         if data.bad_frames:
             info.append(f" · {data.bad_frames} bad", "yellow")
         if data.note:

@@ -35,9 +35,11 @@ STATE_STYLE: dict[MoveState, str] = {
 }
 
 
-def status_text(snap: LinkSnapshot, *, replay: str = "", wide: bool = False) -> Text:
+def status_text(snap: LinkSnapshot, *, replay: str = "", wide: bool = False,
+                loading: str = "") -> Text:
     """The left part of the bar for ``snap`` (``replay`` replaces the live clock when set;
-    ``wide``: there is room for the recording's file name)."""
+    ``wide``: there is room for the recording's file name; ``loading``: a recording being
+    opened, with its progress)."""
     text = Text(no_wrap=True, overflow="ellipsis")
     label, style = HEALTH_STYLE[snap.health]
     text.append(f" {label} ", style)
@@ -56,6 +58,9 @@ def status_text(snap: LinkSnapshot, *, replay: str = "", wide: bool = False) -> 
         text.append(fmt_bytes(snap.recording.size_bytes))
         if wide:
             text.append(f" {snap.recording.path.name}", "dim")
+    if loading:
+        text.append(*sep)
+        text.append(f"⧗ {loading}", "bold magenta")
     if replay:
         text.append(*sep)
         text.append("▶ REPLAY ", "bold magenta")
@@ -107,7 +112,8 @@ class StatusBar(Horizontal):
         yield Static(f"{ESTOP_LABEL}: E-STOP", id="status-estop")
 
     def show(self, snap: LinkSnapshot, *, replay: str = "") -> None:
-        text = status_text(snap, replay=replay, wide=self.size.width >= 150)
+        text = status_text(snap, replay=replay, wide=self.size.width >= 150,
+                           loading=getattr(self.app, "replay_loading", ""))
         key = (text.plain, hash(tuple((s.start, s.end, str(s.style)) for s in text.spans)))
         if key != self._shown:  # repaint only on change: this runs at the UI's tick rate
             self._shown = key
