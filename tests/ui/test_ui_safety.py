@@ -243,3 +243,37 @@ def test_device_clock_at_is_convert_of_one_stamp() -> None:
         for _ in range(40):
             t = (t + rng.choice([10, 10, 10, -5, -300, 1000, 2**31, -(2**31) - 5])) % 2**32
             assert a.at(t) == float(b.convert(np.array([t]))[0])
+
+
+# --- item 19: narrow terminals --------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("size", [(80, 24), (150, 40)])
+async def test_labels_are_whole_at_80_and_150_columns(make_fake_app: Any,
+                                                      size: tuple[int, int]) -> None:
+    app = make_fake_app()
+    async with app.run_test(size=size) as pilot:
+        await wait_until(pilot, lambda: app.connected and app.params, what="connect + params")
+        await pilot.pause()
+        text = screen_text(app)
+        assert "1 Straight" in text and "2 Turn" in text and "3 Polygon" in text
+        footer = text.splitlines()[-1]
+        assert "^r Rec " in footer and "^p palette" in footer
+
+
+async def test_the_parameters_keep_id_and_name_in_view_after_a_resize(
+        make_fake_app: Any) -> None:
+    app = make_fake_app()
+    async with app.run_test(size=(140, 30)) as pilot:
+        await wait_until(pilot, lambda: app.connected and app.params, what="connect + params")
+        await pilot.press("f4")
+        await wait_until(pilot, lambda: isinstance(app.screen, ParamsScreen), what="F4")
+        table = app.screen.query_one(DataTable)
+        table.scroll_to(x=table.max_scroll_x, animate=False)  # read the meanings
+        await pilot.resize_terminal(80, 24)
+        await pilot.pause()
+        table.scroll_to(x=table.max_scroll_x, animate=False)
+        await pilot.pause()
+        lines = screen_text(app).splitlines()
+        assert lines[1].lstrip().startswith("id  name")
+        assert any(line.lstrip().startswith("1   kp") for line in lines)

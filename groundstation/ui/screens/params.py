@@ -86,8 +86,10 @@ class ParamsScreen(GsScreen):
 
     def compose(self) -> ComposeResult:
         yield StatusBar()
+        # id and name stay in view when the table scrolls sideways (a narrow terminal, or
+        # one made narrower after the table was scrolled right to read the meanings)
         table: DataTable[str | Text] = DataTable(id="param-table", cursor_type="row",
-                                                 zebra_stripes=True)
+                                                 zebra_stripes=True, fixed_columns=2)
         yield table
         with Horizontal(id="edit"):
             yield Label("Set", id="edit-label")

@@ -70,7 +70,7 @@ class CommandPanel(Vertical):
     CommandPanel { height: auto; padding: 0 1; background: $surface; }
     CommandPanel > #kind-tabs { height: 1; }
     CommandPanel #kind-tabs Button {
-        min-width: 4; width: auto; padding: 0 1; margin-right: 1;
+        min-width: 4; width: auto; padding: 0; margin-right: 1;
     }
     CommandPanel #kind-tabs Button.-selected {
         background: $accent; color: $text; text-style: bold;
@@ -95,9 +95,15 @@ class CommandPanel(Vertical):
     def compose(self) -> ComposeResult:
         with Horizontal(id="kind-tabs"):
             for i, kind in enumerate(MOVE_KINDS):
-                tab = Button(f"{i + 1} {FORMS[kind].title[:7]}", id=f"tab-{kind}",
+                # whole titles, no padding: "1 Straight 2 Turn 3 Polygon" fits the panel at
+                # 80 columns (it was cut to "1 Straigh ... 3 P")
+                tab = Button(f"{i + 1} {FORMS[kind].title}", id=f"tab-{kind}",
                              compact=True, classes="-selected" if i == 0 else "")
                 tab.can_focus = False  # Tab goes straight to the fields; 1 2 3 pick the form
+                # exactly the label's width: Button adds 2 cells to any auto width, and CSS
+                # refuses "line-pad: 0" (the style attribute takes it)
+                tab.styles.line_pad = 0
+                tab.styles.width = len(tab.label.plain)
                 yield tab
         with ContentSwitcher(initial="form-straight"):
             for kind in MOVE_KINDS:

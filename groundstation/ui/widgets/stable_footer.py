@@ -21,10 +21,18 @@ def shown_bindings(screen: Screen) -> tuple[tuple[object, ...], ...]:
     )
 
 
+#: Below this width the footer drops its spacing, so every key's label stays whole at 80
+#: columns ("^r Rec", not "^r Re" cut by the palette key).
+COMPACT_BELOW = 100
+
+
 class StableFooter(Footer):
     """A Footer that skips recomposing when nothing it shows has changed."""
 
     _shown: tuple[tuple[object, ...], ...] | None = None
+
+    def on_resize(self) -> None:
+        self.compact = self.app.size.width < COMPACT_BELOW
 
     def bindings_changed(self, screen: Screen) -> None:
         # Leaving a screen (another mode's) updates its bindings too, to a set without the
