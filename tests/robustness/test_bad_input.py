@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -11,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+from mcap.reader import make_reader
 
 from groundstation.recording.reader import Recording
 
@@ -49,9 +49,16 @@ def test_damaged_chunk_is_skipped_with_a_warning_and_recoverable(recording: Path
                                                                  tmp_path: Path) -> None:
     total = Recording(recording).info().message_count
     data = bytearray(recording.read_bytes())
-    rng = random.Random(3)
-    for _ in range(3):  # a few flipped bytes in the data section
-        data[rng.randrange(2_000, len(data) // 2)] ^= 0xFF
+    # a few flipped bytes inside one chunk's compressed data (the middle chunk, found from the
+    # file's own index): random places could hit several chunks, or more than half of the
+    # messages when the chunks are few, which depends on how fast the session ran
+    with recording.open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) >= 3
+    mid = summary.chunk_indexes[len(summary.chunk_indexes) // 2]
+    at = mid.chunk_start_offset + mid.chunk_length // 2
+    for k in range(3):
+        data[at + 5 * k] ^= 0xFF
     damaged = tmp_path / "damaged.mcap"
     damaged.write_bytes(bytes(data))
 
@@ -70,6 +77,7 @@ def test_damaged_chunk_is_skipped_with_a_warning_and_recoverable(recording: Path
     assert Recording(recording).info().message_count == total  # the original is untouched
 
 
+@pytest.mark.slow
 def test_bad_parameter_values(tmp_path: Path) -> None:
     res = gs("--speedup", "max", "params", "set", "kp", "lots")
     assert res.returncode == 2 and "usage:" in res.stderr
