@@ -28,6 +28,7 @@ REQUIRED = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(240)
 def test_quick_run_writes_results_with_every_required_key(tmp_path: Path) -> None:
     pytest.importorskip("pymavlink")  # the bench extra: `make bench` installs it

@@ -15,6 +15,7 @@ from groundstation.conformance.runner import render_table, run_suite
 from groundstation.link.transport import SerialTransport
 
 
+@pytest.mark.slow
 def test_cli_passes_against_the_embedded_emulator() -> None:
     res = subprocess.run([sys.executable, "-m", "groundstation.cli.main", "conformance",
                           "--speedup", "max", "--json"], capture_output=True, text=True,

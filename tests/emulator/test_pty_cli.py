@@ -146,6 +146,7 @@ def test_a_signal_taken_by_any_thread_is_handled(proc, make_host) -> None:
     assert pr.p.wait(timeout=10) == 0
 
 
+@pytest.mark.slow
 def test_scheduled_cut_trips_the_failsafe(proc, make_host) -> None:
     # Until the host's first frame the device runs free at max speed (about 100x), so the cut
     # is late enough (0.5 s of wall time) for the handshake to come first even under load.
@@ -161,6 +162,7 @@ def test_scheduled_cut_trips_the_failsafe(proc, make_host) -> None:
     assert pr.stop() == 0
 
 
+@pytest.mark.slow
 def test_faults_are_logged_at_exit(proc, make_host) -> None:
     pr = proc("--speedup", "max", "--fault-drop", "0.01", "--fault-dir", "to-host",
               "--fault-seed", "5")

@@ -160,6 +160,7 @@ def _run_fixed_stream(make_server, make_host, seed: int) -> tuple:
             m.framing_errors, m.length_errors, m.seq_gaps)
 
 
+@pytest.mark.slow
 def test_fault_injection_is_deterministic_for_a_seed(make_server, make_host) -> None:
     a = _run_fixed_stream(make_server, make_host, seed=9)
     b = _run_fixed_stream(make_server, make_host, seed=9)

@@ -7,6 +7,7 @@ its remaining error grows with time, so slower runs deviate more), not the paper
 
 from __future__ import annotations
 
+import functools
 import json
 import statistics
 from dataclasses import replace
@@ -20,6 +21,7 @@ from firmware_emulator.simulate import main, run_polygon, run_straight, run_turn
 SEEDS = (0, 1, 2)
 
 
+@functools.cache  # seeded, so deterministic: two tests share the 0.48 m/s gyro runs
 def _deviation_at_10m(speed: float, gyro: bool) -> float:
     runs = [run_straight(10.0, speed, gyro=gyro, seed=s) for s in SEEDS]
     return statistics.mean(abs(r["lateral_deviation_mm"][-1]) for r in runs)
@@ -39,6 +41,7 @@ def test_straight_result_shape_is_json() -> None:
     assert r["duration_s"] > 3.4 / 0.48 and r["plant"]["robot"]["wheel_diameter_ratio"] > 0
 
 
+@pytest.mark.slow
 def test_without_the_gyro_the_straight_run_curves_away() -> None:
     with_gyro = _deviation_at_10m(0.48, True)
     without = _deviation_at_10m(0.48, False)
@@ -47,11 +50,13 @@ def test_without_the_gyro_the_straight_run_curves_away() -> None:
     assert 200 < without < 700
 
 
+@pytest.mark.slow
 def test_with_the_gyro_slower_runs_deviate_more() -> None:
     # the residual gyro bias acts over the run's duration, three times longer at 0.16 m/s
     assert _deviation_at_10m(0.16, True) > _deviation_at_10m(0.48, True)
 
 
+@pytest.mark.slow
 def test_turn_accuracy_is_better_with_the_gyro_when_the_wheelbase_is_uncertain() -> None:
     # On-the-spot turns of a robot with castors scrub: the effective wheelbase is ~1 % off.
     plant = replace(PlantParams(), robot=RobotParams(wheelbase_ratio=1.01))
@@ -65,6 +70,7 @@ def test_turn_accuracy_is_better_with_the_gyro_when_the_wheelbase_is_uncertain()
     assert abs(r["estimated_angle_deg"] - 90) <= 0.25  # within turn_tolerance
 
 
+@pytest.mark.slow
 def test_polygon_closure_gap_is_smaller_with_closure() -> None:
     # closure (eq. 17) removes the controller's residual heading errors; with a perfect gyro
     # nothing else is left, so the effect shows cleanly

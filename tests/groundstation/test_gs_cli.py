@@ -95,6 +95,7 @@ def _gs(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
                           text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_run_record_info_replay_export_against_the_embedded_emulator(tmp_path: Path) -> None:
     run = _gs("run", "straight", "--distance", "2", "--speed", "0.48", "--speedup", "max",
               "--record", "logs/s.mcap", cwd=tmp_path)
@@ -126,6 +127,7 @@ def test_run_record_info_replay_export_against_the_embedded_emulator(tmp_path: P
     assert (tmp_path / "out" / "device_move_result.csv").read_text().count("\n") == 2
 
 
+@pytest.mark.slow
 def test_run_json_polygon_reports_closure(tmp_path: Path) -> None:
     run = _gs("run", "polygon", "--sides", "3", "--side", "0.5", "--speed", "0.32",
               "--speedup", "max", "--json", cwd=tmp_path)

@@ -50,6 +50,7 @@ def _start_recorder(port: str, path: Path) -> subprocess.Popen[str]:
                             stderr=subprocess.PIPE, text=True)
 
 
+@pytest.mark.slow
 def test_sigkill_loses_at_most_about_a_second_and_recover_fixes_it(tmp_path: Path) -> None:
     path = tmp_path / "killed.mcap"
     with server_mod.EmulatorServer(speedup=1) as srv:

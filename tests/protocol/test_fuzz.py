@@ -55,6 +55,7 @@ def test_refit_produces_crc_valid_frames() -> None:
     assert all(isinstance(mutate(rng, corpus), bytes) for _ in range(100))
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(importlib.util.find_spec("atheris") is None, reason="atheris not installed")
 def test_atheris_engine_runs() -> None:
     res = subprocess.run([sys.executable, "-m", "protocol", "fuzz", "--engine", "atheris",

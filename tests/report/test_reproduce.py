@@ -46,6 +46,7 @@ def rows(out: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.slow
 def test_the_csv_has_one_completed_row_per_planned_run(rows: list[dict[str, str]]) -> None:
     planned = sum(len(job.tasks) for job in plan_all(Options(quick=True)))
     assert len(rows) == planned
@@ -57,6 +58,7 @@ def test_the_csv_has_one_completed_row_per_planned_run(rows: list[dict[str, str]
         assert float(r["device_s"]) > 0
 
 
+@pytest.mark.slow
 def test_each_experiment_measured_what_it_is_about(rows: list[dict[str, str]]) -> None:
     by = {e.NAME: [r for r in rows if r["experiment"] == e.NAME] for e in EXPERIMENTS}
     for r in by["straight"]:  # quick: 2 m, a mark at every metre, incl. the last
@@ -78,6 +80,7 @@ def test_each_experiment_measured_what_it_is_about(rows: list[dict[str, str]]) -
     assert all(r["umb_eps_x_mm"] != "" for r in by["umbmark"])
 
 
+@pytest.mark.slow
 def test_the_report_has_every_section_and_its_figures(out: Path) -> None:
     text = (out / "paper.md").read_text(encoding="utf-8")
     for heading in SECTIONS:

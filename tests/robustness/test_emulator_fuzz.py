@@ -57,6 +57,7 @@ CORPUS = seed_frames()
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(garbage=st.one_of(st.binary(max_size=700),
                          st.integers(0, 2**32).map(lambda s: mutate(random.Random(s), CORPUS))))
+@pytest.mark.slow
 def test_emulator_keeps_answering_after_any_garbage(client: Client, garbage: bytes) -> None:
     client.port.write(garbage)
     assert client.round_trip(), f"no answer after {garbage[:64].hex()}"

@@ -43,6 +43,7 @@ class CountingTable(DuplicateTable):
         super().remember(key)
 
 
+@pytest.mark.slow
 def test_hundred_commands_over_a_lossy_link() -> None:
     faults = FaultConfig(drop=0.01, flip=0.001, seed=2026)
     server = EmulatorServer(speedup="max", faults=faults)

@@ -129,6 +129,7 @@ async def test_keys_send_the_other_commands(make_fake_app) -> None:
         await wait_until(pilot, lambda: backend.params[7].value == 0, what="gyro_enabled 0")
 
 
+@pytest.mark.slow
 async def test_parameters_screen_checks_ranges_and_shows_refusals(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)

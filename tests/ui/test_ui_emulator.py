@@ -7,6 +7,7 @@ import signal
 import time
 
 import numpy as np
+import pytest
 from lossy import LOSSY_HELLO_ATTEMPTS
 from mcap.reader import make_reader
 from ui_support import log_texts, press, screen_text, wait_until
@@ -43,6 +44,7 @@ async def connect_and_calibrate(pilot, app: GroundStationApp) -> None:
                      what="calibration result")
 
 
+@pytest.mark.slow
 async def test_a_straight_from_the_form_updates_the_plots_and_ends_with_a_result(
         emulator_backend, tmp_path) -> None:
     app = GroundStationApp(emulator_backend, log_dir=tmp_path)
@@ -66,6 +68,7 @@ async def test_a_straight_from_the_form_updates_the_plots_and_ends_with_a_result
         assert "0.5" in outcome(app) and "m" in outcome(app)
 
 
+@pytest.mark.slow
 async def test_the_emergency_stop_stops_the_robot(emulator_backend, tmp_path) -> None:
     app = GroundStationApp(emulator_backend, log_dir=tmp_path)
     async with app.run_test(size=SIZE) as pilot:
@@ -96,6 +99,7 @@ async def test_the_emergency_stop_stops_the_robot(emulator_backend, tmp_path) ->
                          what="IDLE after clear-estop")
 
 
+@pytest.mark.slow
 async def test_bad_values_are_refused_by_the_ui_and_by_the_device(emulator_backend,
                                                                    tmp_path) -> None:
     app = GroundStationApp(emulator_backend, log_dir=tmp_path)
@@ -113,6 +117,7 @@ async def test_bad_values_are_refused_by_the_ui_and_by_the_device(emulator_backe
         assert any("NOT_CALIBRATED" in t for t in log_texts(app))
 
 
+@pytest.mark.slow
 async def test_recording_produces_an_mcap_that_replays_the_same_data(emulator_backend,
                                                                       tmp_path) -> None:
     app = GroundStationApp(emulator_backend, log_dir=tmp_path)
@@ -185,6 +190,7 @@ async def test_link_faults_show_as_degraded_then_lost_and_recovered(tmp_path) ->
         backend.close()
 
 
+@pytest.mark.slow
 async def test_a_port_that_fails_is_reopened_by_itself(tmp_path) -> None:
     # A USB adapter unplugged and plugged back: here a TCP device that goes away and comes
     # back on the same port. The UI reopens it every reopen_s and logs the outage once.
