@@ -142,7 +142,7 @@ def _profile(driver: Driver, seconds: float) -> tuple[list[dict[str, Any]], dict
     _rtf_window([driver], seconds)
     prof.disable()
     stats = pstats.Stats(prof, stream=io.StringIO())
-    raw: Any = stats.stats  # type: ignore[attr-defined]
+    raw: Any = stats.stats
     total = sum(v[2] for v in raw.values()) or 1.0
     rows = []
     areas: dict[str, float] = defaultdict(float)

@@ -79,7 +79,7 @@ class ServedEmulator:
         assert self.proc.stdin is not None and self.proc.stdout is not None
         self.proc.stdin.write(command + "\n")
         self.proc.stdin.flush()
-        return json.loads(self.proc.stdout.readline())  # type: ignore[no-any-return]
+        return json.loads(self.proc.stdout.readline())
 
     def close(self) -> None:
         if self.proc.poll() is None:
@@ -101,7 +101,7 @@ class ServedEmulator:
 
 def _stats(server: EmulatorServer) -> dict[str, Any]:
     dev = server.device
-    fw = dev.firmware  # type: ignore[attr-defined]
+    fw = dev.firmware
     out = server.stats()
     out["firmware"] = {"frames_tx": fw.link.frames_tx, "bytes_tx": fw.link.bytes_tx,
                        "tx_overflows": fw.link.tx_overflows, "tx_pending": fw.tx.pending,
@@ -134,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
             if cmd == "quit":
                 break
             if cmd in ("fill on", "fill off"):
-                server.device.fill = cmd == "fill on"  # type: ignore[attr-defined]
+                server.device.fill = cmd == "fill on"
                 print(json.dumps({"fill": cmd == "fill on", "fill_bytes": fill_bytes}),
                       flush=True)
             elif cmd == "stats":

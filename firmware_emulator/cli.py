@@ -73,7 +73,7 @@ def _int_in(lo: int, hi: int) -> type:
         return v
 
     parse.__name__ = "integer"
-    return parse  # type: ignore[return-value]
+    return parse
 
 
 def build_parser() -> argparse.ArgumentParser:

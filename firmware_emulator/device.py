@@ -220,7 +220,7 @@ def _set_gyro_drift(gyro: object, drift_dps: float) -> None:
     if held is not None and hasattr(held, "value"):
         held.value = float(drift_dps)
     else:
-        gyro._drift_dps = float(drift_dps)  # type: ignore[attr-defined]
+        gyro._drift_dps = float(drift_dps)
 
 
 def _i32(v: float) -> int:

@@ -75,7 +75,7 @@ class InProcessHost:
     def command(self, cls: type[Message], **fields: Any) -> int:
         """Send a command with the next request_id; returns that id."""
         rid = self.next_request_id()
-        self.send(cls(request_id=rid, **fields))  # type: ignore[call-arg]
+        self.send(cls(request_id=rid, **fields))
         return rid
 
     def step(self) -> list[Message]:

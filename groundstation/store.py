@@ -175,7 +175,7 @@ def _row_getter(mdef: MessageDef) -> Callable[[object], tuple[Any, ...]]:
     get = attrgetter(*names)
     if len(names) == 1:
         return lambda msg: (get(msg),)
-    return get  # type: ignore[return-value]
+    return get
 
 
 class Store:
@@ -288,7 +288,7 @@ class Store:
         for name in ("TELEMETRY", "HEARTBEAT", "DEVICE_STATUS"):
             item = self.latest.get(name)
             if item is not None and (best is None or item[0] >= best[0]):
-                best = (item[0], item[1].flags)  # type: ignore[attr-defined]
+                best = (item[0], item[1].flags)
         return best[1] if best is not None else 0
 
     @property
@@ -298,7 +298,7 @@ class Store:
         for name in ("TELEMETRY", "HEARTBEAT", "DEVICE_STATUS"):
             item = self.latest.get(name)
             if item is not None and (best is None or item[0] >= best[0]):
-                best = (item[0], item[1].state)  # type: ignore[attr-defined]
+                best = (item[0], item[1].state)
         return best[1] if best is not None else None
 
     def wait_for(self, predicate: Callable[[], bool], timeout: float) -> bool:

@@ -28,7 +28,7 @@ def _compile(mdef: MessageDef) -> tuple[Packer, Unpacker]:
         unpack_values = layout.unpack
 
         def pack(msg: Message) -> bytes:
-            return pack_values(*msg)  # type: ignore[misc]
+            return pack_values(*msg)
 
         def unpack(payload: bytes) -> Message:
             return new(cls, unpack_values(payload))
@@ -36,7 +36,7 @@ def _compile(mdef: MessageDef) -> tuple[Packer, Unpacker]:
         return pack, unpack
 
     def pack_text(msg: Message) -> bytes:
-        values = list(msg)  # type: ignore[call-overload]
+        values = list(msg)
         for i, size, name in text:
             raw = str(values[i]).encode("utf-8")
             if len(raw) > size:

@@ -172,20 +172,20 @@ class Message:
                 kwargs[f.name] = round(float(value) / f.scale)
             else:
                 kwargs[f.name] = value
-        return cls(**kwargs)  # type: ignore[call-arg]
+        return cls(**kwargs)
 
     def as_dict(self) -> dict[str, int | str]:
         """The raw wire values keyed by field name (what vectors.json and MCAP hold)."""
-        return dict(zip(self._fields, self, strict=True))  # type: ignore[attr-defined]
+        return dict(zip(self._fields, self, strict=True))
 
     def __eq__(self, other: object) -> bool:
-        return type(self) is type(other) and tuple.__eq__(self, other)  # type: ignore[arg-type]
+        return type(self) is type(other) and tuple.__eq__(self, other)
 
     def __ne__(self, other: object) -> bool:
         return not self.__eq__(other)
 
     def __hash__(self) -> int:
-        return hash((type(self).__name__, tuple(self)))  # type: ignore[arg-type]
+        return hash((type(self).__name__, tuple(self)))
 
 
 M = TypeVar("M", bound=Message)
@@ -204,16 +204,16 @@ def message(msg_id: int, direction: Direction, *, command: bool = False, retry_s
         specs = [(name, value) for name, value in vars(cls).items()
                  if isinstance(value, _FieldSpec)]
         fields = tuple(dataclasses.replace(spec.meta, name=name) for name, spec in specs)
-        base = collections.namedtuple(cls.__name__, [f.name for f in fields],  # type: ignore[misc]
+        base = collections.namedtuple(cls.__name__, [f.name for f in fields],
                                       defaults=[spec.default for _, spec in specs])
         body = {k: v for k, v in vars(cls).items()
                 if not isinstance(v, _FieldSpec) and k not in ("__dict__", "__weakref__")}
         body["__slots__"] = ()
         dc = type(cls.__name__, (base, *cls.__bases__), body)
         # namedtuple's own __eq__/__hash__ would make CmdStop(5) == CmdEstop(5).
-        dc.__eq__ = Message.__eq__  # type: ignore[method-assign]
-        dc.__ne__ = Message.__ne__  # type: ignore[method-assign]
-        dc.__hash__ = Message.__hash__  # type: ignore[method-assign]
+        dc.__eq__ = Message.__eq__
+        dc.__ne__ = Message.__ne__
+        dc.__hash__ = Message.__hash__
         if command and (not fields or fields[0].name != "request_id"):
             raise ValueError(f"command {cls.__name__} must start with request_id")
         dc._struct = struct.Struct("<" + "".join(f.struct_code for f in fields))

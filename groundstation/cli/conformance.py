@@ -13,7 +13,7 @@ from groundstation.conformance.runner import CheckResult, render_table, run_suit
 from groundstation.link import DEFAULT_BAUD, make_transport
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     names = ", ".join(c.name for c in CHECKS)
     p = sub.add_parser(
         "conformance", help="check a device (default: the embedded emulator) against SPEC.md",

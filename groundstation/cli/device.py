@@ -23,7 +23,7 @@ def _common(p: argparse.ArgumentParser) -> None:
     add_output_options(p, suppress=True)
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     params = sub.add_parser("params", help="list, read or set device parameters",
                             description="Parameters in their unit (raw * 10^scale_exp).")
     psub = params.add_subparsers(dest="params_cmd", metavar="ACTION", required=True)

@@ -48,7 +48,7 @@ def non_negative(text: str) -> float:
     return value
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("record", help="record whatever the device sends (MCAP)",
                        description="Connect, keep the link alive with heartbeats and record "
                        "both directions for a while.")

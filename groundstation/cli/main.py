@@ -39,7 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run_ui(args: argparse.Namespace) -> int:
     try:
-        from groundstation.ui.app import run_app  # type: ignore[import-not-found]
+        from groundstation.ui.app import run_app
     except ImportError as exc:
         sys.stderr.write(f"{PROG}: the terminal UI is not available ({exc}); use a sub-command "
                          f"(see '{PROG} --help')\n")

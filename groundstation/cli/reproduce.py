@@ -25,7 +25,7 @@ def _positive_int(text: str) -> int:
     return value
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "reproduce", help="rerun the paper's experiments on the emulator and write a report",
         description="Rerun the paper's experiments (straight runs, turns, polygons, dead-zone "

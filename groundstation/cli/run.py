@@ -18,7 +18,7 @@ from groundstation.cli.common import (
 from groundstation.moves import MoveSpec, run_move
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     run = sub.add_parser("run", help="drive a move (straight, turn, polygon) and report it",
                          description="Drive one move, calibrating first if needed, and print "
                          "the odometry result and (on the emulator) the true deviations.")

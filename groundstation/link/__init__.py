@@ -44,7 +44,7 @@ def open_link(port: str | None = None, baud: int = DEFAULT_BAUD, *, speedup: flo
     """Open a port (or start the embedded emulator), run the handshake, start heartbeats."""
     transport = make_transport(port, baud, speedup=speedup, seed=seed,
                                emulator_args=emulator_args)
-    link = Link(transport, store=store, listeners=listeners, **link_options)  # type: ignore[arg-type]
+    link = Link(transport, store=store, listeners=listeners, **link_options)
     link.open(handshake=handshake)
     return link
 

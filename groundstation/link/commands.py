@@ -126,7 +126,7 @@ class CommandHandle:
 
     @property
     def request_id(self) -> int:
-        return self.msg.request_id  # type: ignore[attr-defined,no-any-return]
+        return self.msg.request_id
 
     @property
     def name(self) -> str:
@@ -224,10 +224,10 @@ class CommandManager:
         if not msg.DEF.command:
             raise TypeError(f"{msg.DEF.name} is not a command")
         with self._lock:
-            msg = msg._replace(request_id=self._allocate_id())  # type: ignore[attr-defined]
+            msg = msg._replace(request_id=self._allocate_id())
             problem = validate(msg)
             if problem is not None:
-                self._next_id = msg.request_id  # type: ignore[attr-defined]  # id not used
+                self._next_id = msg.request_id  # id not used
                 raise InvalidCommand(msg.DEF.name, problem.field, problem.value, str(problem))
             handle = CommandHandle(msg, msg.MSG_ID in LONG_COMMANDS, self._issued)
             self._issued += 1

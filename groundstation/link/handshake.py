@@ -62,7 +62,7 @@ class HandshakeWaiter:
         if err.msg_id != DeviceInfo.MSG_ID:
             return
         try:
-            info: DeviceInfo | None = decode_payload(DeviceInfo.MSG_ID, err.payload)  # type: ignore[assignment]
+            info: DeviceInfo | None = decode_payload(DeviceInfo.MSG_ID, err.payload)
         except ProtocolError:  # pragma: no cover - the frozen layout always decodes
             info = None
         self._answer = HandshakeAnswer(info, err.version)

@@ -142,9 +142,9 @@ def load_replay(path: str | os.PathLike[str]) -> ReplayData:
         if direction == "tx":
             if item.flags & FrameFlags.RETRANSMIT or not msg.DEF.command:
                 continue
-            names[(msg.request_id, msg.MSG_ID)] = describe(msg)  # type: ignore[attr-defined]
+            names[(msg.request_id, msg.MSG_ID)] = describe(msg)
             log.append(LogEntry(host, Severity.INFO, "host", f"sent {describe(msg)} "
-                                f"(#{msg.request_id})", now))  # type: ignore[attr-defined]
+                                f"(#{msg.request_id})", now))
             if isinstance(msg, MOVES):
                 moves.append((now if now is not None else 0.0, msg))
             continue
@@ -153,10 +153,10 @@ def load_replay(path: str | os.PathLike[str]) -> ReplayData:
             now = clock.at(time_ms)
             host_dev.append((host, now))
         if isinstance(msg, Telemetry):
-            tel_t.append(now)  # type: ignore[arg-type]
+            tel_t.append(now)
             tel_rows.append(tuple(msg))
         elif isinstance(msg, SimTruth):
-            truth_t.append(now)  # type: ignore[arg-type]
+            truth_t.append(now)
             truth_rows.append(tuple(msg))
         elif isinstance(msg, Event):
             try:
@@ -184,7 +184,7 @@ def load_replay(path: str | os.PathLike[str]) -> ReplayData:
     # host events before the first device time belong at the start
     log = [e if e.device_time_s is not None else LogEntry(e.wall_time, e.severity, e.source,
                                                           e.text, start) for e in log]
-    log.sort(key=lambda e: (e.device_time_s, e.wall_time))  # type: ignore[arg-type, return-value]
+    log.sort(key=lambda e: (e.device_time_s, e.wall_time))
     recorded = tuple(RecordedMove(t, m, intended_path(m, _pose_at(telemetry, t)))
                      for t, m in moves)
     note = ""

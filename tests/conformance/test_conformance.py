@@ -48,7 +48,7 @@ def test_missing_port_fails_cleanly() -> None:
 
 
 def _subset(factory: object, checks: set[str]) -> list:
-    server = EmulatorServer(speedup="max", device_factory=factory)  # type: ignore[arg-type]
+    server = EmulatorServer(speedup="max", device_factory=factory)
     path = server.start()
     try:
         return run_suite(SerialTransport(path), only=checks, timeout=2.0, move_timeout=15)

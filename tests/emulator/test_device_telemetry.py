@@ -105,7 +105,7 @@ def test_device_status_every_second_and_on_a_state_change() -> None:
 
 
 def wire_session(**cfg: object) -> tuple[Device, FrameEncoder, StreamDecoder]:
-    dev = Device(EmulatorConfig(**cfg))  # type: ignore[arg-type]
+    dev = Device(EmulatorConfig(**cfg))
     return dev, FrameEncoder(), StreamDecoder()
 
 

@@ -65,7 +65,7 @@ def proc() -> Iterator[type[Proc]]:
         procs.append(pr)
         return pr
 
-    yield make  # type: ignore[misc]
+    yield make
     for pr in procs:
         if pr.p.poll() is None:
             pr.p.kill()

@@ -26,7 +26,7 @@ from protocol import (
 
 
 def _wire_len(frame: object) -> int:
-    return len(frame.encoded) + 1  # type: ignore[attr-defined]  # COBS bytes + the delimiter
+    return len(frame.encoded) + 1  # COBS bytes + the delimiter
 
 
 @pytest.mark.parametrize("client_baud", [9600, 115200, 921600, 3_000_000])

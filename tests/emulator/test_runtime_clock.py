@@ -22,13 +22,13 @@ class FakeWall:
 @pytest.mark.parametrize(("text", "value"), [("1", 1.0), ("10", 10.0), ("0.5", 0.5),
                                              ("max", None), ("MAX", None), (20, 20.0)])
 def test_parse_speedup(text: object, value: float | None) -> None:
-    assert parse_speedup(text) == value  # type: ignore[arg-type]
+    assert parse_speedup(text) == value
 
 
 @pytest.mark.parametrize("bad", ["0", "-2", "fast", "inf", "nan", 0.0])
 def test_bad_speedup(bad: object) -> None:
     with pytest.raises(RuntimeConfigError):
-        parse_speedup(bad)  # type: ignore[arg-type]
+        parse_speedup(bad)
 
 
 def test_sim_time_maps_to_wall_time_over_speedup() -> None:

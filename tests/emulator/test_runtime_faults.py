@@ -20,7 +20,7 @@ def _stream(n: int, seed: int = 7) -> tuple[list[int], bytes]:
 
 
 def _link(**kw: object) -> Link:
-    return Link(FaultConfig(**kw), u_per_s=TIMING.u_per_s)  # type: ignore[arg-type]
+    return Link(FaultConfig(**kw), u_per_s=TIMING.u_per_s)
 
 
 def _within(count: int, n: int, p: float, sigmas: float = 5.0) -> bool:

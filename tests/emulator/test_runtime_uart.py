@@ -45,7 +45,7 @@ def test_line_units_are_exact(baud: int) -> None:
 @pytest.mark.parametrize("bad", [0, 49, -9600, 9600.5, "9600"])
 def test_bad_baud_is_refused(bad: object) -> None:
     with pytest.raises(RuntimeConfigError):
-        LineTiming(bad)  # type: ignore[arg-type]
+        LineTiming(bad)
 
 
 @pytest.mark.parametrize("baud", [9600, 115200, 921600])

@@ -48,7 +48,7 @@ def emulator() -> Iterator[object]:
 
 @pytest.fixture
 def emulator_link(emulator: object) -> Iterator[Link]:
-    link = Link(SerialTransport(emulator.address))  # type: ignore[attr-defined]
+    link = Link(SerialTransport(emulator.address))
     link.open()
     yield link
     link.close()

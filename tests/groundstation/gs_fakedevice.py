@@ -108,7 +108,7 @@ def device_info(**over: object) -> DeviceInfo:
         fw_patch=1, servo_period_us=10_000, serial_number=7, firmware_name="fake-fw",
         board="test-board")
     values.update(over)
-    return DeviceInfo(**values)  # type: ignore[arg-type]
+    return DeviceInfo(**values)
 
 
 @dataclass
@@ -235,7 +235,7 @@ class FakeDevice:
         if self.drop_cmd_every and self._cmd_frames % self.drop_cmd_every == 0:
             self.lost_cmds += 1
             return
-        key = (msg.request_id, msg.MSG_ID)  # type: ignore[attr-defined]
+        key = (msg.request_id, msg.MSG_ID)
         if key in self.memory:
             self.duplicates += 1
             self._send_ack(self.memory[key])
@@ -245,7 +245,7 @@ class FakeDevice:
 
     def _ack(self, msg: Message, result: ResultCode, progress: int = 0,
              field_index: int = 255, detail: int = 0) -> None:
-        ack = Ack(msg.request_id, msg.MSG_ID, int(result), progress, field_index, detail)  # type: ignore[attr-defined]
+        ack = Ack(msg.request_id, msg.MSG_ID, int(result), progress, field_index, detail)
         key = (ack.request_id, ack.command_id)
         self.memory[key] = ack
         self.memory.move_to_end(key)
@@ -277,7 +277,7 @@ class FakeDevice:
                 return
             kind = {CmdStraight: MoveKind.STRAIGHT, CmdTurn: MoveKind.TURN,
                     CmdPolygon: MoveKind.POLYGON, CmdCalibrate: MoveKind.CALIBRATION}[type(msg)]
-            self.move = _Move(msg.request_id, msg.MSG_ID, kind, self.time_ms + self.move_ms,  # type: ignore[attr-defined]
+            self.move = _Move(msg.request_id, msg.MSG_ID, kind, self.time_ms + self.move_ms,
                               self.time_ms)
             self._move_msg = msg
             self._ack(msg, ResultCode.ACCEPTED)

@@ -36,7 +36,7 @@ def test_wrong_arguments_print_usage_and_exit_2(argv: list[str],
     assert err.startswith("usage: groundstation")
 
 
-def _all_commands(parser=None, prefix=()):  # type: ignore[no-untyped-def]
+def _all_commands(parser=None, prefix=()):
     parser = parser or build_parser()
     for action in parser._actions:
         if action.__class__.__name__ == "_SubParsersAction":
@@ -73,7 +73,7 @@ def test_no_subcommand_without_ui_says_so(monkeypatch: pytest.MonkeyPatch,
 
 
 def test_params_on_a_port(emulator: object, capsys: pytest.CaptureFixture[str]) -> None:
-    port = ["--port", emulator.address]  # type: ignore[attr-defined]
+    port = ["--port", emulator.address]
     assert main(["params", "list", *port, "--json"]) == 0
     values = {p["name"]: p for p in json.loads(capsys.readouterr().out)}
     assert values["kp"]["unit"] == "mm/s/deg" and values["kp"]["value"] == 18.0

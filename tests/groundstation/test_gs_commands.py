@@ -40,7 +40,7 @@ def test_long_command_goes_accepted_in_progress_completed(
 
     handle = link.straight(1.0, 0.3)
 
-    def watch(h) -> None:  # type: ignore[no-untyped-def]
+    def watch(h) -> None:
         with lock:
             seen.append(h.state.value)
 

@@ -33,7 +33,7 @@ def _span_on_disk(path: Path) -> float:
     return 0.0 if first is None else (last - first) / 1e9
 
 
-def _wait_until(predicate, timeout: float) -> bool:  # type: ignore[no-untyped-def]
+def _wait_until(predicate, timeout: float) -> bool:
     """Re-check ``predicate`` until true or timeout (each check reads the file)."""
     tick = threading.Event()
     deadline = time.monotonic() + timeout

@@ -12,7 +12,7 @@ from groundstation.link import EmbeddedEmulator, EmbeddedTransport, Link, open_l
 
 def test_open_link_starts_and_stops_the_emulator() -> None:
     link = open_link(None, speedup="max", seed=4)
-    emulator = link.transport.emulator  # type: ignore[attr-defined]
+    emulator = link.transport.emulator
     try:
         assert emulator.running and link.port.startswith("/dev/")
         assert link.device_info is not None
@@ -29,7 +29,7 @@ def test_emulator_opened_from_a_worker_thread_outlives_the_thread() -> None:
     worker.join(30)
     link = links[0]
     try:
-        assert link.transport.emulator.running  # type: ignore[attr-defined]
+        assert link.transport.emulator.running
         assert link.param_get("kp").wait(10).ok
     finally:
         link.close()

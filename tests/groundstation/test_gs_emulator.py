@@ -27,7 +27,7 @@ def _check_stats_and_params(link: Link) -> None:
     assert link.store.params["kp"].unit == "mm/s/deg"
     assert link.param_set("kp", 6.5).wait(5).param_values[-1].value == 6500
     snap = link.stats.snapshot()
-    assert snap["rx"]["crc_errors"] == 0 and snap["rx"]["seq_gaps"] == 0  # type: ignore[index]
+    assert snap["rx"]["crc_errors"] == 0 and snap["rx"]["seq_gaps"] == 0
     assert link.stats.heartbeat_rtt.summary().count > 0
     assert link.stats.command_rtt.summary().count >= 2
 

@@ -93,7 +93,7 @@ def test_missing_port_is_a_port_error_not_a_handshake_error() -> None:
 
 def test_talking_device_without_device_info_is_reported_as_such() -> None:
     class Mute(FakeDevice):
-        def _handle(self, frame):  # type: ignore[no-untyped-def]
+        def _handle(self, frame):
             if not isinstance(frame.msg, Hello):
                 super()._handle(frame)
 

@@ -93,7 +93,7 @@ def test_real_time_device_is_never_taken_for_accelerated() -> None:
 
 def _pair(**device_kw: object) -> tuple[Link, FakeDevice]:
     host, device = MemoryTransport.pair()
-    dev = FakeDevice(MemoryPort(device), **device_kw).start()  # type: ignore[arg-type]
+    dev = FakeDevice(MemoryPort(device), **device_kw).start()
     link = Link(host)  # the default 500 ms: shorter, a stalled thread counts as a loss
     link.open()
     return link, dev

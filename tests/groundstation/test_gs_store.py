@@ -19,7 +19,7 @@ from protocol import (
 
 
 def _frame(msg: object, seq: int = 0) -> Frame:
-    return Frame(msg, seq, 0, b"")  # type: ignore[arg-type]
+    return Frame(msg, seq, 0, b"")
 
 
 def test_ring_keeps_the_newest_rows_in_order_and_since_is_incremental() -> None:
@@ -57,7 +57,7 @@ def test_store_ingests_telemetry_truth_params_and_events() -> None:
     assert store.flags == flags and store.state == 2
     assert store.device_time_ms == 11
     v = store.version
-    store.note(1, "LINK", "hello")  # type: ignore[arg-type]
+    store.note(1, "LINK", "hello")
     assert store.version == v + 1 and store.events[-1].source == "host"
     store.clear()
     assert store.telemetry.total == 0 and not store.params and store.state is None
@@ -82,4 +82,4 @@ def test_rates_over_a_window_and_loss_percent() -> None:
     stats = LinkStats(rx)
     assert stats.loss_percent == 10.0
     snap = stats.snapshot()
-    assert snap["rx"]["loss_percent"] == 10.0 and snap["command_rtt"]["count"] == 0  # type: ignore[index]
+    assert snap["rx"]["loss_percent"] == 10.0 and snap["command_rtt"]["count"] == 0

@@ -66,4 +66,4 @@ def test_values_that_do_not_fit_the_type_raise_encode_error() -> None:
     with pytest.raises(EncodeError):
         encode_frame(Hello(host_name="x" * 17))
     with pytest.raises(EncodeError):
-        encode_frame(CmdStraight(request_id=1, distance_mm="far", speed_mm_s=1))  # type: ignore[arg-type]
+        encode_frame(CmdStraight(request_id=1, distance_mm="far", speed_mm_s=1))

@@ -101,7 +101,7 @@ def test_umbmark_fit_recovers_the_corner_and_side_errors() -> None:
     alpha, beta, side = 0.9, 0.6, 4.0
     cw = tuple(v * 1e3 for v in umbmark.square_end(alpha, beta, side, True))
     ccw = tuple(v * 1e3 for v in umbmark.square_end(alpha, beta, side, False))
-    a, b = umbmark.fit_alpha_beta(cw, ccw, side)  # type: ignore[arg-type]
+    a, b = umbmark.fit_alpha_beta(cw, ccw, side)
     assert a == pytest.approx(alpha, abs=1e-6) and b == pytest.approx(beta, abs=1e-6)
     e_b, e_d = umbmark.implied_errors(a, b, side, 0.4)
     assert e_b == pytest.approx(90 / 89.1)

@@ -67,7 +67,7 @@ def ignores_crc(config: Any) -> Device:
 
 def never_failsafe(config: Any) -> Device:
     dev = Device(config)
-    dev.firmware._enter_failsafe = lambda: None  # type: ignore[method-assign]
+    dev.firmware._enter_failsafe = lambda: None
     return dev
 
 

@@ -62,7 +62,7 @@ def screen_text(app: App) -> str:
 
 def log_texts(app: App) -> list[str]:
     """The event log's lines (the app's model, whatever screen shows it)."""
-    return [e.text for e in app.log_model.entries]  # type: ignore[attr-defined]
+    return [e.text for e in app.log_model.entries]
 
 
 class FakeClock:

@@ -39,7 +39,7 @@ def make_fake_app(tmp_path, replay_clock: FakeClock) -> Callable[..., GroundStat
     """``make_fake_app(**backend_options)`` -> an app over a FakeBackend, fixed clocks."""
 
     def make(backend: FakeBackend | None = None, **options: object) -> GroundStationApp:
-        backend = backend if backend is not None else FakeBackend(**options)  # type: ignore[arg-type]
+        backend = backend if backend is not None else FakeBackend(**options)
         return GroundStationApp(backend, log_dir=tmp_path / "logs", replay_clock=replay_clock,
                                 wall_clock=lambda: FIXED_EPOCH + 30.0)
 

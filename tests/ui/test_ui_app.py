@@ -153,7 +153,7 @@ async def test_parameters_screen_checks_ranges_and_shows_refusals(make_fake_app)
         def busy(param_id: int, raw: int) -> object:
             raise CommandRefused("PARAM_SET", 3, ResultCode.REJECTED_BUSY, None, 0)
 
-        backend.set_param = busy  # type: ignore[method-assign]
+        backend.set_param = busy
         await pilot.press("ctrl+a", "ctrl+k", *"900", "enter")
         await wait_until(pilot, lambda: "REJECTED_BUSY" in screen_text(app),
                          what="device refusal")
@@ -209,12 +209,12 @@ async def test_backend_errors_do_not_crash_the_ui(make_fake_app) -> None:
         def broken() -> object:
             raise OSError("port vanished")
 
-        backend.snapshot = broken  # type: ignore[method-assign]
+        backend.snapshot = broken
 
         def explode(command: object, on_progress: object = None) -> object:
             raise RuntimeError("boom")
 
-        backend.execute = explode  # type: ignore[method-assign]
+        backend.execute = explode
         await pilot.press("s")
         await wait_until(pilot, lambda: any("port vanished" in t for t in log_texts(app)),
                          what="tick error logged")

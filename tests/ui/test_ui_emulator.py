@@ -175,7 +175,7 @@ async def test_link_faults_show_as_degraded_then_lost_and_recovered(tmp_path) ->
                              what="a sequence gap")
             await press(pilot, "f3")
             await wait_until(pilot, lambda: "gaps" in screen_text(app), what="link panel")
-            emulator = backend.link.transport.emulator  # type: ignore[union-attr]
+            emulator = backend.link.transport.emulator
             emulator.proc.send_signal(signal.SIGUSR1)  # cut the link
             await wait_until(pilot, lambda: app.snapshot.health == Health.LOST, timeout=20,
                              what="LOST")

@@ -88,7 +88,7 @@ class HelpScreen(ModalScreen[None]):
                 table.add_row(key, Text(what, style=style))
         return table
 
-    def action_dismiss(self) -> None:  # type: ignore[override]
+    def action_dismiss(self) -> None:
         self.dismiss(None)
 
 
