@@ -28,6 +28,7 @@ def test_cli_passes_against_the_embedded_emulator() -> None:
     assert statuses == {c.name: "skip" if c.name == "unsupported" else "pass" for c in CHECKS}
 
 
+@pytest.mark.slow
 def test_cli_table_and_usage_errors() -> None:
     res = subprocess.run([sys.executable, "-m", "groundstation.cli.main", "conformance",
                           "--speedup", "max", "--check", "heartbeat"], capture_output=True,
@@ -56,6 +57,7 @@ def _subset(factory: object, checks: set[str]) -> list:
         server.stop()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(BROKEN))
 def test_broken_device_fails_its_check(name: str) -> None:
     factory, must_fail = BROKEN[name]

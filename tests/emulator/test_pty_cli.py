@@ -99,6 +99,7 @@ def _device_time_in(line: str) -> int:
     return round(float(line.split("at device time ")[1].split(" s")[0]) * 1000)
 
 
+@pytest.mark.slow
 def test_sigusr1_toggles_a_cut_link(proc, make_host) -> None:
     pr = proc("--speedup", "max")
     host = make_host(pr.first_line())

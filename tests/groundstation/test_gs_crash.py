@@ -88,6 +88,7 @@ def test_sigkill_loses_at_most_about_a_second_and_recover_fixes_it(tmp_path: Pat
     assert "session" in Recording(fixed).metadata()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_sigterm_and_ctrl_c_still_finish_the_file(tmp_path: Path, sig: signal.Signals) -> None:
     path = tmp_path / f"stopped_{sig.name}.mcap"

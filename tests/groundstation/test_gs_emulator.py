@@ -51,6 +51,7 @@ def test_no_gyro_move_restores_the_parameter(emulator_link: Link) -> None:
     assert link.param_get("gyro_enabled").wait(5).param_values[-1].value == 1
 
 
+@pytest.mark.slow
 def test_lossy_emulator_link_never_runs_a_move_twice() -> None:
     # 1 % byte drops both ways (--fault-drop 0.01): about a third of the frames are lost, so
     # commands, ACKs and progress vanish; a turn run twice would show as extra rotation in the

@@ -45,6 +45,7 @@ def test_non_mcap_files_are_refused_clearly(tmp_path: Path, command: str,
     assert "Traceback" not in res.stderr
 
 
+@pytest.mark.slow
 def test_damaged_chunk_is_skipped_with_a_warning_and_recoverable(recording: Path,
                                                                  tmp_path: Path) -> None:
     total = Recording(recording).info().message_count
@@ -88,6 +89,7 @@ def test_bad_parameter_values(tmp_path: Path) -> None:
     assert "failsafe_timeout" in res.stderr and "100" in res.stderr  # names the limit
 
 
+@pytest.mark.slow
 def test_port_that_disappears_mid_session_is_reported_and_the_recording_finished(
         tmp_path: Path) -> None:
     emu = subprocess.Popen([sys.executable, "-m", "firmware_emulator", "--quiet"],

@@ -4,12 +4,15 @@ so no late encoder count makes the firmware think the robot moves again."""
 
 from __future__ import annotations
 
+import pytest
+
 from firmware_emulator.server import EmulatorServer
 from groundstation.link import Link
 from groundstation.link.transport import SerialTransport
 from protocol import ResultCode
 
 
+@pytest.mark.slow
 def test_pose_reset_right_after_each_move_is_accepted() -> None:
     server = EmulatorServer(speedup="max")
     link = Link(SerialTransport(server.start()))

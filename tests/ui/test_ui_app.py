@@ -42,6 +42,7 @@ async def test_connects_and_shows_the_device_at_a_glance(make_fake_app) -> None:
         assert any("connected: gyrobot-emu" in t for t in log_texts(app))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("key", ["f2", "f3", "f4", "f5", "f6"])
 async def test_emergency_stop_works_from_every_screen(make_fake_app, key: str) -> None:
     backend = FakeBackend()
@@ -55,6 +56,7 @@ async def test_emergency_stop_works_from_every_screen(make_fake_app, key: str) -
         await wait_until(pilot, lambda: "ESTOP" in screen_text(app), what="ESTOP shown")
 
 
+@pytest.mark.slow
 async def test_emergency_stop_beats_a_focused_field_a_dialog_and_the_palette(
         make_fake_app) -> None:
     backend = FakeBackend()
@@ -77,6 +79,7 @@ async def test_emergency_stop_beats_a_focused_field_a_dialog_and_the_palette(
         assert all(isinstance(m, CmdEstop) for m in backend.sent)
 
 
+@pytest.mark.slow
 async def test_a_bad_form_value_is_refused_with_its_reason(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
@@ -92,6 +95,7 @@ async def test_a_bad_form_value_is_refused_with_its_reason(make_fake_app) -> Non
         assert sum("not sent" in t for t in log_texts(app)) == 2
 
 
+@pytest.mark.slow
 async def test_a_valid_form_sends_and_shows_the_result(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
@@ -103,6 +107,7 @@ async def test_a_valid_form_sends_and_shows_the_result(make_fake_app) -> None:
         assert app.intended is not None and app.intended.x[-1] - app.intended.x[0] > 2.4
 
 
+@pytest.mark.slow
 async def test_a_refusal_from_the_device_names_code_and_field(make_fake_app) -> None:
     backend = FakeBackend()
     backend.outcomes[CmdStraight] = lambda m: CommandOutcome(
@@ -116,6 +121,7 @@ async def test_a_refusal_from_the_device_names_code_and_field(make_fake_app) -> 
         assert any("DENIED_ESTOP" in t for t in log_texts(app))
 
 
+@pytest.mark.slow
 async def test_keys_send_the_other_commands(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
@@ -159,6 +165,7 @@ async def test_parameters_screen_checks_ranges_and_shows_refusals(make_fake_app)
                          what="device refusal")
 
 
+@pytest.mark.slow
 async def test_recording_key_shows_the_file(make_fake_app) -> None:
     app = make_fake_app()
     async with app.run_test(size=(100, 30)) as pilot:
@@ -171,6 +178,7 @@ async def test_recording_key_shows_the_file(make_fake_app) -> None:
         assert any("recording stopped" in t for t in log_texts(app))
 
 
+@pytest.mark.slow
 async def test_plots_are_not_rebuilt_when_nothing_changed(make_fake_app) -> None:
     app = make_fake_app()
     async with app.run_test(size=(100, 30)) as pilot:
@@ -183,6 +191,7 @@ async def test_plots_are_not_rebuilt_when_nothing_changed(make_fake_app) -> None
         assert [p.renders for p in plots] == before
 
 
+@pytest.mark.slow
 async def test_link_health_and_a_failed_connect_are_shown(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
@@ -200,6 +209,7 @@ async def test_link_health_and_a_failed_connect_are_shown(make_fake_app) -> None
                          what="no-link refusals")
 
 
+@pytest.mark.slow
 async def test_backend_errors_do_not_crash_the_ui(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
@@ -223,6 +233,7 @@ async def test_backend_errors_do_not_crash_the_ui(make_fake_app) -> None:
         assert app.is_running
 
 
+@pytest.mark.slow
 async def test_help_and_palette_cover_every_action(make_fake_app) -> None:
     app = make_fake_app()
     async with app.run_test(size=(100, 30)) as pilot:
@@ -240,6 +251,7 @@ async def test_help_and_palette_cover_every_action(make_fake_app) -> None:
         assert not isinstance(app.screen, HelpScreen)
 
 
+@pytest.mark.slow
 async def test_the_layout_fits_80x24(make_fake_app) -> None:
     app = make_fake_app()
     async with app.run_test(size=(80, 24)) as pilot:
@@ -260,6 +272,7 @@ def test_fake_outcome_factory_contract() -> None:
     assert replace(out, ok=False).ok is False
 
 
+@pytest.mark.slow
 async def test_the_footer_is_not_rebuilt_by_a_screen_switch(make_fake_app) -> None:
     # each rebuild creates and styles a widget per key: that was most of a screen switch
     app = make_fake_app()

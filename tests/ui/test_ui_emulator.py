@@ -158,6 +158,7 @@ async def test_recording_produces_an_mcap_that_replays_the_same_data(emulator_ba
         assert any("move #" in e.text and "COMPLETED" in e.text for e in player.log_until())
 
 
+@pytest.mark.slow
 async def test_link_faults_show_as_degraded_then_lost_and_recovered(tmp_path) -> None:
     backend = LinkBackend(None, speedup=1, seed=4,
                           emulator_args=["--fault-drop", "0.002", "--fault-dir", "to-host",

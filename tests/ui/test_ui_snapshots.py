@@ -3,6 +3,7 @@ noted). Update deliberately with ``pytest tests/ui --snapshot-update`` and revie
 
 from __future__ import annotations
 
+import pytest
 from ui_support import wait_until
 
 from groundstation.ui.fake import fake_replay_data
@@ -19,6 +20,7 @@ async def _ready(pilot) -> None:
     await pilot.pause()
 
 
+@pytest.mark.slow
 def test_dashboard(snap_compare, make_fake_app) -> None:
     assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=_ready)
 
@@ -27,6 +29,7 @@ def test_dashboard_80x24(snap_compare, make_fake_app) -> None:
     assert snap_compare(make_fake_app(), terminal_size=(80, 24), run_before=_ready)
 
 
+@pytest.mark.slow
 def test_dashboard_refused_value(snap_compare, make_fake_app) -> None:
     async def run_before(pilot) -> None:
         await _ready(pilot)
@@ -35,6 +38,7 @@ def test_dashboard_refused_value(snap_compare, make_fake_app) -> None:
     assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
 
 
+@pytest.mark.slow
 def test_link_screen(snap_compare, make_fake_app) -> None:
     async def run_before(pilot) -> None:
         await _ready(pilot)
@@ -44,6 +48,7 @@ def test_link_screen(snap_compare, make_fake_app) -> None:
     assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
 
 
+@pytest.mark.slow
 def test_params_screen(snap_compare, make_fake_app) -> None:
     async def run_before(pilot) -> None:
         await _ready(pilot)
@@ -53,6 +58,7 @@ def test_params_screen(snap_compare, make_fake_app) -> None:
     assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
 
 
+@pytest.mark.slow
 def test_event_log_screen(snap_compare, make_fake_app) -> None:
     async def run_before(pilot) -> None:
         await _ready(pilot)
@@ -62,6 +68,7 @@ def test_event_log_screen(snap_compare, make_fake_app) -> None:
     assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
 
 
+@pytest.mark.slow
 def test_help_screen(snap_compare, make_fake_app) -> None:
     async def run_before(pilot) -> None:
         await _ready(pilot)
@@ -71,6 +78,7 @@ def test_help_screen(snap_compare, make_fake_app) -> None:
     assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
 
 
+@pytest.mark.slow
 def test_replay_screen(snap_compare, make_fake_app, replay_clock) -> None:
     async def run_before(pilot) -> None:
         app = pilot.app
