@@ -18,7 +18,7 @@ from protocol import argtypes
 _AT_LEAST_ONE = argtypes.integer(1, None, what="a count")
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "reproduce", help="rerun the paper's experiments on the emulator and write a report",
         description="Rerun the paper's experiments (straight runs, turns, polygons, dead-zone "

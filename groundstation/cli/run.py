@@ -25,7 +25,7 @@ from protocol.schema import Message
 _MM = 1e-3  # metres per wire LSB of the *_mm fields (and seconds per ms, degrees per mdeg)
 
 
-def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
+def register(sub: argparse._SubParsersAction) -> None:
     run = sub.add_parser("run", help="drive a move (straight, turn, polygon) and report it",
                          description="Drive one move, calibrating first if needed, and print "
                          "the odometry result and (on the emulator) the true deviations.")

@@ -15,6 +15,7 @@ from groundstation.conformance.runner import render_table, run_suite
 from groundstation.link.transport import SerialTransport
 
 
+@pytest.mark.slow
 def test_cli_passes_against_the_embedded_emulator() -> None:
     res = subprocess.run([sys.executable, "-m", "groundstation.cli.main", "conformance",
                           "--speedup", "max", "--json"], capture_output=True, text=True,
@@ -27,6 +28,7 @@ def test_cli_passes_against_the_embedded_emulator() -> None:
     assert statuses == {c.name: "skip" if c.name == "unsupported" else "pass" for c in CHECKS}
 
 
+@pytest.mark.slow
 def test_cli_table_and_usage_errors() -> None:
     res = subprocess.run([sys.executable, "-m", "groundstation.cli.main", "conformance",
                           "--speedup", "max", "--check", "heartbeat"], capture_output=True,
@@ -48,7 +50,7 @@ def test_missing_port_fails_cleanly() -> None:
 
 def _subset(factory: object, checks: set[str], **options: object) -> list:
     options.setdefault("speedup", "max")
-    server = EmulatorServer(device_factory=factory, **options)  # type: ignore[arg-type]
+    server = EmulatorServer(device_factory=factory, **options)
     path = server.start()
     try:
         return run_suite(SerialTransport(path), only=checks, timeout=2.0, move_timeout=15)
@@ -56,6 +58,7 @@ def _subset(factory: object, checks: set[str], **options: object) -> list:
         server.stop()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(BROKEN))
 def test_broken_device_fails_its_check(name: str) -> None:
     factory, must_fail = BROKEN[name]

@@ -65,7 +65,7 @@ def proc() -> Iterator[type[Proc]]:
         procs.append(pr)
         return pr
 
-    yield make  # type: ignore[misc]
+    yield make
     for pr in procs:
         if pr.p.poll() is None:
             pr.p.kill()
@@ -99,6 +99,7 @@ def _device_time_in(line: str) -> int:
     return round(float(line.split("at device time ")[1].split(" s")[0]) * 1000)
 
 
+@pytest.mark.slow
 def test_sigusr1_toggles_a_cut_link(proc, make_host) -> None:
     pr = proc("--speedup", "max")
     host = make_host(pr.first_line())
@@ -146,6 +147,7 @@ def test_a_signal_taken_by_any_thread_is_handled(proc, make_host) -> None:
     assert pr.p.wait(timeout=10) == 0
 
 
+@pytest.mark.slow
 def test_scheduled_cut_trips_the_failsafe(proc, make_host) -> None:
     # Until the host's first frame the device runs free at max speed (about 100x), so the cut
     # is late enough (0.5 s of wall time) for the handshake to come first even under load.
@@ -161,6 +163,7 @@ def test_scheduled_cut_trips_the_failsafe(proc, make_host) -> None:
     assert pr.stop() == 0
 
 
+@pytest.mark.slow
 def test_faults_are_logged_at_exit(proc, make_host) -> None:
     pr = proc("--speedup", "max", "--fault-drop", "0.01", "--fault-dir", "to-host",
               "--fault-seed", "5")

@@ -27,7 +27,7 @@ from protocol import (
 
 
 def _wire_len(frame: object) -> int:
-    return len(frame.encoded) + 1  # type: ignore[attr-defined]  # COBS bytes + the delimiter
+    return len(frame.encoded) + 1  # COBS bytes + the delimiter
 
 
 @pytest.mark.parametrize("client_baud", [9600, 115200, 921600, 3_000_000])
@@ -174,6 +174,7 @@ def _run_fixed_stream(make_server, make_host, seed: int) -> tuple:
             m.framing_errors, m.length_errors, m.seq_gaps)
 
 
+@pytest.mark.slow
 def test_fault_injection_is_deterministic_for_a_seed(make_server, make_host) -> None:
     a = _run_fixed_stream(make_server, make_host, seed=9)
     b = _run_fixed_stream(make_server, make_host, seed=9)

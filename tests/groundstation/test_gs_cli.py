@@ -36,7 +36,7 @@ def test_wrong_arguments_print_usage_and_exit_2(argv: list[str],
     assert err.startswith("usage: groundstation")
 
 
-def _all_commands(parser=None, prefix=()):  # type: ignore[no-untyped-def]
+def _all_commands(parser=None, prefix=()):
     parser = parser or build_parser()
     for action in parser._actions:
         if action.__class__.__name__ == "_SubParsersAction":
@@ -73,7 +73,7 @@ def test_no_subcommand_without_ui_says_so(monkeypatch: pytest.MonkeyPatch,
 
 
 def test_params_on_a_port(emulator: object, capsys: pytest.CaptureFixture[str]) -> None:
-    port = ["--port", emulator.address]  # type: ignore[attr-defined]
+    port = ["--port", emulator.address]
     assert main(["params", "list", *port, "--json"]) == 0
     values = {p["name"]: p for p in json.loads(capsys.readouterr().out)}
     assert values["kp"]["unit"] == "mm/s/deg" and values["kp"]["value"] == 18.0
@@ -98,6 +98,7 @@ def _gs(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
                           text=True, timeout=120)
 
 
+@pytest.mark.slow
 def test_run_record_info_replay_export_against_the_embedded_emulator(tmp_path: Path) -> None:
     run = _gs("run", "straight", "--distance", "2", "--speed", "0.48", "--speedup", "max",
               "--record", "logs/s.mcap", cwd=tmp_path)
@@ -129,6 +130,7 @@ def test_run_record_info_replay_export_against_the_embedded_emulator(tmp_path: P
     assert (tmp_path / "out" / "device_move_result.csv").read_text().count("\n") == 2
 
 
+@pytest.mark.slow
 def test_run_json_polygon_reports_closure(tmp_path: Path) -> None:
     run = _gs("run", "polygon", "--sides", "3", "--side", "0.5", "--speed", "0.32",
               "--speedup", "max", "--json", cwd=tmp_path)

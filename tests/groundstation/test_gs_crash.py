@@ -33,7 +33,7 @@ def _span_on_disk(path: Path) -> float:
     return 0.0 if first is None else (last - first) / 1e9
 
 
-def _wait_until(predicate, timeout: float) -> bool:  # type: ignore[no-untyped-def]
+def _wait_until(predicate, timeout: float) -> bool:
     """Re-check ``predicate`` until true or timeout (each check reads the file)."""
     tick = threading.Event()
     deadline = time.monotonic() + timeout
@@ -50,6 +50,7 @@ def _start_recorder(port: str, path: Path) -> subprocess.Popen[str]:
                             stderr=subprocess.PIPE, text=True)
 
 
+@pytest.mark.slow
 def test_sigkill_loses_at_most_about_a_second_and_recover_fixes_it(tmp_path: Path) -> None:
     path = tmp_path / "killed.mcap"
     with server_mod.EmulatorServer(speedup=1) as srv:
@@ -87,6 +88,7 @@ def test_sigkill_loses_at_most_about_a_second_and_recover_fixes_it(tmp_path: Pat
     assert "session" in Recording(fixed).metadata()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
 def test_sigterm_and_ctrl_c_still_finish_the_file(tmp_path: Path, sig: signal.Signals) -> None:
     path = tmp_path / f"stopped_{sig.name}.mcap"

@@ -122,7 +122,7 @@ def test_no_lockstep_rules_for_a_1_1_device_that_does_not_advertise_lockstep() -
 
 def _pair(**device_kw: object) -> tuple[Link, FakeDevice]:
     host, device = MemoryTransport.pair()
-    dev = FakeDevice(MemoryPort(device), **device_kw).start()  # type: ignore[arg-type]
+    dev = FakeDevice(MemoryPort(device), **device_kw).start()
     link = Link(host)  # the default 500 ms: shorter, a stalled thread counts as a loss
     link.open()
     return link, dev

@@ -79,7 +79,7 @@ def ignores_crc(config: Any) -> Device:
 
 def never_failsafe(config: Any) -> Device:
     dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
-    dev.firmware._enter_failsafe = lambda: None  # type: ignore[method-assign]
+    dev.firmware._enter_failsafe = lambda: None
     return dev
 
 
