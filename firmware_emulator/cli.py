@@ -16,7 +16,9 @@ import select
 import signal
 import sys
 from collections.abc import Sequence
+from typing import IO, Any
 
+from firmware_emulator.errors import EmulatorError
 from firmware_emulator.runtime.clock import describe_speedup, parse_speedup
 from firmware_emulator.runtime.errors import EmulatorRuntimeError, RuntimeConfigError
 from firmware_emulator.runtime.faults import FaultConfig, FaultDirection
@@ -139,9 +141,28 @@ def build_parser() -> argparse.ArgumentParser:
     verbosity.add_argument("-q", "--quiet", action="store_true",
                            help="only warnings and errors")
     verbosity.add_argument("-v", "--verbose", action="store_true", help="debug messages")
+    _add_arm(parser)
     _add_error_model(parser)
     _add_simulate(parser)
     return parser
+
+
+def _add_arm(parser: argparse.ArgumentParser) -> None:
+    arm = parser.add_argument_group(
+        "firmware (arm: the ARM image on the emulated LPC2294, register level)")
+    arm.add_argument("--firmware", choices=("model", "arm"), default="model",
+                     help="what runs on the device: 'model' (the Python reference firmware) "
+                          "or 'arm' (the C firmware's ARM image, instruction by instruction "
+                          "on unicorn, with UM10114 peripheral models; default: model)")
+    arm.add_argument("--elf", default=None, metavar="PATH",
+                     help="--firmware arm: the image to run (default: "
+                          "firmware/build/lpc2294/gyrobot.elf, what `make firmware` built)")
+    arm.add_argument("--trace-mmio", default=None, metavar="FILE",
+                     help="--firmware arm: write every peripheral register access with its "
+                          "device time to FILE")
+    arm.add_argument("--hang-ms", type=_int_in(10, 3_600_000), default=500, metavar="MS",
+                     help="--firmware arm: report a hang when no servo period began for this "
+                          "long in device time (default: 500)")
 
 
 def _add_error_model(parser: argparse.ArgumentParser) -> None:
@@ -197,13 +218,17 @@ def _serve(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
     signal.set_wakeup_fd(wake_w, warn_on_full_buffer=False)
     for signo in _SIGNALS:
         signal.signal(signo, _no_op)
+    factory, trace = _device_factory(args)
     try:
         server = EmulatorServer(config, baud=args.baud, speedup=args.speedup,
                                 tcp_port=args.tcp, faults=faults,
-                                isr_interval_us=args.isr_interval_us, lockstep=args.lockstep)
+                                isr_interval_us=args.isr_interval_us, lockstep=args.lockstep,
+                                device_factory=factory)
         address = server.start()
-    except EmulatorRuntimeError as exc:
-        log.error("%s", exc)
+    except (EmulatorRuntimeError, EmulatorError) as exc:
+        log.error("%s", exc)  # an ArmFault's text is its whole report
+        if trace is not None:
+            trace.close()
         return 1
     sys.stdout.write(address + "\n")
     sys.stdout.flush()
@@ -231,10 +256,27 @@ def _serve(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                     break
     finally:
         server.stop()
+        if trace is not None:
+            trace.close()
         signal.set_wakeup_fd(-1)
         os.close(wake_r)
         os.close(wake_w)
     return code
+
+
+def _device_factory(args: argparse.Namespace) -> tuple[Any, IO[str] | None]:
+    """The device the server runs for --firmware (None: the server's default, the model)."""
+    if getattr(args, "firmware", "model") != "arm":
+        return None, None
+    from firmware_emulator.arm import ArmDevice
+
+    trace = open(args.trace_mmio, "w", encoding="utf-8") if args.trace_mmio else None  # noqa: SIM115
+
+    def make(config: Any) -> ArmDevice:
+        return ArmDevice(config, elf=args.elf, host_baud=args.baud, trace_mmio=trace,
+                         hang_ms=args.hang_ms)
+
+    return make, trace
 
 
 def _no_op(signo: int, frame: object) -> None:

@@ -291,7 +291,10 @@ class EmulatorServer:
             self._loop(sel, port)
         except BaseException as exc:  # the thread must report, not vanish
             self._error = exc
-            log.exception("emulator clock stopped by an error")
+            if getattr(exc, "report", None) is not None:  # an emulated chip's fault report
+                log.error("emulator stopped: %s", exc)
+            else:
+                log.exception("emulator clock stopped by an error")
         finally:
             sel.close()
             self._stop = True

@@ -24,7 +24,9 @@
 #define PLL_MSEL        (5u - 1u)   /* M = 5 */
 #define PLL_PSEL        1u          /* P = 2 */
 
+#ifndef HOST_BAUD /* a test image overrides it to prove that a wrong baud garbles the line */
 #define HOST_BAUD       115200u
+#endif
 #define MOTOR_BAUD      19200u
 #define TICK_HZ         10000u      /* 100 us: one gyro sample */
 #define SAMPLES_PER_PERIOD 100u     /* 10 ms servo period */

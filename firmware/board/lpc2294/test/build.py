@@ -26,10 +26,11 @@ def cc(args: list[str]) -> None:
     subprocess.run([sys.executable, "-m", "ziglang", "cc", *CFLAGS, *args], check=True)
 
 
-def build_stub(out: Path) -> Path:
-    elf = out / "stub.elf"
-    cc([f"-I{FIRMWARE / 'include'}", f"-I{BOARD}", f"-I{HERE / 'stub'}",
-        *map(str, BOARD_SOURCES), str(HERE / "fw_stub.c"), "-o", str(elf)])
+def build_stub(out: Path, name: str = "stub", defines: tuple[str, ...] = ()) -> Path:
+    elf = out / f"{name}.elf"
+    cc([*(f"-D{d}" for d in defines), f"-I{FIRMWARE / 'include'}", f"-I{BOARD}",
+        f"-I{HERE / 'stub'}", *map(str, BOARD_SOURCES), str(HERE / "fw_stub.c"),
+        "-o", str(elf)])
     return elf
 
 
@@ -42,7 +43,8 @@ def build_fault(out: Path, kind: str) -> Path:
 
 def build_all(out: Path) -> dict[str, Path]:
     out.mkdir(parents=True, exist_ok=True)
-    images = {"stub": build_stub(out)}
+    images = {"stub": build_stub(out),
+              "stub_57600": build_stub(out, "stub_57600", ("HOST_BAUD=57600u",))}
     for kind in FAULTS:
         images[kind] = build_fault(out, kind)
     return images

@@ -1,0 +1,335 @@
+"""The ARM7TDMI-S core: unicorn's ARM926 model running the image, with the exception entry
+unicorn does not do for us, and fault capture.
+
+Memory: flash at 0 (read/execute: a store is a data abort), SRAM at 0x40000000 (read, write,
+execute), the peripherals as MMIO callbacks (:mod:`.bus`). The core starts at the reset
+vector, as the chip does.
+
+Running: :meth:`Cpu.run` executes at most ``n`` instructions (one ``emu_start`` slice) and
+returns early when the firmware writes PCON.IDL (the bus calls :meth:`request_idle`). Unicorn
+stops a slice from inside an MMIO callback by rolling the current instruction back, so the
+idle store is skipped explicitly afterwards (its effect, the idle request, was taken).
+
+Interrupts: unicorn has no interrupt controller. :meth:`enter_irq` does what the ARM7 does on
+IRQ: SPSR_irq = CPSR, CPSR = IRQ mode with I set in ARM state, LR_irq = the next instruction
++ 4, PC = 0x18. A ``reg_write`` of CPSR switches unicorn's banked SP and LR; the handler's
+``SUBS PC, LR, #4`` restores CPSR from SPSR_irq (proved by tests/arm/test_irq.py).
+
+Faults: unmapped accesses and stores to flash (memory hooks), undefined instructions and
+prefetch aborts (unicorn errors), writes into the stack guard (a write hook on the guard's
+few bytes only), software interrupts, and model faults from the peripherals. For the report's
+instruction trace each slice starts from a snapshot (registers and SRAM); a faulting slice is
+replayed from it with a per-instruction hook, the peripherals answering from the log of what
+they returned the first time, so the replay is exact and costs nothing until a fault.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections import deque
+from collections.abc import Callable
+
+from unicorn import (
+    UC_ARCH_ARM,
+    UC_ERR_FETCH_PROT,
+    UC_ERR_FETCH_UNMAPPED,
+    UC_ERR_INSN_INVALID,
+    UC_ERR_READ_PROT,
+    UC_ERR_READ_UNMAPPED,
+    UC_ERR_WRITE_PROT,
+    UC_ERR_WRITE_UNMAPPED,
+    UC_HOOK_CODE,
+    UC_HOOK_INTR,
+    UC_HOOK_MEM_INVALID,
+    UC_HOOK_MEM_WRITE,
+    UC_MEM_FETCH_PROT,
+    UC_MEM_FETCH_UNMAPPED,
+    UC_MEM_READ_PROT,
+    UC_MEM_READ_UNMAPPED,
+    UC_MEM_WRITE_PROT,
+    UC_MEM_WRITE_UNMAPPED,
+    UC_MODE_ARM,
+    UC_PROT_ALL,
+    UC_PROT_EXEC,
+    UC_PROT_READ,
+    Uc,
+    UcError,
+)
+from unicorn.arm_const import (
+    UC_ARM_REG_CPSR,
+    UC_ARM_REG_LR,
+    UC_ARM_REG_PC,
+    UC_ARM_REG_R0,
+    UC_ARM_REG_SP,
+    UC_ARM_REG_SPSR,
+    UC_CPU_ARM_926,
+)
+
+from .bus import Bus
+from .faults import FaultReport, TraceLine, disassemble
+from .image import Image
+from .memmap import FLASH_BASE, FLASH_SIZE, SRAM_BASE, SRAM_SIZE, region_name
+
+STACK_GUARD_WORD = 0xDEADC0DE
+"""What the start-up code fills the guard with (firmware/board/lpc2294/startup.S)."""
+TRACE_DEPTH = 16
+"""Instructions shown in a fault report."""
+_NEVER = 0xFFFF_FFFF  # an odd, unreachable stop address: slices end by count
+_REGS = [UC_ARM_REG_R0 + i for i in range(13)]
+_PC_CPSR = (UC_ARM_REG_PC, UC_ARM_REG_CPSR)
+MODE_IRQ = 0x12
+I_BIT, T_BIT = 0x80, 0x20
+_ACCESS = {
+    UC_MEM_READ_UNMAPPED: ("unmapped access", "read of"),
+    UC_MEM_WRITE_UNMAPPED: ("unmapped access", "write to"),
+    UC_MEM_FETCH_UNMAPPED: ("prefetch abort", "instruction fetch from"),
+    UC_MEM_READ_PROT: ("data abort", "read of"),
+    UC_MEM_WRITE_PROT: ("data abort", "write to"),
+    UC_MEM_FETCH_PROT: ("prefetch abort", "instruction fetch from"),
+}
+
+
+class Cpu:
+    def __init__(self, image: Image, time_s: Callable[[], float]) -> None:
+        self.image = image
+        self._time_s = time_s
+        uc = Uc(UC_ARCH_ARM, UC_MODE_ARM)
+        uc.ctl_set_cpu_model(UC_CPU_ARM_926)
+        uc.mem_map(FLASH_BASE, FLASH_SIZE, UC_PROT_READ | UC_PROT_EXEC)
+        uc.mem_write(FLASH_BASE, bytes(image.flash))
+        # SRAM lives in a buffer of ours: a slice's snapshot is one memcpy, not a mem_read
+        self._sram = ctypes.create_string_buffer(SRAM_SIZE)
+        uc.mem_map_ptr(SRAM_BASE, SRAM_SIZE, UC_PROT_ALL, ctypes.addressof(self._sram))
+        self.uc = uc
+        self.bus = Bus(uc, time_s, self.fault)
+        self.pending: FaultReport | None = None
+        self._pending_kind: tuple[str, str] | None = None
+        self._idle = False
+        self._idle_ok: dict[int, bool] = {}
+        self._snapshot: tuple[object, bytes] | None = None
+        self._tracing: deque[int] | None = None
+        self.instructions = 0
+        self.slices = 0
+        self.last_n = 0
+        uc.hook_add(UC_HOOK_MEM_INVALID, self._on_invalid)
+        uc.hook_add(UC_HOOK_INTR, self._on_intr)
+        guard = (image.symbol("__stack_guard_start"), image.symbol("__stack_guard_end"))
+        self.guard = guard if None not in guard else None
+        if self.guard is not None:
+            lo, hi = self.guard
+            uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=lo, end=hi - 1)
+        self._invalid: tuple[int, int, int] | None = None
+        uc.reg_write(UC_ARM_REG_CPSR, 0xD3)  # reset: SVC mode, IRQ and FIQ masked, ARM
+        uc.reg_write(UC_ARM_REG_PC, 0)
+
+    # ---- registers ----------------------------------------------------------------------
+
+    @property
+    def pc(self) -> int:
+        return int(self.uc.reg_read(UC_ARM_REG_PC))
+
+    @property
+    def cpsr(self) -> int:
+        return int(self.uc.reg_read(UC_ARM_REG_CPSR))
+
+    def irq_enabled(self) -> bool:
+        return not self.cpsr & I_BIT
+
+    def enter_irq(self, cpsr: int | None = None) -> None:
+        """Take the IRQ exception (the caller checked that CPSR.I is clear)."""
+        uc = self.uc
+        pc, cpsr = uc.reg_read_batch(_PC_CPSR)
+        # the mode switch first: it banks SP and LR; then the IRQ mode's SPSR and LR
+        uc.reg_write(UC_ARM_REG_CPSR, (cpsr & ~0x3F & ~T_BIT) | MODE_IRQ | I_BIT)
+        uc.reg_write_batch(((UC_ARM_REG_SPSR, cpsr), (UC_ARM_REG_LR, (pc + 4) & 0xFFFF_FFFF),
+                            (UC_ARM_REG_PC, 0x18)))
+
+    # ---- hooks --------------------------------------------------------------------------
+
+    def request_idle(self) -> None:
+        """PCON.IDL written: end the slice; the core sleeps until an interrupt."""
+        if not self.bus.replaying:
+            self._idle = True
+        self.uc.emu_stop()
+
+    def fault(self, kind: str, message: str) -> None:
+        """A model or board fault found in a callback: stop and report after the slice."""
+        if self._pending_kind is None and not self.bus.replaying:
+            self._pending_kind = (kind, message)
+            self.bus.note_fault_access()
+        self.uc.emu_stop()
+
+    def _on_invalid(self, uc: Uc, access: int, addr: int, size: int, value: int,
+                    _ud: object) -> bool:
+        self._invalid = (access, addr, value)
+        return False
+
+    def _on_guard(self, uc: Uc, access: int, addr: int, size: int, value: int,
+                  _ud: object) -> None:
+        if size == 4 and value & 0xFFFF_FFFF == STACK_GUARD_WORD:
+            return  # the start-up code filling the guard
+        if self._pending_kind is None and not self.bus.replaying:
+            sp = int(uc.reg_read(UC_ARM_REG_SP))
+            self._pending_kind = (
+                "stack overflow",
+                f"write to 0x{addr:08x} in the stack guard (0x{self.guard[0]:08x}.."  # type: ignore[index]
+                f"0x{self.guard[1] - 1:08x}, between .bss and the stacks) with SP=0x{sp:08x}: "  # type: ignore[index]
+                f"the stack has grown into the data")
+        uc.emu_stop()
+
+    def _on_intr(self, uc: Uc, intno: int, _ud: object) -> None:
+        names = {1: "undefined instruction", 2: "software interrupt (SWI)",
+                 3: "prefetch abort", 4: "data abort", 7: "breakpoint (BKPT)"}
+        kind = names.get(intno, f"exception {intno}")
+        if self._pending_kind is None and not self.bus.replaying:
+            self._pending_kind = (kind if intno in (1, 3, 4) else "model",
+                                  f"{kind}: the board has no handler for it")
+        uc.emu_stop()
+
+    def _on_code(self, uc: Uc, addr: int, size: int, _ud: object) -> None:
+        if self._tracing is not None:
+            self._tracing.append(addr)
+
+    # ---- running ------------------------------------------------------------------------
+
+    @property
+    def idle(self) -> bool:
+        return self._idle
+
+    def wake(self) -> None:
+        self._idle = False
+
+    def run(self, n: int) -> int:
+        """Execute at most ``n`` instructions. Returns the number counted as executed (``n``
+        unless the core went idle, then 0: unicorn does not say how far it got, and the
+        clock jumps to the next event anyway). Raises nothing: a fault is left in
+        :attr:`pending`."""
+        uc = self.uc
+        pc, cpsr = uc.reg_read_batch(_PC_CPSR)
+        begin = pc | (1 if cpsr & T_BIT else 0)
+        self._snapshot = (uc.context_save(), self._sram.raw)
+        self.bus.start_slice()
+        self._invalid = None
+        err: UcError | None = None
+        self.slices += 1
+        self.last_n = n
+        try:
+            uc.emu_start(begin, _NEVER, 0, n)
+        except UcError as exc:
+            err = exc
+        if self.bus.error is not None:
+            exc2 = self.bus.error
+            self.bus.error = None
+            raise exc2
+        if err is not None or self._pending_kind is not None:
+            self.pending = self._report(err, n)
+            return 0
+        if self._idle:
+            self._skip_idle_store()
+            return 0
+        self.instructions += n
+        return n
+
+    def _skip_idle_store(self) -> None:
+        pc = self.pc
+        ok = self._idle_ok.get(pc)
+        if ok is None:
+            code = bytes(self.uc.mem_read(pc, 4))
+            text = disassemble(code, pc)
+            ok = text.startswith("str") and "!" not in text and "], #" not in text
+            self._idle_ok[pc] = ok
+        if not ok:
+            self._pending_kind = ("model", f"PCON written by an instruction the idle model "
+                                           f"cannot skip at 0x{pc:08x}")
+            self.pending = self._report(None, 0)
+            return
+        self.uc.reg_write(UC_ARM_REG_PC, pc + 4)
+
+    # ---- reports ------------------------------------------------------------------------
+
+    def _report(self, err: UcError | None, n: int) -> FaultReport:
+        uc = self.uc
+        pc = self.pc
+        kind, message = self._pending_kind or ("fault", "")
+        if err is not None:
+            if self._invalid is not None:
+                access, addr, _value = self._invalid
+                kind, verb = _ACCESS.get(access, ("data abort", "access to"))
+                what = region_name(addr)
+                if access == UC_MEM_WRITE_PROT and addr < FLASH_SIZE:
+                    what = "on-chip flash (read-only: it is written through IAP, not stores)"
+                message = f"{verb} 0x{addr:08x}: {what}"
+                if access in (UC_MEM_FETCH_UNMAPPED, UC_MEM_FETCH_PROT):
+                    pc = addr
+            elif err.errno == UC_ERR_INSN_INVALID:
+                kind = "undefined instruction"
+                # unicorn leaves PC at the instruction or past it, depending on the block
+                step = 2 if self.cpsr & T_BIT else 4
+                for cand in (pc, (pc - step) & 0xFFFF_FFFF):
+                    text = disassemble(bytes(uc.mem_read(cand, 4)), cand,
+                                       bool(self.cpsr & T_BIT))
+                    if text.startswith(("udf", ".word")):
+                        pc = cand
+                        break
+                code = bytes(uc.mem_read(pc, 4))
+                message = f"0x{int.from_bytes(code, 'little'):08x} at 0x{pc:08x} is not an " \
+                          f"ARM7TDMI instruction"
+            elif err.errno in (UC_ERR_READ_UNMAPPED, UC_ERR_WRITE_UNMAPPED,
+                               UC_ERR_FETCH_UNMAPPED, UC_ERR_READ_PROT, UC_ERR_WRITE_PROT,
+                               UC_ERR_FETCH_PROT):
+                kind, message = "data abort", str(err)
+            else:
+                kind, message = "fault", f"unicorn: {err}"
+        trace = self._replay_trace(n, pc)
+        regs = [int(uc.reg_read(r)) for r in _REGS]
+        report = FaultReport(kind, message, pc, int(uc.reg_read(UC_ARM_REG_LR)),
+                             int(uc.reg_read(UC_ARM_REG_SP)), self.cpsr, regs,
+                             self._time_s(), self.image.function_at(pc), trace)
+        self._pending_kind = None
+        return report
+
+    def _replay_trace(self, n: int, fault_pc: int) -> list[TraceLine]:
+        """Rerun the slice from its snapshot with an instruction hook (peripherals answer from
+        the log): the last TRACE_DEPTH instructions before the fault."""
+        if self._snapshot is None or n <= 0:
+            return self._static_trace(fault_pc)
+        uc = self.uc
+        now_ctx = uc.context_save()
+        now_ram = bytes(uc.mem_read(SRAM_BASE, SRAM_SIZE))
+        ctx, ram = self._snapshot
+        uc.context_restore(ctx)
+        uc.mem_write(SRAM_BASE, ram)
+        begin = self.pc | (1 if self.cpsr & T_BIT else 0)
+        self._tracing = deque(maxlen=TRACE_DEPTH)
+        hook = uc.hook_add(UC_HOOK_CODE, self._on_code)
+        self.bus.start_replay()
+        try:
+            uc.emu_start(begin, _NEVER, 0, n)
+        except UcError:
+            pass
+        finally:
+            self.bus.stop_replay()
+            uc.hook_del(hook)
+        addrs = list(self._tracing)
+        self._tracing = None
+        uc.context_restore(now_ctx)
+        uc.mem_write(SRAM_BASE, now_ram)
+        if not addrs:
+            return self._static_trace(fault_pc)
+        if addrs[-1] != fault_pc and fault_pc < FLASH_SIZE:
+            addrs.append(fault_pc)
+        return [self._line(a) for a in addrs]
+
+    def _static_trace(self, pc: int) -> list[TraceLine]:
+        if not (FLASH_BASE <= pc < FLASH_SIZE - 4 or SRAM_BASE <= pc < SRAM_BASE + SRAM_SIZE):
+            return []
+        return [self._line(a) for a in range(max(0, pc - 4 * (TRACE_DEPTH - 1)), pc + 4, 4)]
+
+    def _line(self, addr: int) -> TraceLine:
+        thumb = bool(self.cpsr & T_BIT)
+        try:
+            code = bytes(self.uc.mem_read(addr, 4))
+        except UcError:
+            return TraceLine(addr, b"", "(not readable)")
+        return TraceLine(addr, code, disassemble(code, addr, thumb),
+                         self.image.function_at(addr))

@@ -1,0 +1,398 @@
+"""ArmDevice: the firmware's ARM image on the emulated LPC2294, with the plant behind its pins.
+
+The same API as :class:`firmware_emulator.device.Device` (what the runtime drives: receive,
+note_uart_overruns, advance, take_tx, tx_pending, host_echo_time_ms, tick, time_ms, truth),
+so the pty/TCP server, lockstep and the ground station work unchanged.
+
+Time. Device time runs in 60 MHz units from reset (:mod:`.clock`). The board's time origin is
+the moment Timer0 starts: plant tick t covers ``origin + [6000 t, 6000 (t + 1))``; the boot
+code before it (clock set-up, ADC set-up, the build id's CRC) runs before the plant's time
+starts, in :meth:`ArmDevice.__init__`. Servo period k of the runtime is ``[origin + 600000 k,
+origin + 600000 (k + 1))``: at its start the motor controller's status frame is delivered
+(:mod:`.motorlink`), then the 100th Timer0 match of the previous period fires, whose ISR reads
+the last sample and makes the main loop run the core's fw_period().
+
+Between events the core runs in slices of the instructions that fit until the next event
+(CPI 1.5), or, once it has written PCON.IDL, the clock jumps to the next event: the timer's
+next match or the period's end. Host bytes the runtime delivers after a period are in UART0's
+RX FIFO before the next period starts; bytes UART0 has finished sending go to the runtime's
+TX line through :meth:`take_tx`.
+
+The plant is stepped one 100-tick block at a time, when the ADS1256 is first asked for a
+conversion of the block (after the period's motor commands) or at the period's end. A motor
+frame that starts after its period's block was stepped (the firmware's period work took more
+than one tick) takes effect at the next block and is counted in ``stats()["late_commands"]``.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+from unicorn import UC_HOOK_CODE
+
+from protocol import Frame as ProtoFrame
+from protocol import Heartbeat, Message, MoveKind, StreamDecoder
+
+from ..config import EmulatorConfig
+from ..device import DeviceTruth, _i16, _i32, _set_gyro_drift, _with_seed
+from ..errors import DeviceError
+from ..hardware import Plant, PlantBlock, epoch_rng
+from .ads1256 import Ads1256
+from .clock import UNITS_PER_S, UNITS_PER_TICK, instructions_in, units_per_instruction
+from .cpu import Cpu
+from .errors import ArmFault, ImageError
+from .faults import FaultReport
+from .image import Image, load_image
+from .line import Frame
+from .memmap import (
+    GPIO_BASE,
+    PINSEL_BASE,
+    SPI0_BASE,
+    SYSCON_BASE,
+    TIMER0_BASE,
+    UART0_BASE,
+    UART1_BASE,
+    VIC_BASE,
+)
+from .motorlink import CONTROLLER_FRAME, MotorLink, status_frame
+from .pins import Gpio, PinSel
+from .simport import SIM_PORT_BASE, SimPort, boot_block
+from .spi import Spi
+from .syscon import SysCon
+from .timer import Timer
+from .uart import Uart
+from .vic import CH_SPI0, CH_TIMER0, CH_UART0, CH_UART1, Vic
+
+TICKS_PER_PERIOD = 100
+UNITS_PER_PERIOD = UNITS_PER_TICK * TICKS_PER_PERIOD
+PIN_ADS_CS, PIN_MOTOR_CUT, PIN_ADS_DRDY = 7, 10, 16
+BOOT_LIMIT_S = 2.0
+"""Reset to Timer0 start: longer is reported as a hang."""
+DEFAULT_HANG_MS = 500
+_MDEG_PER_RAD = 180e3 / math.pi
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_ELF = REPO / "firmware" / "build" / "lpc2294" / "gyrobot.elf"
+
+
+class ArmDevice:
+    """The LPC2294 running ``elf`` (default: what ``make firmware`` built)."""
+
+    def __init__(self, config: EmulatorConfig | None = None, *, elf: str | Path | None = None,
+                 host_baud: int = 115200, trace_mmio: IO[str] | None = None,
+                 hang_ms: int = DEFAULT_HANG_MS) -> None:
+        cfg = config if config is not None else EmulatorConfig()
+        if cfg.transport != "wire":
+            raise DeviceError("the ARM firmware speaks bytes: config.transport must be 'wire'")
+        self.config = cfg
+        self.seed = cfg.seed
+        path = Path(elf) if elf is not None else DEFAULT_ELF
+        if elf is None and not path.exists():
+            raise ImageError(f"no firmware image at {path}: run `make firmware` first, or "
+                             f"give --elf PATH")
+        self.image: Image = load_image(path)
+        self.plant = Plant(_with_seed(cfg))
+        self.epoch = 0
+        self._cal_drift_dps: float | None = None
+        self._anchor = (0.0, 0.0, 0.0, 1.0, 0.0)
+        self._blocks: dict[int, PlantBlock] = {}
+        self.tick = 0
+        self.now = 0
+        self.origin: int | None = None
+        self._host_frame = Frame(host_baud)
+        self._host_out = bytearray()
+        self._echo_decoder = StreamDecoder()
+        self._echo_next: int | None = None
+        self._host_echo: int | None = None
+        self._wire_decoder: StreamDecoder | None = None
+        self._hang_units = hang_ms * UNITS_PER_S // 1000
+        self._last_period_at: int | None = None
+        self.periods_entered = 0
+        self.late_commands = 0
+        self._build(trace_mmio)
+        self._boot()
+
+    # ---- the chip -----------------------------------------------------------------------
+
+    def _build(self, trace: IO[str] | None) -> None:
+        now: Callable[[], int] = lambda: self.now  # noqa: E731
+        self.cpu = cpu = Cpu(self.image, self._time_s)
+        cpu.bus.trace = trace
+        fault = cpu.fault
+
+        def model_fault(msg: str) -> None:
+            fault("model", msg)
+
+        self.syscon = SysCon(now, cpu.request_idle, model_fault)
+        pclk = lambda: self.syscon.pclk_hz  # noqa: E731
+        self.pinsel = PinSel()
+        self.gpio = Gpio(self.pinsel)
+        self.timer = Timer(now, pclk, model_fault)
+        self.syscon.on_clock_change = self.timer.rebase_clock
+        self.uart0 = Uart("UART0", now, pclk, lambda: self.pinsel.connected("UART0"),
+                          self._host_byte)
+        self.uart1 = Uart("UART1", now, pclk, lambda: self.pinsel.connected("UART1"),
+                          self._motor_byte)
+        self.uart1.early_sink = True
+        self.motor_link = MotorLink(lambda: self.uart1.frame, self._motor_command)
+        self.ads = Ads1256(self._since_origin, self._sample)
+        self.spi = Spi(self.ads, pclk, lambda: self.pinsel.connected("SPI0"),
+                       lambda: not (self.gpio.out >> PIN_ADS_CS) & 1
+                       and (self.gpio.dir >> PIN_ADS_CS) & 1 == 1, model_fault)
+        self.gpio.inputs[PIN_ADS_DRDY] = lambda: 0 if self.ads.drdy_low() else 1
+        self.gpio.on_edge[PIN_MOTOR_CUT] = self._cut_edge
+        self.vic = Vic(model_fault)
+        self.vic.sources = {CH_TIMER0: lambda: self.timer.irq, CH_UART0: self.uart0.irq,
+                            CH_UART1: self.uart1.irq, CH_SPI0: self.spi.irq}
+        bus = cpu.bus
+        for base, dev in ((TIMER0_BASE, self.timer), (UART0_BASE, self.uart0),
+                          (UART1_BASE, self.uart1), (SPI0_BASE, self.spi),
+                          (GPIO_BASE, self.gpio), (PINSEL_BASE, self.pinsel),
+                          (SYSCON_BASE, self.syscon), (VIC_BASE, self.vic)):
+            bus.map(base, dev)
+        boot = self.image.symbol("board_emu_boot")
+        self._mailbox = self.image.symbol("board_emu_truth")
+        if boot is not None:
+            cpu.uc.mem_write(boot, boot_block(self.config.capabilities,
+                                              self.config.tx_buffer_bytes,
+                                              dict(self.config.params)))
+            bus.map(SIM_PORT_BASE, SimPort(self._on_epoch, self._anchor_odom_frame,
+                                           self._truth_words, self._write_mailbox))
+        period = self.image.symbol("fw_period")
+        if period is not None:
+            cpu.uc.hook_add(UC_HOOK_CODE, self._on_period, begin=period, end=period)
+
+    def _time_s(self) -> float:
+        return (self.now - (self.origin or 0)) / UNITS_PER_S
+
+    def _since_origin(self) -> int | None:
+        return None if self.origin is None else self.now - self.origin
+
+    def _on_period(self, uc: object, addr: int, size: int, _ud: object) -> None:
+        if not self.cpu.bus.replaying:
+            self._last_period_at = self.now
+            self.periods_entered += 1
+
+    # ---- running ------------------------------------------------------------------------
+
+    def _boot(self) -> None:
+        limit = self.now + int(BOOT_LIMIT_S * UNITS_PER_S)
+        step = UNITS_PER_TICK * 10
+        while self.timer.started_at is None:
+            if self.now >= limit:
+                self._raise("hang", f"Timer0 was not started within {BOOT_LIMIT_S:g} s of "
+                                    f"reset: the board's time never began")
+            self._run_until(min(limit, self.now + step), boot=True)
+        self.origin = self.timer.started_at - 1
+        self._last_period_at = self.now if self._last_period_at is None else \
+            self._last_period_at
+        self._run_until(self.origin + UNITS_PER_PERIOD)
+        self.tick = TICKS_PER_PERIOD
+        self._ensure_plant(TICKS_PER_PERIOD)
+
+    def advance(self, periods: int = 1) -> None:
+        """Run ``periods`` servo periods of the chip (10 ms of device time each)."""
+        for _ in range(periods):
+            assert self.origin is not None
+            start = self.origin + self.tick * UNITS_PER_TICK
+            self._host_echo = self._echo_next if self._echo_next is not None else \
+                self._host_echo
+            self._ensure_plant(self.tick)
+            enc = self.plant.motor.encoder_counts()
+            spd = self.plant.motor.measured_speed_mm_s()
+            self.uart1.deliver(status_frame(enc[0], enc[1], spd[0], spd[1]), CONTROLLER_FRAME)
+            if self.now < start:
+                self.now = start
+            self._run_until(start + UNITS_PER_PERIOD)
+            self.tick += TICKS_PER_PERIOD
+            self._ensure_plant(self.tick)
+            self._trim_blocks()
+
+    def _run_until(self, end: int, boot: bool = False) -> None:
+        cpu = self.cpu
+        timer = self.timer
+        while True:
+            m = timer.next_match()
+            while m is not None and m <= self.now:
+                timer.fire_match()
+                m = timer.next_match()
+            if self.now >= end:
+                break
+            if self.vic.irq_pending():
+                cpu.wake()
+                if cpu.irq_enabled():
+                    cpu.enter_irq()
+            stop = end if m is None else min(m, end)
+            if cpu.idle:
+                self.now = stop
+            else:
+                cclk = self.syscon.cclk_hz
+                n = instructions_in(stop - self.now, cclk)
+                done = cpu.run(n)
+                if cpu.pending is not None:
+                    report = cpu.pending
+                    cpu.pending = None
+                    raise ArmFault(report)
+                if done == n:
+                    self.now = max(stop, self.now + int(n * units_per_instruction(cclk)))
+            self.uart0.flush_tx(self.now)
+            self.uart1.flush_tx(self.now)
+            if not boot and self._last_period_at is not None \
+                    and self.now - self._last_period_at > self._hang_units:
+                last = (self._last_period_at - (self.origin or 0)) / UNITS_PER_S * 1e3
+                self._raise("hang", f"no servo period (fw_period) for "
+                                    f"{self._hang_units * 1000 // UNITS_PER_S} ms of device "
+                                    f"time; the last began at {last:.1f} ms")
+
+    def _raise(self, kind: str, message: str) -> None:
+        cpu = self.cpu
+        cpu._pending_kind = (kind, message)  # noqa: SLF001 - the report builder's input
+        report: FaultReport = cpu._report(None, cpu.last_n)  # noqa: SLF001
+        raise ArmFault(report)
+
+    # ---- plant --------------------------------------------------------------------------
+
+    def _ensure_plant(self, tick: int) -> None:
+        """Step the plant (whole blocks) until it has simulated the ticks before ``tick``."""
+        plant = self.plant
+        while plant.tick < tick:
+            start = plant.tick
+            self._blocks[start] = plant.step(TICKS_PER_PERIOD)
+
+    def _trim_blocks(self) -> None:
+        for start in [s for s in self._blocks if s < self.tick - 2 * TICKS_PER_PERIOD]:
+            del self._blocks[start]
+
+    def _sample(self, tick: int) -> int:
+        self._ensure_plant(tick + 1)
+        start = tick - tick % TICKS_PER_PERIOD
+        block = self._blocks.get(start)
+        if block is None:
+            return 0
+        return int(block.adc_counts[tick - start])
+
+    def _tick_of(self, t: int) -> int:
+        return 0 if self.origin is None else max(0, (t - self.origin) // UNITS_PER_TICK)
+
+    def _motor_byte(self, start: int, byte: int) -> None:
+        self.motor_link.byte(start, byte)
+
+    def _motor_command(self, left: int, right: int, start: int) -> None:
+        tick = self._tick_of(start)
+        if tick < self.plant.tick:
+            self.late_commands += 1
+            tick = self.plant.tick
+        self.plant.command_wheels(left, right, tick)
+
+    def _cut_edge(self, level: int) -> None:
+        if level:
+            self.plant.emergency_cut()
+
+    # ---- host UART ----------------------------------------------------------------------
+
+    def _host_byte(self, start: int, byte: int) -> None:
+        self._host_out.append(byte)
+
+    def receive(self, data: bytes) -> None:
+        """Host bytes (paced by the runtime's line model) into UART0's receiver."""
+        if not data:
+            return
+        self.uart0.deliver(bytes(data), self._host_frame)
+        for item in self._echo_decoder.feed(bytes(data)):
+            if isinstance(item, ProtoFrame) and isinstance(item.msg, Heartbeat):
+                self._echo_next = item.msg.echo_time_ms
+
+    def note_uart_overruns(self, n: int) -> None:
+        self.uart0.note_overruns(n)
+
+    def take_tx(self, max_bytes: int) -> bytes:
+        out = bytes(self._host_out[:max_bytes])
+        del self._host_out[:max_bytes]
+        return out
+
+    @property
+    def tx_pending(self) -> int:
+        return len(self._host_out)
+
+    @property
+    def host_echo_time_ms(self) -> int | None:
+        return self._host_echo
+
+    @property
+    def time_ms(self) -> int:
+        return self.tick // 10
+
+    def drain_messages(self) -> list[Message]:
+        """Decode everything UART0 has sent so far (tests)."""
+        if self._wire_decoder is None:
+            self._wire_decoder = StreamDecoder()
+        data = self.take_tx(len(self._host_out))
+        return [i.msg for i in self._wire_decoder.feed(data) if isinstance(i, ProtoFrame)]
+
+    # ---- emulator hooks (sim port) ------------------------------------------------------
+
+    def _write_mailbox(self, data: bytes) -> None:
+        if self._mailbox is not None:
+            self.cpu.uc.mem_write(self._mailbox, data)
+
+    def _truth_words(self, time_ms: int) -> bytes | None:
+        t = self.plant.truth
+        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
+        return struct.pack("<Iiiiiiii", 1, _i32(ox * 1e6), _i32(oy * 1e6),
+                           _i32(oth * _MDEG_PER_RAD), _i32(t.yaw_rate_rad_s * _MDEG_PER_RAD),
+                           _i32(t.gyro_bias_rad_s * _MDEG_PER_RAD),
+                           _i16(t.ground_left_m_s * 1e3), _i16(t.ground_right_m_s * 1e3))
+
+    @property
+    def truth(self) -> DeviceTruth:
+        t = self.plant.truth
+        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
+        return DeviceTruth(t.x_m, t.y_m, t.theta_rad, ox, oy, oth, t.yaw_rate_rad_s,
+                           t.gyro_bias_rad_s, t.ground_left_m_s, t.ground_right_m_s, t.tick)
+
+    def _to_odom(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
+        ax, ay, ath, c, s = self._anchor
+        dx, dy = x - ax, y - ay
+        return c * dx + s * dy, -s * dx + c * dy, theta - ath
+
+    def _anchor_odom_frame(self) -> None:
+        x, y, theta = self.plant.robot.pose
+        self._anchor = (x, y, theta, math.cos(theta), math.sin(theta))
+
+    def _on_epoch(self, kind: int) -> None:
+        """As Device._new_epoch: the plant's process noise restarts from (seed, epoch)."""
+        self.epoch += 1
+        rng = epoch_rng(self.seed, self.epoch)
+        gyro = self.plant.gyro
+        if kind == MoveKind.CALIBRATION or self._cal_drift_dps is None:
+            self.plant.new_epoch(rng, redraw_drift=True)
+            if kind == MoveKind.CALIBRATION:
+                self._cal_drift_dps = gyro.drift_dps
+        else:
+            self.plant.new_epoch(rng, redraw_drift=False)
+            _set_gyro_drift(gyro, self._cal_drift_dps)
+
+    # ---- figures ------------------------------------------------------------------------
+
+    def stats(self) -> dict[str, Any]:
+        """What the chip model did: MMIO callbacks per peripheral, slices, instructions."""
+        return {
+            "mmio_callbacks": dict(self.cpu.bus.counts),
+            "mmio_total": self.cpu.bus.total,
+            "slices": self.cpu.slices,
+            "instructions": self.cpu.instructions,
+            "late_commands": self.late_commands,
+            "periods_entered": self.periods_entered,
+            "uart0": dict(self.uart0.stats),
+            "uart1": dict(self.uart1.stats),
+            "motor_link": dict(self.motor_link.stats),
+            "ads1256": dict(self.ads.stats),
+            "spi": dict(self.spi.stats),
+            "cclk_hz": self.syscon.cclk_hz,
+            "pclk_hz": self.syscon.pclk_hz,
+            "uart0_baud": self.uart0.baud,
+            "uart1_baud": self.uart1.baud,
+        }

@@ -1,0 +1,120 @@
+"""The vectored interrupt controller (ARM PL190 at 0xFFFFF000), UM10114 "Vectored interrupt
+controller".
+
+Sources raise raw requests by channel (Timer0 = 4, UART0 = 6, UART1 = 7, SPI0 = 10). A
+channel enabled in VICIntEnable and not selected as FIQ is an IRQ. Reading VICVectAddr gives
+the address of the highest-priority vectored slot (slot 0 first) whose channel is requesting,
+or VICDefVectAddr, and from then until software writes VICVectAddr (end of interrupt) only
+higher-priority slots may interrupt: the priority logic of the PL190. FIQ is not modelled: a
+firmware that selects an FIQ source gets a clear fault.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+CH_TIMER0 = 4
+CH_UART0 = 6
+CH_UART1 = 7
+CH_SPI0 = 10
+
+
+class Vic:
+    NAME = "VIC"
+
+    def __init__(self, on_fault: Callable[[str], None]) -> None:
+        self._on_fault = on_fault
+        self.sources: dict[int, Callable[[], bool]] = {}
+        self.select = 0
+        self.enable = 0
+        self.soft = 0
+        self.protection = 0
+        self.def_vect = 0
+        self.vect_addr = [0] * 16
+        self.vect_cntl = [0] * 16
+        self._active: list[int] = []  # priority levels in service (16 = the default vector)
+
+    def raw(self) -> int:
+        bits = self.soft
+        for ch, src in self.sources.items():
+            if src():
+                bits |= 1 << ch
+        return bits
+
+    def irq_status(self) -> int:
+        return self.raw() & self.enable & ~self.select
+
+    def _ceiling(self) -> int:
+        return self._active[-1] if self._active else 17
+
+    def irq_pending(self) -> bool:
+        """An IRQ the priority logic lets through to the core now."""
+        status = self.irq_status()
+        if not status:
+            return False
+        if self.raw() & self.enable & self.select:
+            self._on_fault("an FIQ source is enabled: FIQ is not modelled")
+        return self._best(status) < self._ceiling()
+
+    def _best(self, status: int) -> int:
+        for slot in range(16):
+            cntl = self.vect_cntl[slot]
+            if cntl & 0x20 and status >> (cntl & 0x1F) & 1:
+                return slot
+        return 16  # non-vectored: the default vector
+
+    def read(self, off: int) -> int:
+        if off == 0x000:
+            return self.irq_status()
+        if off == 0x004:
+            return self.raw() & self.enable & self.select
+        if off == 0x008:
+            return self.raw()
+        if off == 0x00C:
+            return self.select
+        if off == 0x010:
+            return self.enable
+        if off == 0x018:
+            return self.soft
+        if off == 0x020:
+            return self.protection
+        if off == 0x030:
+            status = self.irq_status()
+            slot = self._best(status) if status else 16
+            if slot < self._ceiling():
+                self._active.append(slot)
+            return self.vect_addr[slot] if slot < 16 else self.def_vect
+        if off == 0x034:
+            return self.def_vect
+        if 0x100 <= off < 0x140:
+            return self.vect_addr[(off - 0x100) // 4]
+        if 0x200 <= off < 0x240:
+            return self.vect_cntl[(off - 0x200) // 4]
+        return -1
+
+    def write(self, off: int, value: int) -> bool:
+        value &= 0xFFFF_FFFF
+        if off == 0x00C:
+            self.select = value
+        elif off == 0x010:
+            self.enable |= value
+        elif off == 0x014:
+            self.enable &= ~value
+        elif off == 0x018:
+            self.soft |= value
+        elif off == 0x01C:
+            self.soft &= ~value
+        elif off == 0x020:
+            self.protection = value & 1
+        elif off == 0x030:
+            if self._active:
+                self._active.pop()
+        elif off == 0x034:
+            self.def_vect = value
+        elif 0x100 <= off < 0x140:
+            self.vect_addr[(off - 0x100) // 4] = value
+        elif 0x200 <= off < 0x240:
+            self.vect_cntl[(off - 0x200) // 4] = value & 0x3F
+        else:
+            return False
+        return True
