@@ -105,6 +105,7 @@ class Cpu:
         self.pending: FaultReport | None = None
         self._pending_kind: tuple[str, str] | None = None
         self._idle = False
+        self._stopped = False
         self._idle_ok: dict[int, bool] = {}
         self._snapshot: tuple[object, bytes] | None = None
         self._tracing: deque[int] | None = None
@@ -150,6 +151,13 @@ class Cpu:
         """PCON.IDL written: end the slice; the core sleeps until an interrupt."""
         if not self.bus.replaying:
             self._idle = True
+        self.uc.emu_stop()
+
+    def stop_early(self) -> None:
+        """End the slice now (a peripheral's schedule changed): the current instruction is
+        rolled back by unicorn and runs again at the next slice, so it must be idempotent."""
+        if not self.bus.replaying:
+            self._stopped = True
         self.uc.emu_stop()
 
     def fault(self, kind: str, message: str) -> None:
@@ -226,6 +234,9 @@ class Cpu:
             return 0
         if self._idle:
             self._skip_idle_store()
+            return 0
+        if self._stopped:
+            self._stopped = False
             return 0
         self.instructions += n
         return n

@@ -132,6 +132,7 @@ class ArmDevice:
         self.gpio = Gpio(self.pinsel)
         self.timer = Timer(now, pclk, model_fault)
         self.syscon.on_clock_change = self.timer.rebase_clock
+        self.timer.on_start = cpu.stop_early  # the next match must bound the running slice
         self.uart0 = Uart("UART0", now, pclk, lambda: self.pinsel.connected("UART0"),
                           self._host_byte)
         self.uart1 = Uart("UART1", now, pclk, lambda: self.pinsel.connected("UART1"),
@@ -186,7 +187,10 @@ class ArmDevice:
                 self._raise("hang", f"Timer0 was not started within {BOOT_LIMIT_S:g} s of "
                                     f"reset: the board's time never began")
             self._run_until(min(limit, self.now + step), boot=True)
-        self.origin = self.timer.started_at - 1
+        # the board's time origin: one tick before Timer0's first match (the plant's tick
+        # grid then lines up with the firmware's sampling whatever its timer set-up)
+        first = self.timer.next_match()
+        self.origin = (first - UNITS_PER_TICK) if first is not None else self.timer.started_at
         self._last_period_at = self.now if self._last_period_at is None else \
             self._last_period_at
         self._run_until(self.origin + UNITS_PER_PERIOD)
@@ -219,7 +223,7 @@ class ArmDevice:
             while m is not None and m <= self.now:
                 timer.fire_match()
                 m = timer.next_match()
-            if self.now >= end:
+            if self.now >= end or (boot and timer.started_at is not None):
                 break
             if self.vic.irq_pending():
                 cpu.wake()

@@ -36,6 +36,8 @@ class Timer:
         self.started_at: int | None = None
         """Device time of the first enable (the board's time origin)."""
         self.on_change: Callable[[], None] | None = None
+        self.on_start: Callable[[], None] | None = None
+        """Called when the counter starts: the emulator ends the CPU's slice there."""
 
     # ---- counting -----------------------------------------------------------------------
 
@@ -143,6 +145,8 @@ class Timer:
                 self._t0 = self._now()
                 if self.started_at is None:
                     self.started_at = self._t0
+                if self.on_start is not None:
+                    self.on_start()
         elif off == 0x08:
             self._tc0 = value
             self._t0 = self._now()

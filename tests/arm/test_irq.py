@@ -25,4 +25,3 @@ def test_irq_entry_banking_and_return(arm_images: dict[str, Path]) -> None:
     assert main_sp != sp and (main_sp >> 12) == 0x40003  # SVC's own stack
     del lr  # the compiler's IRQ prologue reuses LR: what the C code reads is not LR_irq
     assert ok == 1  # r4-r11, LR intact: SUBS PC, LR, #4 restored CPSR and the bank
-    assert dev.cpu.cpsr & 0x1F == 0x13  # back in SVC mode

@@ -50,4 +50,7 @@ void motor_cut(void);
 /* Parse what UART1 received; the latest status is in *st. */
 void motor_poll(motor_status_t *st);
 
+/* main.c: the stack guard between .bss and the stacks is intact (link.ld, startup.S). */
+bool board_stack_ok(void);
+
 #endif /* LPC2294_DRIVERS_H */
