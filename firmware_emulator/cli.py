@@ -150,10 +150,14 @@ def build_parser() -> argparse.ArgumentParser:
 def _add_arm(parser: argparse.ArgumentParser) -> None:
     arm = parser.add_argument_group(
         "firmware (arm: the ARM image on the emulated LPC2294, register level)")
-    arm.add_argument("--firmware", choices=("model", "arm"), default="model",
-                     help="what runs on the device: 'model' (the Python reference firmware) "
-                          "or 'arm' (the C firmware's ARM image, instruction by instruction "
-                          "on unicorn, with UM10114 peripheral models; default: model)")
+    from firmware_emulator.config import DEFAULT_FIRMWARE, FIRMWARES
+
+    arm.add_argument("--firmware", choices=(*FIRMWARES, "arm"), default=DEFAULT_FIRMWARE,
+                     help="what runs on the device: 'model' (the Python reference firmware), "
+                          "'native' (the C firmware built for this host, software in the "
+                          "loop) or 'arm' (the C firmware's ARM image, instruction by "
+                          "instruction on unicorn, with UM10114 peripheral models: processor "
+                          f"in the loop) (default: {DEFAULT_FIRMWARE})")
     arm.add_argument("--elf", default=None, metavar="PATH",
                      help="--firmware arm: the image to run (default: "
                           "firmware/build/lpc2294/gyrobot.elf, what `make firmware` built)")
