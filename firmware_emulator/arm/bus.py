@@ -1,5 +1,9 @@
 """Peripheral registers mapped into unicorn, one Python callback per access (counted).
 
+The ``--trace-mmio`` log has one line per access: device time since reset in microseconds
+(the time of the instruction slice the access happened in: the emulator does not count
+instructions inside a slice), R or W, the peripheral, the register offset, the value.
+
 Every peripheral object answers ``read(offset) -> int`` (-1: no such register) and
 ``write(offset, value) -> bool`` (False: no such register). The bus counts the callbacks,
 writes the ``--trace-mmio`` log, records what each read returned so that a faulting slice can

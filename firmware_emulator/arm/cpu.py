@@ -90,7 +90,8 @@ _ACCESS = {
 
 
 class Cpu:
-    def __init__(self, image: Image, time_s: Callable[[], float]) -> None:
+    def __init__(self, image: Image, time_s: Callable[[], float],
+                 reset_time_s: Callable[[], float] | None = None) -> None:
         self.image = image
         self._time_s = time_s
         uc = Uc(UC_ARCH_ARM, UC_MODE_ARM)
@@ -101,7 +102,7 @@ class Cpu:
         self._sram = ctypes.create_string_buffer(SRAM_SIZE)
         uc.mem_map_ptr(SRAM_BASE, SRAM_SIZE, UC_PROT_ALL, ctypes.addressof(self._sram))
         self.uc = uc
-        self.bus = Bus(uc, time_s, self.fault)
+        self.bus = Bus(uc, reset_time_s or time_s, self.fault)
         self.pending: FaultReport | None = None
         self._pending_kind: tuple[str, str] | None = None
         self._idle = False

@@ -47,7 +47,7 @@ from .cpu import Cpu
 from .errors import ArmFault, ImageError
 from .faults import FaultReport
 from .image import Image, load_image
-from .line import Frame
+from .line import Frame, receive
 from .memmap import (
     GPIO_BASE,
     PINSEL_BASE,
@@ -104,6 +104,7 @@ class ArmDevice:
         self.origin: int | None = None
         self._host_frame = Frame(host_baud)
         self._host_out = bytearray()
+        self._host_raw = bytearray()
         self._echo_decoder = StreamDecoder()
         self._echo_next: int | None = None
         self._host_echo: int | None = None
@@ -119,7 +120,7 @@ class ArmDevice:
 
     def _build(self, trace: IO[str] | None) -> None:
         now: Callable[[], int] = lambda: self.now  # noqa: E731
-        self.cpu = cpu = Cpu(self.image, self._time_s)
+        self.cpu = cpu = Cpu(self.image, self._time_s, lambda: self.now / UNITS_PER_S)
         cpu.bus.trace = trace
         fault = cpu.fault
 
@@ -243,6 +244,7 @@ class ArmDevice:
                 if done == n:
                     self.now = max(stop, self.now + int(n * units_per_instruction(cclk)))
             self.uart0.flush_tx(self.now)
+            self._host_flush()
             self.uart1.flush_tx(self.now)
             if not boot and self._last_period_at is not None \
                     and self.now - self._last_period_at > self._hang_units:
@@ -298,7 +300,13 @@ class ArmDevice:
     # ---- host UART ----------------------------------------------------------------------
 
     def _host_byte(self, start: int, byte: int) -> None:
-        self._host_out.append(byte)
+        self._host_raw.append(byte)
+
+    def _host_flush(self) -> None:
+        """What the host's receiver (at the line's baud) makes of what UART0 sent."""
+        if self._host_raw:
+            self._host_out += receive(bytes(self._host_raw), self.uart0.frame, self._host_frame)
+            self._host_raw.clear()
 
     def receive(self, data: bytes) -> None:
         """Host bytes (paced by the runtime's line model) into UART0's receiver."""
