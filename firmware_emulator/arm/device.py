@@ -5,27 +5,32 @@ note_uart_overruns, advance, take_tx, tx_pending, host_echo_time_ms, tick, time_
 so the pty/TCP server, lockstep and the ground station work unchanged.
 
 Time. Device time runs in 60 MHz units from reset (:mod:`.clock`). The board's time origin is
-the moment Timer0 starts: plant tick t covers ``origin + [6000 t, 6000 (t + 1))``; the boot
-code before it (clock set-up, ADC set-up, the build id's CRC) runs before the plant's time
-starts, in :meth:`ArmDevice.__init__`. Servo period k of the runtime is ``[origin + 600000 k,
-origin + 600000 (k + 1))``: at its start the motor controller's status frame is delivered
-(:mod:`.motorlink`), then the 100th Timer0 match of the previous period fires, whose ISR reads
-the last sample and makes the main loop run the core's fw_period().
+one tick before Timer0's first match: plant tick t covers ``origin + [6000 t, 6000 (t + 1))``.
+The boot code before it (clock set-up, ADC set-up, the build id's CRC) runs in
+:meth:`ArmDevice.__init__`, before the plant's time starts; the device is then at tick 0.
+Servo period k is ``[origin + 600000 k, origin + 600000 (k + 1))``: at its start the motor
+controller's status frame is delivered (:mod:`.motorlink`) and Timer0's match fires, whose
+ISR reads the period's last sample, and the main loop runs the core's fw_period().
 
 Between events the core runs in slices of the instructions that fit until the next event
 (CPI 1.5), or, once it has written PCON.IDL, the clock jumps to the next event: the timer's
 next match or the period's end. Host bytes the runtime delivers after a period are in UART0's
-RX FIFO before the next period starts; bytes UART0 has finished sending go to the runtime's
-TX line through :meth:`take_tx`.
+RX FIFO before the next period starts, as the model parses them at its next period; bytes
+UART0 has finished sending go to the runtime's TX line through :meth:`take_tx`.
 
 The plant is stepped one 100-tick block at a time, when the ADS1256 is first asked for a
-conversion of the block (after the period's motor commands) or at the period's end. A motor
-frame that starts after its period's block was stepped (the firmware's period work took more
-than one tick) takes effect at the next block and is counted in ``stats()["late_commands"]``.
+conversion of the block or at the period's end. The period's work often outlasts its first
+tick (a command period takes about 7,000 instructions before its wheel command), so a block
+stepped while the work is still running is speculative: a wheel command, cut or epoch that
+comes later in the same period rewinds the plant to the block's start and steps it again with
+the event at its true tick (``stats()["rewinds"]``). Commands cannot affect the samples already
+read (the motor link takes 42 ticks); an epoch's restarted noise can, for the one or two
+samples read before it, which is what the chip's timing means here.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import struct
 from collections.abc import Callable
@@ -40,7 +45,7 @@ from protocol import Heartbeat, Message, MoveKind, StreamDecoder
 from ..config import EmulatorConfig
 from ..device import DeviceTruth, _i16, _i32, _set_gyro_drift, _with_seed
 from ..errors import DeviceError
-from ..hardware import Plant, PlantBlock, epoch_rng
+from ..hardware import Plant, PlantBlock, PlantTruth, epoch_rng
 from .ads1256 import Ads1256
 from .clock import UNITS_PER_S, UNITS_PER_TICK, instructions_in, units_per_instruction
 from .cpu import Cpu
@@ -99,6 +104,11 @@ class ArmDevice:
         self._cal_drift_dps: float | None = None
         self._anchor = (0.0, 0.0, 0.0, 1.0, 0.0)
         self._blocks: dict[int, PlantBlock] = {}
+        self._boundary_truth: PlantTruth | None = None
+        self._period_busy = False  # in the servo period's work (fw_period entered, no idle)
+        self._spec: dict[str, Any] | None = None
+        self._spec_events: list[tuple[Any, ...]] = []
+        self.rewinds = 0
         self.tick = 0
         self.now = 0
         self.origin: int | None = None
@@ -177,6 +187,7 @@ class ArmDevice:
         if not self.cpu.bus.replaying:
             self._last_period_at = self.now
             self.periods_entered += 1
+            self._period_busy = True
 
     # ---- running ------------------------------------------------------------------------
 
@@ -192,11 +203,8 @@ class ArmDevice:
         # grid then lines up with the firmware's sampling whatever its timer set-up)
         first = self.timer.next_match()
         self.origin = (first - UNITS_PER_TICK) if first is not None else self.timer.started_at
-        self._last_period_at = self.now if self._last_period_at is None else \
-            self._last_period_at
-        self._run_until(self.origin + UNITS_PER_PERIOD)
-        self.tick = TICKS_PER_PERIOD
-        self._ensure_plant(TICKS_PER_PERIOD)
+        if self._last_period_at is None:
+            self._last_period_at = self.now
 
     def advance(self, periods: int = 1) -> None:
         """Run ``periods`` servo periods of the chip (10 ms of device time each)."""
@@ -205,10 +213,16 @@ class ArmDevice:
             start = self.origin + self.tick * UNITS_PER_TICK
             self._host_echo = self._echo_next if self._echo_next is not None else \
                 self._host_echo
+            if self.tick > 0:  # the controller's status of the period that just ended
+                self._ensure_plant(self.tick)
+                enc = self.plant.motor.encoder_counts()
+                spd = self.plant.motor.measured_speed_mm_s()
+                self.uart1.deliver(status_frame(enc[0], enc[1], spd[0], spd[1]),
+                                   CONTROLLER_FRAME)
             self._ensure_plant(self.tick)
-            enc = self.plant.motor.encoder_counts()
-            spd = self.plant.motor.measured_speed_mm_s()
-            self.uart1.deliver(status_frame(enc[0], enc[1], spd[0], spd[1]), CONTROLLER_FRAME)
+            self._spec = None
+            self._period_busy = False
+            self._boundary_truth = self.plant.truth
             if self.now < start:
                 self.now = start
             self._run_until(start + UNITS_PER_PERIOD)
@@ -232,6 +246,7 @@ class ArmDevice:
                     cpu.enter_irq()
             stop = end if m is None else min(m, end)
             if cpu.idle:
+                self._period_busy = False
                 self.now = stop
             else:
                 cclk = self.syscon.cclk_hz
@@ -262,11 +277,53 @@ class ArmDevice:
     # ---- plant --------------------------------------------------------------------------
 
     def _ensure_plant(self, tick: int) -> None:
-        """Step the plant (whole blocks) until it has simulated the ticks before ``tick``."""
+        """Step the plant (whole blocks) until it has simulated the ticks before ``tick``.
+
+        A block stepped while the firmware is still in its servo period's work is
+        speculative: the plant's state before it is kept, so that a wheel command, cut or
+        epoch the firmware sends later in the same period can be put in at its true tick
+        (:meth:`_late`) instead of a block late."""
         plant = self.plant
         while plant.tick < tick:
             start = plant.tick
+            if self._period_busy and start == self.tick and self._spec is None:
+                self._spec = copy.deepcopy(plant.__dict__)
+                self._spec_events = []
             self._blocks[start] = plant.step(TICKS_PER_PERIOD)
+
+    def _late(self, event: tuple[Any, ...]) -> bool:
+        """Put ``event`` into the current period's already stepped block at its true time:
+        rewind the plant to the block's start, replay the period's earlier late events, add
+        this one and step the block again. False when there is nothing to rewind."""
+        if self._spec is None or self.plant.tick != self.tick + TICKS_PER_PERIOD:
+            return False
+        plant = self.plant
+        plant.__dict__.clear()
+        plant.__dict__.update(copy.deepcopy(self._spec))
+        for old in self._spec_events:
+            self._apply(old, replay=True)
+        self._spec_events.append(event)
+        self._apply(event, replay=False)
+        self._blocks[self.tick] = plant.step(TICKS_PER_PERIOD)
+        self.rewinds += 1
+        return True
+
+    def _apply(self, event: tuple[Any, ...], replay: bool) -> None:
+        # a replay bypasses instance-level wrappers (tests record each event once)
+        plant = self.plant
+        if event[0] == "command":
+            _, left, right, tick = event
+            if replay:
+                Plant.command_wheels(plant, left, right, tick)
+            else:
+                plant.command_wheels(left, right, tick)
+        elif event[0] == "cut":
+            if replay:
+                Plant.emergency_cut(plant)
+            else:
+                plant.emergency_cut()
+        elif event[0] == "epoch":
+            self._epoch_now(event[1], replay)
 
     def _trim_blocks(self) -> None:
         for start in [s for s in self._blocks if s < self.tick - 2 * TICKS_PER_PERIOD]:
@@ -289,13 +346,18 @@ class ArmDevice:
     def _motor_command(self, left: int, right: int, start: int) -> None:
         tick = self._tick_of(start)
         if tick < self.plant.tick:
-            self.late_commands += 1
+            if tick >= self.tick and self._late(("command", left, right, tick)):
+                return
+            self.late_commands += 1  # cannot rewind: it takes effect a block late
             tick = self.plant.tick
         self.plant.command_wheels(left, right, tick)
 
     def _cut_edge(self, level: int) -> None:
-        if level:
-            self.plant.emergency_cut()
+        if not level:
+            return
+        if self.plant.tick > self.tick and self._late(("cut",)):
+            return
+        self.plant.emergency_cut()
 
     # ---- host UART ----------------------------------------------------------------------
 
@@ -351,7 +413,9 @@ class ArmDevice:
             self.cpu.uc.mem_write(self._mailbox, data)
 
     def _truth_words(self, time_ms: int) -> bytes | None:
-        t = self.plant.truth
+        # the truth after the period that just ended, as Device's: the plant may already be
+        # a block further if the period's work outlasted its first tick
+        t = self._boundary_truth if self._boundary_truth is not None else self.plant.truth
         ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
         return struct.pack("<Iiiiiiii", 1, _i32(ox * 1e6), _i32(oy * 1e6),
                            _i32(oth * _MDEG_PER_RAD), _i32(t.yaw_rate_rad_s * _MDEG_PER_RAD),
@@ -375,9 +439,17 @@ class ArmDevice:
         self._anchor = (x, y, theta, math.cos(theta), math.sin(theta))
 
     def _on_epoch(self, kind: int) -> None:
-        """As Device._new_epoch: the plant's process noise restarts from (seed, epoch)."""
+        """As Device._new_epoch: the plant's process noise restarts from (seed, epoch), at
+        the start of the period in which the firmware accepted the move (rewinding the
+        period's block if it was already stepped)."""
         self.epoch += 1
-        rng = epoch_rng(self.seed, self.epoch)
+        if self.plant.tick > self.tick and self._late(("epoch", kind, self.epoch)):
+            return
+        self._epoch_now((kind, self.epoch), replay=False)
+
+    def _epoch_now(self, kind_epoch: Any, replay: bool) -> None:
+        kind, epoch = kind_epoch if isinstance(kind_epoch, tuple) else (kind_epoch, self.epoch)
+        rng = epoch_rng(self.seed, epoch)
         gyro = self.plant.gyro
         if kind == MoveKind.CALIBRATION or self._cal_drift_dps is None:
             self.plant.new_epoch(rng, redraw_drift=True)
@@ -386,6 +458,8 @@ class ArmDevice:
         else:
             self.plant.new_epoch(rng, redraw_drift=False)
             _set_gyro_drift(gyro, self._cal_drift_dps)
+        if self.plant.tick == self.tick:  # the truth at the boundary, with the new drift
+            self._boundary_truth = self.plant.truth
 
     # ---- figures ------------------------------------------------------------------------
 
@@ -397,6 +471,7 @@ class ArmDevice:
             "slices": self.cpu.slices,
             "instructions": self.cpu.instructions,
             "late_commands": self.late_commands,
+            "rewinds": self.rewinds,
             "periods_entered": self.periods_entered,
             "uart0": dict(self.uart0.stats),
             "uart1": dict(self.uart1.stats),

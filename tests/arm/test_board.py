@@ -93,7 +93,7 @@ def test_motor_frame_starts_at_its_period(stub: ArmDevice) -> None:
     stub.advance(3)
     stub.receive(b"M" + struct.pack("<hh", -120, 80))
     stub.advance(2)
-    assert seen == [(-120, 80, 400)]  # received in period 3, handled at tick 400
+    assert seen == [(-120, 80, 300)]  # received before period 3, handled at its tick 300
 
 
 def test_emergency_cut_pin(stub: ArmDevice) -> None:
@@ -130,7 +130,7 @@ def test_sim_truth_mailbox(stub: ArmDevice) -> None:
     stub.advance(1)
     out = stub.take_tx(1 << 20)
     i = out.index(b"T")
-    x_um, y_um, theta, rate, bias, left, right = struct.unpack_from("<iiiiihh", out, i + 1)
+    x_um, _y_um, _theta, _rate, _bias, left, right = struct.unpack_from("<iiiiihh", out, i + 1)
     t = stub.truth
     assert x_um > 100_000 and abs(x_um - t.odom_x_m * 1e6) < 5_000
     assert 250 < left < 350 and 250 < right < 350

@@ -180,6 +180,7 @@ int main(void)
 
     tick_start(on_tick);
     irq_enable();
+    host_rx();
     fw_period(&fw, NULL); /* period 0, at tick 0: nothing sensed yet */
     host_tx();
 

@@ -1,0 +1,109 @@
+"""Differential testing of the ARM image on the emulated LPC2294 against the native build.
+
+Both run the same C; the arm run adds the start-up code, drivers, interrupts and the chip's
+timing. :func:`run_arm` drives an :class:`~firmware_emulator.arm.ArmDevice` through a script
+exactly as ``differential.run`` drives a Device (same host encoder, heartbeats, periods), and
+records the host-line bytes and every wheel command and cut with its tick. The host line is
+compared as a stream of frames, not per period: UART0 sends at its own baud through a 16-byte
+FIFO, so a frame may reach the host a period later than the native firmware's, which hands its
+bytes over at once. DEVICE_INFO's board and serial_number (the build id) differ by design.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from differential import Action, Overruns, Trace, _field_diff, _frames
+from differential import run as run_device
+
+from firmware_emulator.arm import ArmDevice
+from firmware_emulator.config import EmulatorConfig
+from protocol import DeviceInfo, FrameEncoder, Heartbeat, Message
+
+BY_DESIGN = ("board", "serial_number")
+
+
+def run_arm(script: Iterable[tuple[int, Action]], periods: int, *,
+            config: EmulatorConfig | None = None, elf: Path | None = None,
+            heartbeat_every: int = 10, silent: range | None = None) -> Trace:
+    cfg = replace(config or EmulatorConfig(), firmware="model")
+    dev = ArmDevice(cfg, elf=elf)
+    trace = Trace("arm")
+    events: list[tuple[Any, ...]] = []
+    plant = dev.plant
+    command, cut = plant.command_wheels, plant.emergency_cut
+
+    def record_command(left: int, right: int, tick: int | None = None) -> int:
+        events.append(("command", tick, left, right))
+        return command(left, right, tick)
+
+    def record_cut() -> None:
+        events.append(("cut", dev.tick))
+        cut()
+
+    plant.command_wheels = record_command  # type: ignore[method-assign]
+    plant.emergency_cut = record_cut  # type: ignore[method-assign]
+    by_period: dict[int, list[Action]] = {}
+    for k, action in script:
+        by_period.setdefault(k, []).append(action)
+    enc = FrameEncoder()
+    for k in range(periods):
+        for action in by_period.get(k, ()):
+            if isinstance(action, Overruns):
+                dev.note_uart_overruns(action.n)
+            elif isinstance(action, bytes):
+                dev.receive(action)
+            else:
+                dev.receive(enc.encode(action))
+        if heartbeat_every and k % heartbeat_every == 0 and not (silent and k in silent):
+            dev.receive(enc.encode(Heartbeat(dev.time_ms & 0xFFFFFFFF, 0, 0, 0)))
+        dev.advance()
+        trace.host.append(dev.take_tx(1 << 20))
+        trace.motor.append(list(events))
+        events.clear()
+    trace.device = dev  # type: ignore[attr-defined]
+    return trace
+
+
+def _normalise(msg: Any) -> Any:
+    if isinstance(msg, DeviceInfo):
+        return msg._replace(board="", serial_number=0)
+    return msg
+
+
+def first_difference(native: Trace, arm: Trace) -> str | None:
+    """None when both put the same frames on the host line (up to DEVICE_INFO's board and
+    build id) and the same wheel commands with the same ticks on the motor link."""
+    fn = _frames(b"".join(native.host))
+    fa = _frames(b"".join(arm.host))
+    # the arm run's last frames may still be in UART0 when the run ends
+    for i, (x, y) in enumerate(zip(fn, fa, strict=False)):
+        if _normalise(x) != _normalise(y):
+            return (f"host line, frame {i}: {_field_diff(x, y, ('native', 'arm'))}\n"
+                    f"  native: {x!r}\n  arm:    {y!r}")
+    if len(fa) < len(fn) - 3:
+        return f"host line: arm sent {len(fa)} frames, native {len(fn)}"
+    mn = [e for period in native.motor for e in period]
+    ma = [e for period in arm.motor for e in period]
+    for i, (x, y) in enumerate(zip(mn, ma, strict=False)):
+        if x != y:
+            return f"motor link, event {i}: native {x}, arm {y}"
+    if len(mn) != len(ma):
+        return f"motor link: native {len(mn)} events, arm {len(ma)}"
+    return None
+
+
+def assert_same_as_native(script: list[tuple[int, Action]], periods: int, *,
+                          elf: Path | None = None, **kw: Any) -> tuple[Trace, Trace]:
+    native = run_device("native", script, periods, **kw)
+    arm = run_arm(script, periods, elf=elf, **kw)
+    diff = first_difference(native, arm)
+    assert diff is None, diff
+    return native, arm
+
+
+def arm_messages(trace: Trace) -> list[Message]:
+    return [m for m in _frames(b"".join(trace.host)) if isinstance(m, Message)]
