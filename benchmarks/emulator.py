@@ -11,6 +11,9 @@
 - the same with the in-process ``messages`` transport (no encoding), for reference;
 - the same with ``--firmware native`` (the C firmware of firmware/core through ctypes, wire
   transport), in the same run, interleaved with the model's windows;
+- the same with ``--firmware arm`` (the C firmware's ARM image instruction by instruction on
+  the emulated LPC2294), in the same run, and served over a pty with a Link attached, and a
+  profile of where its time goes (unicorn executing, the MMIO callbacks, the plant);
 - **served over a pty** at ``--speedup max`` with a ground-station Link attached (the emulator
   in a child process, as the ground station runs it), during the same move, from the device
   time the host sees;
@@ -51,6 +54,7 @@ from protocol import (
 
 TARGET_RTF = 100.0
 TARGET_RTF_NATIVE = 500.0
+TARGET_RTF_ARM = 1.0
 PERIOD_S = 0.01
 MOVE_MM, MOVE_SPEED = 100_000, 200  # 500 s of device time per move
 RESTART_BELOW_S = 300.0  # a window runs at most ~2 s x 130x: start afresh with less left
@@ -60,7 +64,13 @@ class Driver:
     """Drives one in-process Device like the serial runtime does, host side included."""
 
     def __init__(self, seed: int, transport: str = "wire", firmware: str = "model") -> None:
-        self.dev = Device(EmulatorConfig(seed=seed, transport=transport, firmware=firmware))
+        if firmware == "arm":
+            from firmware_emulator.arm import ArmDevice
+
+            self.dev: Any = ArmDevice(EmulatorConfig(seed=seed))
+        else:
+            self.dev = Device(EmulatorConfig(seed=seed, transport=transport,
+                                             firmware=firmware))
         self.wire = transport == "wire"
         self.enc = FrameEncoder()
         self.periods = 0
@@ -168,6 +178,11 @@ def _short(path: str) -> str:
 
 def _area(path: str) -> str:
     for marker, name in (("firmware_emulator/hardware/", "plant models (hardware/)"),
+                         ("unicorn", "unicorn (ARM instructions, its Python binding)"),
+                         ("firmware_emulator/arm/bus.py", "arm: MMIO callbacks (bus.py)"),
+                         ("firmware_emulator/arm/device.py", "arm: scheduler (device.py)"),
+                         ("firmware_emulator/arm/cpu.py", "arm: core glue (cpu.py)"),
+                         ("firmware_emulator/arm/", "arm: peripheral models"),
                          ("firmware_emulator/firmware/", "firmware (firmware/)"),
                          ("firmware_emulator/native.py", "native firmware (C, via ctypes)"),
                          ("firmware_emulator/", "device glue (device.py)"),
@@ -295,4 +310,104 @@ def run(quick: bool) -> Section:
     sec.notes.append("With --firmware native the firmware is C and the plant models (numpy, "
                      "one block of 100 ticks per period) are most of what is left:\n\n"
                      + "\n".join(nat_table))
+    progress("emulator: --firmware arm in-process and served")
+    arm_section(sec, quick, rtf, statistics.median(nat_rtf))
     return sec
+
+
+def _served_arm(window: float) -> dict[str, Any]:
+    """firmware-emulator --firmware arm --speedup max in a child process, a Link attached."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    proc = subprocess.Popen([sys.executable, "-m", "firmware_emulator", "--firmware", "arm",
+                             "--speedup", "max", "-q"], stdout=subprocess.PIPE, text=True,
+                            cwd=root)
+    try:
+        assert proc.stdout is not None
+        path = proc.stdout.readline().strip()
+        link = Link(SerialTransport(path, 115200))
+        link.open()
+        try:
+            link.calibrate(0.5).wait(120)
+            link.straight(MOVE_MM / 1e3, MOVE_SPEED / 1e3)
+            link.wait_for(lambda: link.stats.rx_by_type.get("MOVE_PROGRESS", 0) > 0, 60)
+            d0, t0 = link.device_time_ms or 0, time.perf_counter()
+            c0 = _child_cpu(proc.pid)
+            time.sleep(window)  # a measurement window: the emulator and the Link run meanwhile
+            d1, t1 = link.device_time_ms or 0, time.perf_counter()
+            c1 = _child_cpu(proc.pid)
+            link.stop().wait(30)
+        finally:
+            link.close()
+    finally:
+        proc.terminate()
+        proc.wait(10)
+    dev_s = ((d1 - d0) & 0xFFFFFFFF) / 1e3
+    return {"rtf": dev_s / (t1 - t0), "device_s": dev_s, "wall_s": t1 - t0,
+            "rtf_cpu": dev_s / max(c1 - c0, 1e-9)}
+
+
+def _child_cpu(pid: int) -> float:
+    import os
+
+    try:
+        with open(f"/proc/{pid}/stat", encoding="ascii") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return float("nan")
+
+
+def arm_section(sec: Section, quick: bool, model_rtf: float, native_rtf: float) -> None:
+    """emulator.realtime_factor_arm (in-process) and _served (ground station attached)."""
+    from firmware_emulator.arm import DEFAULT_ELF
+
+    if not DEFAULT_ELF.exists():
+        sec.notes.append("--firmware arm: not measured, no image (make firmware builds it)")
+        return
+    window = 1.0 if quick else 3.0
+    arm = Driver(1, firmware="arm")
+    arm.start_move()
+    s0 = arm.dev.stats()
+    p0 = arm.periods
+    rates, cpus = [], []
+    for _ in range(1 if quick else 3):
+        r, c, _ok = _rtf_window([arm], window)
+        rates.append(r)
+        cpus.append(c)
+    s1 = arm.dev.stats()
+    ticks = (arm.periods - p0) * 100
+    mmio = (s1["mmio_total"] - s0["mmio_total"])
+    sec.add("realtime_factor_arm", "one robot in-process, --firmware arm (the ARM image on the "
+            "emulated LPC2294)", statistics.median(rates), "x",
+            "ArmDevice, the same move, in the same run as the model's and native's windows: "
+            + ", ".join(f"{x:.2f}" for x in rates)
+            + f"; per CPU second {statistics.median(cpus):.2f}x; "
+            f"{statistics.median(rates) / max(native_rtf, 1e-9):.4f}x native's figure, "
+            f"{statistics.median(rates) / max(model_rtf, 1e-9):.3f}x the model's",
+            (">=", TARGET_RTF_ARM))
+    rows, areas = _profile(arm, 0.5 if quick else 1.5)
+    served = _served_arm(2.0 if quick else 5.0)
+    sec.add("realtime_factor_arm_served", "--firmware arm served on a pty, --speedup max, "
+            "Link attached", served["rtf"], "x",
+            f"device time seen by the host over {served['wall_s']:.1f} s during CMD_STRAIGHT; "
+            f"per CPU second of the emulator process {served['rtf_cpu']:.2f}x",
+            (">=", TARGET_RTF_ARM))
+    per_tick = mmio / max(1, ticks) if ticks else 0.0
+    table = ["| where (tottime share) | share |", "|---|---|"]
+    table += [f"| {k} | {100 * v:.0f} % |" for k, v in areas.items() if v >= 0.01]
+    sec.notes.append(
+        "With --firmware arm the time goes to unicorn (each emu_start slice, one or two per "
+        "100 us tick, and the instructions) and to the Python MMIO callbacks "
+        f"({per_tick:.1f} per tick here; a callback costs about 2 us on an idle machine): "
+        "\n\n" + "\n".join(table))
+    sec.details["arm_rtf"] = rates
+    sec.details["arm_rtf_cpu"] = cpus
+    sec.details["arm_profile_top"] = rows
+    sec.details["arm_profile_areas"] = areas
+    sec.details["arm_served"] = served
+    sec.details["arm_stats"] = {k: s1[k] for k in ("mmio_callbacks", "slices", "rewinds",
+                                                   "late_commands")}
