@@ -46,13 +46,18 @@ class Ads1256:
         self._out: list[int] = []  # bytes queued on DOUT
         self._cmd: list[int] = []  # a multi-byte command being received
         self._last_read = -1  # conversion index last read
+        self._drate = -1
+        self._tpc = 1
         self.stats = {"conversions_read": 0, "stale_reads": 0}
 
     # ---- conversions --------------------------------------------------------------------
 
     def _ticks_per_conversion(self) -> int:
-        rate = DRATE_SPS.get(self.regs[3], 30000)
-        return max(1, round(10_000 / rate))
+        drate = self.regs[3]
+        if drate != self._drate:
+            self._drate = drate
+            self._tpc = max(1, round(10_000 / DRATE_SPS.get(drate, 30000)))
+        return self._tpc
 
     def _latest(self) -> int | None:
         """Index of the newest finished conversion (in its tick), None before the origin."""

@@ -13,10 +13,12 @@ the model does not have into a fault instead of an invented value.
 
 from __future__ import annotations
 
+import ctypes
+import struct
 from collections.abc import Callable
 from typing import IO, Any, Protocol
 
-from unicorn import Uc
+from unicorn import UC_HOOK_MEM_READ, UC_HOOK_MEM_WRITE, UC_PROT_READ, UC_PROT_WRITE, Uc
 
 from .memmap import PERIPH_PAGE
 
@@ -44,17 +46,92 @@ class Bus:
         self._replay_stop: int | None = None
         self.error: BaseException | None = None
         self._keep: list[Any] = []  # callbacks must outlive the mapping
+        self._pages: list[tuple[int, Any]] = []  # RAM-backed pages (base, buffer)
+        self._bufs: dict[int, Any] = {}
+        self._pokes: list[tuple[int, int, int]] = []  # (access index, address, value)
+        self._stale: set[int] = set()  # mirrors a store of the firmware overwrote
+        self._poke_pos = 0
+        self._mirror_now: dict[int, int] = {}  # every mirror's value, for replays
+        self._mirror_snap: dict[int, int] = {}
+        self._mirror_after: dict[int, int] = {}
 
-    def map(self, base: int, dev: Peripheral, size: int = PERIPH_PAGE) -> None:
+    def map(self, base: int, dev: Peripheral, size: int = PERIPH_PAGE,
+            mirrors: tuple[int, ...] = ()) -> None:
+        """Map ``dev`` at ``base``. Without ``mirrors`` every access is a callback (unicorn
+        MMIO). With them the page is RAM: the registers at the ``mirrors`` offsets are read
+        straight from it, with no callback, and the model keeps them current through
+        :meth:`poke` (the status registers a driver spins on); reads of the other registers
+        and all writes are memory hooks that call the model."""
         name = dev.NAME
         self.counts.setdefault(name, 0)
+        read = self._reader(base, dev)
+        write = self._writer(base, dev)
+        if not mirrors:
+            def rd(uc: Uc, off: int, sz: int, _ud: object) -> int:
+                return read(off, sz)
+
+            def wr(uc: Uc, off: int, sz: int, value: int, _ud: object) -> None:
+                write(off, value)
+
+            self._keep += [rd, wr]
+            self._uc.mmio_map(base, size, rd, None, wr, None)
+            return
+        buf = ctypes.create_string_buffer(size)
+        self._pages.append((base, buf))
+        self._uc.mem_map_ptr(base, size, UC_PROT_READ | UC_PROT_WRITE, ctypes.addressof(buf))
+        pack = struct.pack_into
+
+        def hrd(uc: Uc, access: int, addr: int, sz: int, value: int, _ud: object) -> None:
+            off = addr - base
+            pack("<I", buf, off & ~3, read(off & ~3, 4))
+
+        mirrored = frozenset(base + m for m in mirrors)
+
+        def hwr(uc: Uc, access: int, addr: int, sz: int, value: int, _ud: object) -> None:
+            write(addr - base, value & ((1 << (8 * sz)) - 1))
+            if addr & ~3 in mirrored:  # the store will overwrite the mirror: poke it again
+                self._stale.add(addr & ~3)
+
+        self._keep += [hrd, hwr, buf]
+        lo = 0
+        for m in sorted(mirrors):
+            if m > lo:
+                self._uc.hook_add(UC_HOOK_MEM_READ, hrd, begin=base + lo, end=base + m - 1)
+            lo = m + 4
+        self._uc.hook_add(UC_HOOK_MEM_READ, hrd, begin=base + lo, end=base + size - 1)
+        self._uc.hook_add(UC_HOOK_MEM_WRITE, hwr, begin=base, end=base + size - 1)
+        self._bufs[base] = buf
+
+    def mirror(self, addr: int) -> Callable[[int], None]:
+        """A setter for the mirrored register at ``addr`` that pokes only on a change."""
+        last = [None]
+        stale = self._stale
+
+        def set_value(value: int) -> None:
+            if value != last[0] or addr in stale or self.replaying:
+                last[0] = value  # type: ignore[assignment]
+                stale.discard(addr)
+                self.poke(addr, value)
+
+        return set_value
+
+    def poke(self, addr: int, value: int) -> None:
+        """Set a mirrored register (what the firmware reads there from now on)."""
+        base = addr & ~0xFFF
+        struct.pack_into("<I", self._bufs[base], addr - base, value & 0xFFFF_FFFF)
+        if not self.replaying:
+            self._pokes.append((self.slice_accesses, addr, value))
+            self._mirror_now[addr] = value
+
+    def _reader(self, base: int, dev: Peripheral) -> Callable[[int, int], int]:
+        name = dev.NAME
         counts = self.counts
         log = self.reads_log
 
-        def rd(uc: Uc, off: int, sz: int, _ud: object) -> int:
+        def read(off: int, sz: int) -> int:
             self.slice_accesses += 1
             if self.replaying:
-                self._replay_check(uc)
+                self._replay_step()
                 v = log[self._replay_pos] if self._replay_pos < len(log) else 0
                 self._replay_pos += 1
                 return v
@@ -76,10 +153,16 @@ class Bus:
                                  f"  0x{v:08x}\n")
             return v
 
-        def wr(uc: Uc, off: int, sz: int, value: int, _ud: object) -> None:
+        return read
+
+    def _writer(self, base: int, dev: Peripheral) -> Callable[[int, int], None]:
+        name = dev.NAME
+        counts = self.counts
+
+        def write(off: int, value: int) -> None:
             self.slice_accesses += 1
             if self.replaying:
-                self._replay_check(uc)
+                self._replay_step()
                 return
             counts[name] += 1
             if self.trace is not None:
@@ -94,8 +177,7 @@ class Bus:
                 self._on_fault("model", f"write of 0x{value & 0xFFFFFFFF:x} to {name} register "
                                         f"0x{off:03x} (0x{base + off:08x}): not modelled")
 
-        self._keep += [rd, wr]
-        self._uc.mmio_map(base, size, rd, None, wr, None)
+        return write
 
     def _fail(self, exc: BaseException) -> None:
         if self.error is None:
@@ -108,24 +190,43 @@ class Bus:
         self.reads_log.clear()
         self.slice_accesses = 0
         self.fault_access = None
+        self._pokes.clear()
+        self._mirror_snap = dict(self._mirror_now)
 
     def note_fault_access(self) -> None:
         """An MMIO access of this slice raised a fault: the replay stops there too."""
         if self.fault_access is None and not self.replaying:
             self.fault_access = self.slice_accesses
 
-    def _replay_check(self, uc: Uc) -> None:
-        if self._replay_stop is not None and self.slice_accesses >= self._replay_stop:
-            uc.emu_stop()
+    def _replay_step(self) -> None:
+        """In a replay, after access number ``slice_accesses``: the mirror updates the first
+        run made there, and the stop at the faulting access."""
+        n = self.slice_accesses
+        while self._poke_pos < len(self._pokes) and self._pokes[self._poke_pos][0] <= n - 1:
+            _, addr, value = self._pokes[self._poke_pos]
+            base = addr & ~0xFFF
+            struct.pack_into("<I", self._bufs[base], addr - base, value & 0xFFFF_FFFF)
+            self._poke_pos += 1
+        if self._replay_stop is not None and n >= self._replay_stop:
+            self._uc.emu_stop()
 
     def start_replay(self) -> None:
         self.replaying = True
         self._replay_pos = 0
         self.slice_accesses = 0
         self._replay_stop = self.fault_access
+        self._poke_pos = 0
+        self._mirror_after = dict(self._mirror_now)
+        self._write_mirrors(self._mirror_snap)
 
     def stop_replay(self) -> None:
         self.replaying = False
+        self._write_mirrors(self._mirror_after)
+
+    def _write_mirrors(self, values: dict[int, int]) -> None:
+        for addr, value in values.items():
+            base = addr & ~0xFFF
+            struct.pack_into("<I", self._bufs[base], addr - base, value & 0xFFFF_FFFF)
 
     @property
     def total(self) -> int:

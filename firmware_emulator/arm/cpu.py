@@ -108,7 +108,8 @@ class Cpu:
         self._idle = False
         self._stopped = False
         self._idle_ok: dict[int, bool] = {}
-        self._snapshot: tuple[object, bytes] | None = None
+        self._ctx: object | None = None
+        self._sram_snap = ctypes.create_string_buffer(SRAM_SIZE)
         self._tracing: deque[int] | None = None
         self.instructions = 0
         self.slices = 0
@@ -216,7 +217,13 @@ class Cpu:
         uc = self.uc
         pc, cpsr = uc.reg_read_batch(_PC_CPSR)
         begin = pc | (1 if cpsr & T_BIT else 0)
-        self._snapshot = (uc.context_save(), self._sram.raw)
+        # the slice's starting state, for an exact replay if it faults: the registers into a
+        # context reused from slice to slice, SRAM into a buffer of ours (one memcpy)
+        if self._ctx is None:
+            self._ctx = uc.context_save()
+        else:
+            uc.context_update(self._ctx)
+        ctypes.memmove(self._sram_snap, self._sram, SRAM_SIZE)
         self.bus.start_slice()
         self._invalid = None
         err: UcError | None = None
@@ -303,14 +310,13 @@ class Cpu:
     def _replay_trace(self, n: int, fault_pc: int) -> list[TraceLine]:
         """Rerun the slice from its snapshot with an instruction hook (peripherals answer from
         the log): the last TRACE_DEPTH instructions before the fault."""
-        if self._snapshot is None or n <= 0:
+        if self._ctx is None or n <= 0:
             return self._static_trace(fault_pc)
         uc = self.uc
         now_ctx = uc.context_save()
         now_ram = bytes(uc.mem_read(SRAM_BASE, SRAM_SIZE))
-        ctx, ram = self._snapshot
-        uc.context_restore(ctx)
-        uc.mem_write(SRAM_BASE, ram)
+        uc.context_restore(self._ctx)
+        uc.mem_write(SRAM_BASE, self._sram_snap.raw)
         begin = self.pc | (1 if self.cpsr & T_BIT else 0)
         self._tracing = deque(maxlen=TRACE_DEPTH)
         hook = uc.hook_add(UC_HOOK_CODE, self._on_code)

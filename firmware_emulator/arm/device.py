@@ -160,11 +160,25 @@ class ArmDevice:
         self.vic.sources = {CH_TIMER0: lambda: self.timer.irq, CH_UART0: self.uart0.irq,
                             CH_UART1: self.uart1.irq, CH_SPI0: self.spi.irq}
         bus = cpu.bus
-        for base, dev in ((TIMER0_BASE, self.timer), (UART0_BASE, self.uart0),
-                          (UART1_BASE, self.uart1), (SPI0_BASE, self.spi),
-                          (GPIO_BASE, self.gpio), (PINSEL_BASE, self.pinsel),
-                          (SYSCON_BASE, self.syscon), (VIC_BASE, self.vic)):
+        # the status registers the drivers spin on are mirrored: read without a callback
+        for base, dev in ((TIMER0_BASE, self.timer), (PINSEL_BASE, self.pinsel),
+                          (SYSCON_BASE, self.syscon)):
             bus.map(base, dev)
+        # VICVectAddr is mirrored too: the IRQ vector's load of it is answered at IRQ entry
+        bus.map(VIC_BASE, self.vic, mirrors=(0x030,))
+        self._vect = bus.mirror(VIC_BASE + 0x030)
+        bus.map(UART0_BASE, self.uart0, mirrors=(0x14,))
+        bus.map(UART1_BASE, self.uart1, mirrors=(0x14,))
+        bus.map(SPI0_BASE, self.spi, mirrors=(0x04,))
+        bus.map(GPIO_BASE, self.gpio, mirrors=(0x00,))
+        self.uart0.mirror = bus.mirror(UART0_BASE + 0x14)
+        self.uart1.mirror = bus.mirror(UART1_BASE + 0x14)
+        self.spi.mirror = bus.mirror(SPI0_BASE + 0x04)
+        self.gpio.mirror = bus.mirror(GPIO_BASE + 0x00)
+        self.spi.on_transfer = self.gpio.refresh  # a conversion read raises /DRDY
+        for dev in (self.uart0, self.uart1, self.gpio):
+            dev.refresh()
+        self.spi.mirror(0)
         boot = self.image.symbol("board_emu_boot")
         self._mailbox = self.image.symbol("board_emu_truth")
         if boot is not None:
@@ -243,6 +257,7 @@ class ArmDevice:
             if self.vic.irq_pending():
                 cpu.wake()
                 if cpu.irq_enabled():
+                    self._vect(self.vic.read(0x030))  # what the vector's load will find
                     cpu.enter_irq()
             stop = end if m is None else min(m, end)
             if cpu.idle:
@@ -251,6 +266,9 @@ class ArmDevice:
             else:
                 cclk = self.syscon.cclk_hz
                 n = instructions_in(stop - self.now, cclk)
+                self.uart0.refresh()
+                self.uart1.refresh()
+                self.gpio.refresh()
                 done = cpu.run(n)
                 if cpu.pending is not None:
                     report = cpu.pending

@@ -22,13 +22,18 @@ class PinSel:
 
     def __init__(self) -> None:
         self.sel = [0, 0, 0]  # PINSEL0, PINSEL1, PINSEL2
+        self._connected: dict[str, bool] = {}
 
     def pin_function(self, pin: int) -> int:
         reg = self.sel[pin // 16]
         return (reg >> (2 * (pin % 16))) & 3
 
     def connected(self, peripheral: str) -> bool:
-        return all(self.pin_function(p) == f for p, f in PIN_FUNCTIONS[peripheral])
+        got = self._connected.get(peripheral)
+        if got is None:
+            got = all(self.pin_function(p) == f for p, f in PIN_FUNCTIONS[peripheral])
+            self._connected[peripheral] = got
+        return got
 
     def read(self, off: int) -> int:
         if off == 0x00:
@@ -44,6 +49,7 @@ class PinSel:
         if idx is None:
             return False
         self.sel[idx] = value & 0xFFFF_FFFF
+        self._connected.clear()
         return True
 
 
@@ -63,6 +69,13 @@ class Gpio:
         self.inputs: dict[int, Callable[[], int]] = {}
         self.on_edge: dict[int, Callable[[int], None]] = {}
         self.pullups = 0xFFFF_FFFF  # undriven inputs read high
+        self.mirror: Callable[[int], None] | None = None
+        """Set when IOPIN is a mirrored register: the model pushes the pin levels at each
+        instruction slice and after anything that changes them."""
+
+    def refresh(self) -> None:
+        if self.mirror is not None:
+            self.mirror(self._pin_level())
 
     def _pin_level(self) -> int:
         value = (self.out & self.dir) | (self.pullups & ~self.dir)
@@ -90,6 +103,11 @@ class Gpio:
         return -1
 
     def write(self, off: int, value: int) -> bool:
+        ok = self._write(off, value)
+        self.refresh()
+        return ok
+
+    def _write(self, off: int, value: int) -> bool:
         if off == 0x00:
             self._set_out(value)
         elif off == 0x04:

@@ -38,6 +38,10 @@ class Spi:
         self._status_read = False
         self._rx = 0
         self.stats = {"transfers": 0, "garbled": 0}
+        self.mirror: Callable[[int], None] | None = None
+        """Set when S0SPSR is a mirrored register: the firmware's poll of SPIF then costs no
+        callback (and counts as the status read that lets an S0SPDR access clear SPIF)."""
+        self.on_transfer: Callable[[], None] | None = None
 
     def irq(self) -> bool:
         return bool(self.spcr & 0x80 and self._spif)
@@ -62,7 +66,11 @@ class Spi:
         else:
             self._rx = self._slave.exchange(mosi)
         self._spif = True
-        self._status_read = False
+        self._status_read = self.mirror is not None
+        if self.mirror is not None:
+            self.mirror(0x80)
+        if self.on_transfer is not None:
+            self.on_transfer()
 
     def read(self, off: int) -> int:
         if off == 0x00:
@@ -73,6 +81,8 @@ class Spi:
         if off == 0x08:
             if self._status_read:
                 self._spif = False
+                if self.mirror is not None:
+                    self.mirror(0)
             return self._rx
         if off == 0x0C:
             return self.spccr

@@ -50,6 +50,11 @@ class Uart:
         self._tx: deque[tuple[int, int]] = deque()  # (start time, byte) not yet finished
         self._tx_last_start = -(1 << 62)
         self.stats = {"rx_bytes": 0, "tx_bytes": 0, "tx_lost": 0, "rx_overruns": 0}
+        self.mirror: Callable[[int], None] | None = None
+        """Set by the emulator when LSR is a mirrored register (read without a callback):
+        then the model pushes LSR's value whenever it may have changed. OE, which a read of
+        LSR clears on the chip, then shows until the next refresh after it was set."""
+        self._oe_shown = False
         self.early_sink = False
         """Hand each byte to the sink when it is written (with its start time) instead of
         when its frame has been sent: for a far end that models the line's timing itself."""
@@ -85,12 +90,14 @@ class Uart:
         self.stats["rx_bytes"] += len(got)
         self._rx_line.extend(got)
         self._refill()
+        self._push()
 
     def note_overruns(self, n: int) -> None:
         """The far end's bytes were lost before the FIFO (the runtime's FIFO model): OE."""
         if n > 0:
             self._oe = True
             self.stats["rx_overruns"] += n
+            self._push()
 
     def _refill(self) -> None:
         rx, line = self._rx, self._rx_line
@@ -123,19 +130,30 @@ class Uart:
 
     # ---- registers ----------------------------------------------------------------------
 
-    def _lsr(self) -> int:
+    def _lsr_value(self) -> int:
         now = self._now()
-        v = 0
+        v = LSR_OE if self._oe else 0
         if self._rx:
             v |= LSR_RDR
-        if self._oe:
-            v |= LSR_OE
-            self._oe = False  # cleared by reading LSR
         if self._tx_last_start <= now:
             v |= LSR_THRE
             if not self._tx or self._tx_last_start + self._frame_units() <= now:
                 v |= LSR_TEMT
         return v
+
+    def _lsr(self) -> int:
+        v = self._lsr_value()
+        self._oe = False  # cleared by reading LSR
+        return v
+
+    def refresh(self) -> None:
+        """Push LSR to its mirror (at each instruction slice: THRE and TEMT follow time)."""
+        if self.mirror is not None:
+            if self._oe_shown:
+                self._oe = self._oe_shown = False
+            elif self._oe:
+                self._oe_shown = True
+            self.mirror(self._lsr_value())
 
     def irq(self) -> bool:
         if not self.ier & 3:
@@ -153,6 +171,7 @@ class Uart:
                 return 0
             b = self._rx.popleft()
             self._refill()
+            self._push()
             return b
         if off == 0x04:
             return self.dlm if dlab else self.ier
@@ -175,7 +194,16 @@ class Uart:
             return self.scr
         return -1
 
+    def _push(self) -> None:
+        if self.mirror is not None:
+            self.mirror(self._lsr_value())
+
     def write(self, off: int, value: int) -> bool:
+        ok = self._write(off, value)
+        self._push()
+        return ok
+
+    def _write(self, off: int, value: int) -> bool:
         value &= 0xFF
         dlab = self.lcr & 0x80
         if off == 0x00:

@@ -6,7 +6,9 @@ channel enabled in VICIntEnable and not selected as FIQ is an IRQ. Reading VICVe
 the address of the highest-priority vectored slot (slot 0 first) whose channel is requesting,
 or VICDefVectAddr, and from then until software writes VICVectAddr (end of interrupt) only
 higher-priority slots may interrupt: the priority logic of the PL190. FIQ is not modelled: a
-firmware that selects an FIQ source gets a clear fault.
+firmware that selects an FIQ source gets a clear fault. The emulator mirrors VICVectAddr (no
+callback): it is set at each IRQ entry, for the vector's ``LDR PC, [PC, #-0xFF0]``; a firmware
+that reads VICVectAddr elsewhere sees the last IRQ's vector.
 """
 
 from __future__ import annotations
