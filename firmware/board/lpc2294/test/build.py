@@ -16,9 +16,10 @@ HERE = Path(__file__).resolve().parent
 BOARD = HERE.parent
 FIRMWARE = BOARD.parent.parent
 CFLAGS = ["-target", "arm-freestanding-eabi", "-mcpu=arm7tdmi", "-ffreestanding", "-std=c99",
-          "-Wall", "-Wextra", "-Werror", "-O2", "-g", "-fno-unwind-tables",
+          "-pedantic", "-Wall", "-Wextra", "-Werror", "-Wshadow", "-Wstrict-prototypes",
+          "-Wmissing-prototypes", "-Wundef", "-Wvla", "-O2", "-g", "-fno-unwind-tables",
           "-fno-asynchronous-unwind-tables", "-T", str(BOARD / "link.ld")]
-BOARD_SOURCES = sorted(BOARD.glob("*.c")) + [BOARD / "startup.S"]
+BOARD_SOURCES = [*sorted(BOARD.glob("*.c")), BOARD / "startup.S"]
 FAULTS = ("unmapped", "undefined", "dabort", "pabort", "stack", "hang", "irq")
 
 
