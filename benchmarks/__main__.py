@@ -33,7 +33,7 @@ from benchmarks.report import (
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 #: wall-clock limit of one area's child process (full, quick)
-AREA_TIMEOUT_S = {"codec": (240, 90), "link": (240, 90), "emulator": (240, 90),
+AREA_TIMEOUT_S = {"codec": (240, 90), "link": (240, 90), "emulator": (900, 420),
                   "recording": (240, 90), "ui": (240, 120)}
 
 

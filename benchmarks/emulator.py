@@ -97,10 +97,10 @@ class Driver:
                 now = dev.time_ms
                 self._send(Heartbeat(now & 0xFFFFFFFF, now & 0xFFFFFFFF, 0, 0))
 
-    def start_move(self) -> None:
+    def start_move(self, calibrate_ms: int = 1000) -> None:
         self.step(5)
-        self._send(CmdCalibrate(1, 1000))
-        self.step(120)
+        self._send(CmdCalibrate(1, calibrate_ms))
+        self.step(calibrate_ms // 10 + 20)
         self._straight()
 
     def _straight(self) -> None:
@@ -370,7 +370,7 @@ def arm_section(sec: Section, quick: bool, model_rtf: float, native_rtf: float) 
         return
     window = 1.0 if quick else 3.0
     arm = Driver(1, firmware="arm")
-    arm.start_move()
+    arm.start_move(calibrate_ms=500)  # the chip runs below real time: a shorter start
     s0 = arm.dev.stats()
     p0 = arm.periods
     rates, cpus = [], []

@@ -20,7 +20,11 @@ pytestmark = pytest.mark.skipif(not DEFAULT_ELF.exists(),
 async def test_the_ui_drives_the_emulated_chip(tmp_path) -> None:
     backend = LinkBackend(None, speedup="max", seed=3,
                           emulator_args=("--firmware", "arm"),
-                          link_options={"lost_after_s": 10.0})  # a chip below real time
+                          # a chip below real time: the link's wall-clock patience, stretched
+                          link_options={"lost_after_s": 20.0, "handshake_interval_s": 3.0,
+                                        "command_options": {"retry_interval": 5.0,
+                                                            "probe_after": 10.0,
+                                                            "lost_after": 60.0}})
     try:
         app = GroundStationApp(backend, log_dir=tmp_path)
         async with app.run_test(size=(100, 30)) as pilot:
