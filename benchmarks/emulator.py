@@ -328,7 +328,10 @@ def _served_arm(window: float) -> dict[str, Any]:
     try:
         assert proc.stdout is not None
         path = proc.stdout.readline().strip()
-        link = Link(SerialTransport(path, 115200))
+        # the chip runs below real time: the link's wall-clock patience, stretched
+        link = Link(SerialTransport(path, 115200), lost_after_s=20.0, handshake_interval_s=3.0,
+                    command_options={"retry_interval": 5.0, "probe_after": 10.0,
+                                     "lost_after": 60.0})
         link.open()
         try:
             link.calibrate(0.5).wait(120)
@@ -390,7 +393,11 @@ def arm_section(sec: Section, quick: bool, model_rtf: float, native_rtf: float) 
             f"{statistics.median(rates) / max(model_rtf, 1e-9):.3f}x the model's",
             (">=", TARGET_RTF_ARM))
     rows, areas = _profile(arm, 0.5 if quick else 1.5)
-    served = _served_arm(2.0 if quick else 5.0)
+    try:
+        served = _served_arm(2.0 if quick else 5.0)
+    except Exception as exc:  # noqa: BLE001 - reported, not hidden, and the rest stays
+        sec.notes.append(f"--firmware arm served: not measured ({type(exc).__name__}: {exc})")
+        served = {"rtf": float("nan"), "wall_s": 0.0, "rtf_cpu": float("nan")}
     sec.add("realtime_factor_arm_served", "--firmware arm served on a pty, --speedup max, "
             "Link attached", served["rtf"], "x",
             f"device time seen by the host over {served['wall_s']:.1f} s during CMD_STRAIGHT; "

@@ -48,6 +48,8 @@ class Ads1256:
         self._last_read = -1  # conversion index last read
         self._drate = -1
         self._tpc = 1
+        self.on_read: Callable[[], None] | None = None
+        """Called when a conversion has been latched for reading (/DRDY goes high)."""
         self.stats = {"conversions_read": 0, "stale_reads": 0}
 
     # ---- conversions --------------------------------------------------------------------
@@ -93,6 +95,8 @@ class Ads1256:
             self.stats["conversions_read"] += 1
         raw = code & 0xFFFFFF
         self._out = [(raw >> 16) & 0xFF, (raw >> 8) & 0xFF, raw & 0xFF]
+        if self.on_read is not None:
+            self.on_read()
 
     # ---- SPI ----------------------------------------------------------------------------
 

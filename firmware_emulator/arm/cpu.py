@@ -138,10 +138,15 @@ class Cpu:
     def irq_enabled(self) -> bool:
         return not self.cpsr & I_BIT
 
-    def enter_irq(self, cpsr: int | None = None) -> None:
+    def pc_cpsr(self) -> tuple[int, int]:
+        pc, cpsr = self.uc.reg_read_batch(_PC_CPSR)
+        return int(pc), int(cpsr)
+
+    def enter_irq(self, pc: int | None = None, cpsr: int | None = None) -> None:
         """Take the IRQ exception (the caller checked that CPSR.I is clear)."""
         uc = self.uc
-        pc, cpsr = uc.reg_read_batch(_PC_CPSR)
+        if pc is None or cpsr is None:
+            pc, cpsr = self.pc_cpsr()
         # the mode switch first: it banks SP and LR; then the IRQ mode's SPSR and LR
         uc.reg_write(UC_ARM_REG_CPSR, (cpsr & ~0x3F & ~T_BIT) | MODE_IRQ | I_BIT)
         uc.reg_write_batch(((UC_ARM_REG_SPSR, cpsr), (UC_ARM_REG_LR, (pc + 4) & 0xFFFF_FFFF),
@@ -209,14 +214,15 @@ class Cpu:
     def wake(self) -> None:
         self._idle = False
 
-    def run(self, n: int) -> int:
+    def run(self, n: int, begin: int | None = None) -> int:
         """Execute at most ``n`` instructions. Returns the number counted as executed (``n``
         unless the core went idle, then 0: unicorn does not say how far it got, and the
         clock jumps to the next event anyway). Raises nothing: a fault is left in
         :attr:`pending`."""
         uc = self.uc
-        pc, cpsr = uc.reg_read_batch(_PC_CPSR)
-        begin = pc | (1 if cpsr & T_BIT else 0)
+        if begin is None:  # else the caller knows it (0x18 after an IRQ entry, ARM state)
+            pc, cpsr = uc.reg_read_batch(_PC_CPSR)
+            begin = pc | (1 if cpsr & T_BIT else 0)
         # the slice's starting state, for an exact replay if it faults: the registers into a
         # context reused from slice to slice, SRAM into a buffer of ours (one memcpy)
         if self._ctx is None:

@@ -175,7 +175,7 @@ class ArmDevice:
         self.uart1.mirror = bus.mirror(UART1_BASE + 0x14)
         self.spi.mirror = bus.mirror(SPI0_BASE + 0x04)
         self.gpio.mirror = bus.mirror(GPIO_BASE + 0x00)
-        self.spi.on_transfer = self.gpio.refresh  # a conversion read raises /DRDY
+        self.ads.on_read = self.gpio.refresh  # a conversion read raises /DRDY
         for dev in (self.uart0, self.uart1, self.gpio):
             dev.refresh()
         self.spi.mirror(0)
@@ -254,11 +254,14 @@ class ArmDevice:
                 m = timer.next_match()
             if self.now >= end or (boot and timer.started_at is not None):
                 break
+            begin = None
             if self.vic.irq_pending():
                 cpu.wake()
-                if cpu.irq_enabled():
+                pc, cpsr = cpu.pc_cpsr()
+                if not cpsr & 0x80:
                     self._vect(self.vic.read(0x030))  # what the vector's load will find
-                    cpu.enter_irq()
+                    cpu.enter_irq(pc, cpsr)
+                    begin = 0x18
             stop = end if m is None else min(m, end)
             if cpu.idle:
                 self._period_busy = False
@@ -269,7 +272,7 @@ class ArmDevice:
                 self.uart0.refresh()
                 self.uart1.refresh()
                 self.gpio.refresh()
-                done = cpu.run(n)
+                done = cpu.run(n, begin)
                 if cpu.pending is not None:
                     report = cpu.pending
                     cpu.pending = None
