@@ -311,7 +311,7 @@ def run(quick: bool) -> Section:
                      "one block of 100 ticks per period) are most of what is left:\n\n"
                      + "\n".join(nat_table))
     progress("emulator: --firmware arm in-process and served")
-    arm_section(sec, quick, rtf, statistics.median(nat_rtf))
+    arm_section(sec, quick, rtf, statistics.median(nat_rtf), statistics.median(wire_cpu))
     return sec
 
 
@@ -364,7 +364,8 @@ def _child_cpu(pid: int) -> float:
         return float("nan")
 
 
-def arm_section(sec: Section, quick: bool, model_rtf: float, native_rtf: float) -> None:
+def arm_section(sec: Section, quick: bool, model_rtf: float, native_rtf: float,
+                model_cpu: float = float("nan")) -> None:
     """emulator.realtime_factor_arm (in-process) and _served (ground station attached)."""
     from firmware_emulator.arm import DEFAULT_ELF
 
@@ -390,7 +391,9 @@ def arm_section(sec: Section, quick: bool, model_rtf: float, native_rtf: float) 
             + ", ".join(f"{x:.2f}" for x in rates)
             + f"; per CPU second {statistics.median(cpus):.2f}x; "
             f"{statistics.median(rates) / max(native_rtf, 1e-9):.4f}x native's figure, "
-            f"{statistics.median(rates) / max(model_rtf, 1e-9):.3f}x the model's",
+            f"{statistics.median(rates) / max(model_rtf, 1e-9):.3f}x the model's; per CPU "
+            f"second {statistics.median(cpus) / max(model_cpu, 1e-9):.4f}x the model's (times "
+            "the model's unloaded figure gives what an idle core would do)",
             (">=", TARGET_RTF_ARM))
     rows, areas = _profile(arm, 0.5 if quick else 1.5)
     try:
