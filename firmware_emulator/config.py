@@ -8,12 +8,14 @@ the hardware model's documented default (see ``firmware_emulator.hardware``).
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any
 
-from protocol import PARAMS_BY_NAME
+from protocol import PARAMS_BY_NAME, PROTOCOL_MINOR
+from protocol.versions import MINORS
 
 from .errors import ConfigError
 from .firmware.core import DEFAULT_CAPABILITIES
@@ -21,9 +23,13 @@ from .hardware import PlantParams
 
 TRANSPORTS = ("wire", "messages")
 FIRMWARES = ("model", "native")
-DEFAULT_FIRMWARE = "model"
+DEFAULT_FIRMWARE = os.environ.get("GYROBOT_FIRMWARE", "model")
 """``model``: the Python reference model (firmware_emulator/firmware); ``native``: the C
-firmware (firmware/core, the code the LPC2294 runs) built for the host and loaded with ctypes."""
+firmware (firmware/core, the code the LPC2294 runs) built for the host and loaded with ctypes.
+The environment variable GYROBOT_FIRMWARE changes the default (so the whole test suite can run
+on either: ``GYROBOT_FIRMWARE=native make test``)."""
+if DEFAULT_FIRMWARE not in FIRMWARES:
+    raise ConfigError(f"GYROBOT_FIRMWARE must be one of {FIRMWARES}, not {DEFAULT_FIRMWARE!r}")
 
 
 @dataclass(frozen=True)
@@ -39,7 +45,9 @@ class EmulatorConfig:
     - ``capabilities``: DEVICE_INFO capability bits (also gate CMD_CALIBRATE / closure);
     - ``serial_number``: DEVICE_INFO serial number;
     - ``firmware``: ``"model"`` (the Python reference model) or ``"native"`` (the C firmware
-      of firmware/core, wire transport only).
+      of firmware/core; with the messages transport it is fed and read through frames);
+    - ``protocol_minor``: the protocol minor version the device speaks (1.0 kept to prove that
+      peers of different minor versions interoperate, SPEC section 5).
     """
 
     seed: int = 0
@@ -50,15 +58,15 @@ class EmulatorConfig:
     capabilities: int = DEFAULT_CAPABILITIES
     serial_number: int = 0
     firmware: str = DEFAULT_FIRMWARE
+    protocol_minor: int = PROTOCOL_MINOR
 
     def __post_init__(self) -> None:
+        if self.protocol_minor not in MINORS:
+            raise ConfigError(f"protocol_minor must be one of {MINORS}")
         if self.transport not in TRANSPORTS:
             raise ConfigError(f"transport must be one of {TRANSPORTS}, not {self.transport!r}")
         if self.firmware not in FIRMWARES:
             raise ConfigError(f"firmware must be one of {FIRMWARES}, not {self.firmware!r}")
-        if self.firmware == "native" and self.transport != "wire":
-            raise ConfigError("firmware='native' speaks bytes only: use transport='wire' "
-                              "(transport='messages' needs firmware='model')")
         if self.tx_buffer_bytes < 64:
             raise ConfigError("tx_buffer_bytes must be at least 64")
         if not 0 <= self.serial_number <= 0xFFFFFFFF:
@@ -72,10 +80,6 @@ class EmulatorConfig:
             if not pdef.min <= int(raw) <= pdef.max:
                 raise ConfigError(f"parameter {name}={raw} outside {pdef.min}..{pdef.max}")
         object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
-
-    def with_params(self, **raw: int) -> EmulatorConfig:
-        """A copy with more parameter overrides."""
-        return replace(self, params={**self.params, **raw})
 
 
 # ---- command line --------------------------------------------------------------------------

@@ -20,7 +20,7 @@ class DeviceError(EmulatorError):
 
 
 class FirmwareError(EmulatorError):
-    """An internal invariant of the emulated firmware was violated (a bug, not bad input)."""
+    """The native (C) firmware failed inside one of its board callbacks (a bug, not bad input)."""
 
 
 class SimulationError(EmulatorError):

@@ -1,9 +1,8 @@
 """Protocol-wide constants (see SPEC.md §Frame)."""
 
 PROTOCOL_MAJOR = 1
-PROTOCOL_MINOR = 0
+PROTOCOL_MINOR = 1  # 1.1: ACK.time_ms (SPEC §5 lists what each minor added)
 
-DELIMITER = 0x00
 HEADER_SIZE = 5  # version, msg_id, seq, flags, length
 CRC_SIZE = 2
 MAX_PAYLOAD = 247  # keeps header + payload + CRC <= 254 bytes: COBS then adds exactly one byte

@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from groundstation.errors import LinkError
 from groundstation.link.heartbeat import HeartbeatService
 from groundstation.link.transport import Transport
 from protocol import (
@@ -28,6 +29,7 @@ from protocol import (
     StreamDecoder,
     encode_frame,
 )
+from protocol.messages import clock_ms
 
 #: Most frames a DUT keeps; a check needs seconds of history, not hours.
 HISTORY = 20_000
@@ -159,7 +161,7 @@ class DeviceUnderTest:
         while not self._stop.is_set():
             try:
                 chunk = self.transport.read()
-            except Exception:
+            except LinkError:  # the port closed or failed: nothing more will arrive
                 return
             if not chunk:
                 continue
@@ -168,8 +170,8 @@ class DeviceUnderTest:
             with self._cond:
                 for item in items:
                     if isinstance(item, Frame):
-                        t = getattr(item.msg, "time_ms", None)
-                        if isinstance(t, int) and not isinstance(item.msg, Hello):
+                        t = clock_ms(item.msg)
+                        if t is not None:
                             self.device_time_ms = t
                             self.heartbeat.device_time(t)
                     self._history.append(Received(self._count, now, item))

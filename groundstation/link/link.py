@@ -27,6 +27,7 @@ from groundstation.errors import (
 from groundstation.link.commands import CommandHandle, CommandManager
 from groundstation.link.handshake import (
     HELLO_ATTEMPTS,
+    HELLO_BUDGET_S,
     HELLO_INTERVAL_S,
     HOST_NAME,
     HandshakeWaiter,
@@ -41,6 +42,7 @@ from protocol import (
     PARAMS_BY_ID,
     PARAMS_BY_NAME,
     Ack,
+    Capability,
     CmdCalibrate,
     CmdClearEstop,
     CmdEstop,
@@ -69,6 +71,7 @@ from protocol import (
     StreamDecoder,
     VersionError,
 )
+from protocol.messages import clock_ms
 
 LINK_LOST_S = 0.5
 SERVICE_PERIOD_S = 0.02
@@ -155,7 +158,8 @@ class Link:
                  lost_after_s: float = LINK_LOST_S,
                  heartbeat_period_s: float = HEARTBEAT_PERIOD_S,
                  lockstep_step_ms: int = LOCKSTEP_STEP_MS,
-                 handshake_attempts: int = HELLO_ATTEMPTS,
+                 handshake_attempts: int | None = HELLO_ATTEMPTS,
+                 handshake_budget_s: float = HELLO_BUDGET_S,
                  handshake_interval_s: float = HELLO_INTERVAL_S,
                  command_options: dict[str, float] | None = None) -> None:
         self.transport = transport
@@ -163,6 +167,7 @@ class Link:
         self.host_name = host_name
         self.lost_after_s = lost_after_s
         self.handshake_attempts = handshake_attempts
+        self.handshake_budget_s = handshake_budget_s
         self.handshake_interval_s = handshake_interval_s
         self._listeners: list[LinkListener] = list(listeners)
         self._decoder = StreamDecoder()
@@ -241,9 +246,13 @@ class Link:
         info, warnings = run_handshake(
             self.port, self.send, self._waiter, lambda: (stats.bytes, stats.frames),
             attempts=self.handshake_attempts, interval=self.handshake_interval_s,
-            host_name=self.host_name)
+            budget_s=self.handshake_budget_s, host_name=self.host_name,
+            device_ms=lambda: self._device_time)
         self.device_info = info
         self.warnings = warnings
+        # 1.1 advertises LOCKSTEP exactly when it is in force (SPEC §7); 1.0 always did
+        self.heartbeat.lockstep_possible = bool(
+            info.proto_minor < 1 or info.capabilities & Capability.LOCKSTEP)
         for text in warnings:
             self.store.note(Severity.WARNING, "SCHEMA", text)
         self.heartbeat.enabled = True
@@ -292,7 +301,7 @@ class Link:
         for listener in self._listeners:
             try:
                 listener.on_state(state, reason)
-            except Exception as exc:
+            except Exception as exc:  # a listener's bug must not stop the link
                 self._listener_failed(exc)
 
     # --- sending ------------------------------------------------------------------------------
@@ -307,7 +316,7 @@ class Link:
             for listener in self._listeners:
                 try:
                     listener.on_tx(msg, wire, flags, t_ns)
-                except Exception as exc:
+                except Exception as exc:  # a listener's bug must not stop the link
                     self._listener_failed(exc)
         return wire
 
@@ -331,7 +340,7 @@ class Link:
                 got_valid = True
                 msg = item.msg
                 count_rx(msg.DEF.name)
-                time_ms = getattr(msg, "time_ms", None)
+                time_ms = clock_ms(msg)  # the device clock (not ACK.time_ms: 0 from 1.0)
                 if time_ms is not None:
                     self._device_clock(time_ms)
                 self._route(msg)
@@ -339,7 +348,7 @@ class Link:
                 for listener in listeners:
                     try:
                         listener.on_frame(item, t_ns)
-                    except Exception as exc:
+                    except Exception as exc:  # a listener's bug must not stop the link
                         self._listener_failed(exc)
             else:
                 if isinstance(item, VersionError):
@@ -347,7 +356,7 @@ class Link:
                 for listener in listeners:
                     try:
                         listener.on_error(item, t_ns)
-                    except Exception as exc:
+                    except Exception as exc:  # a listener's bug must not stop the link
                         self._listener_failed(exc)
         if got_valid:
             self._last_valid = time.monotonic()

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import os
+import struct
 from collections import Counter
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
@@ -20,10 +21,19 @@ from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
+from zstandard import ZstdError
 
 from groundstation.errors import RecordingError
 from groundstation.recording import schemas as sc
 from protocol import Frame, FrameError, StreamDecoder
+
+# What reading a damaged, cut or foreign file raises, from the mcap library and the codecs it
+# uses: McapError; CRCValidationError and UnicodeDecodeError (ValueErrors); struct.error on a
+# short record; EOFError; MemoryError for a bogus record length; a channel or schema id that a
+# damaged index lacks (LookupError); ZstdError. Not TypeError, AttributeError or RuntimeError:
+# those mean this module misused the library, and must not pass for a damaged file.
+DAMAGE: tuple[type[Exception], ...] = (McapError, ValueError, struct.error, EOFError, OSError,
+                                       MemoryError, LookupError, ZstdError)
 
 
 @dataclass(frozen=True)
@@ -104,6 +114,8 @@ class StreamScan:
         self.reached_footer = False
         self.chunks = 0
         self.skipped_chunks = 0
+        # the end of the last intact record (after the magic at first): where a cut starts
+        self.good_offset = len(MCAP_MAGIC)
 
     def records(self) -> Iterator[Schema | Channel | Message | Metadata]:
         try:
@@ -119,17 +131,15 @@ class StreamScan:
                 except StopIteration:
                     self.reached_footer = True
                     return
-                except (McapError, EOFError, ValueError, OSError, MemoryError) as exc:
+                except DAMAGE as exc:
                     self.error = _describe_break(exc)
                     return
-                except Exception as exc:  # struct.error and friends on a cut record
-                    self.error = _describe_break(exc)
-                    return
+                self.good_offset = stream.tell()
                 if isinstance(record, Chunk):
                     try:
                         # all or nothing: a damaged chunk yields no half-messages
                         inner = breakup_chunk(record, validate_crc=True)
-                    except Exception as exc:
+                    except (*DAMAGE, RuntimeError) as exc:  # lz4's bad frame: RuntimeError
                         self.skipped_chunks += 1
                         self.error = (f"{self.skipped_chunks} damaged chunk(s) skipped "
                                       f"({str(exc) or type(exc).__name__})")
@@ -185,7 +195,7 @@ class Recording:
             if summary is None or summary.statistics is None:
                 return None
             return summary
-        except Exception as exc:  # a truncated or foreign file
+        except DAMAGE as exc:  # a truncated or foreign file
             if self.error is None:
                 self.error = str(exc) or type(exc).__name__
             return None
@@ -199,6 +209,9 @@ class Recording:
         ``file_order``: the order they were written, which a raw channel must be decoded in
         even if the host clock stepped back)."""
         wanted = set(topics) if topics is not None else None
+        if start_ns is not None and end_ns is not None and end_ns < start_ns:
+            # checked here: mcap raises it as a ValueError, which the reads below take for damage
+            raise ValueError(f"end_ns {end_ns} is before start_ns {start_ns}")
         if self.complete and not self.damaged:
             yielded = 0
             try:
@@ -213,7 +226,7 @@ class Recording:
                                               schema.name if schema is not None else "")
                         yielded += 1
                 return
-            except Exception as exc:  # a damaged chunk or index: mcap raises many kinds
+            except DAMAGE as exc:  # a damaged chunk or index: mcap raises many kinds
                 self.damaged = True
                 self.error = f"damaged recording ({str(exc) or type(exc).__name__})"
                 if yielded:
@@ -283,7 +296,7 @@ class Recording:
                     for rec in make_reader(f, validate_crcs=True).iter_metadata():
                         out[rec.name] = dict(rec.metadata)
                 return out
-            except Exception:  # a damaged index: scan instead
+            except DAMAGE:  # a damaged index: scan instead
                 out.clear()
         for rec in StreamScan(self.path).records():
             if isinstance(rec, Metadata):
@@ -296,7 +309,7 @@ class Recording:
         try:
             if summary is not None:
                 return self._info_from_summary(size, summary)
-        except Exception as exc:  # a damaged summary section: fall back to scanning the file
+        except DAMAGE as exc:  # a damaged summary section: fall back to scanning the file
             self.error = f"damaged summary ({str(exc) or type(exc).__name__})"
         return self._info_from_scan(size)
 
@@ -336,8 +349,14 @@ class Recording:
                 start = rec.log_time if start is None else min(start, rec.log_time)
                 end = rec.log_time if end is None else max(end, rec.log_time)
         schemas = {ch.topic: schema_names.get(ch.schema_id, "") for ch in channels.values()}
-        error = "; ".join(e for e in (self.error, scan.error) if e) or (
-            None if scan.reached_footer else "no summary")
+        if scan.reached_footer:
+            error = "; ".join(e for e in (self.error, scan.error) if e) or None
+        else:
+            # the operator's terms: where it stops, not the reader's complaint about the bytes
+            # after that point (a length of 7165073554179883008 read from a zero-filled tail)
+            error = f"truncated at byte {scan.good_offset} of {size}"
+            if scan.skipped_chunks:
+                error += f"; {scan.skipped_chunks} damaged chunk(s) skipped"
         return RecordingInfo(str(self.path), size, scan.reached_footer and not scan.error,
                              start, end, total,
                              dict(sorted(counts_c.items())), metadata, error, scan.chunks,

@@ -236,6 +236,8 @@ class GroundStationApp(App[int]):
             self.snapshot = snap
             for entry in entries:
                 self.log_model.add(entry)
+                if entry.source == "recording":  # a failed write: the operator must know
+                    self.notify(entry.text, severity="warning", timeout=10)
             self._watch_health(snap)
             self._maybe_reopen(snap)
         for screen in self.screen_stack:
@@ -305,7 +307,7 @@ class GroundStationApp(App[int]):
         except GroundStationError as exc:
             self.post_message(ConnectFailed(str(exc)))
             return
-        except Exception as exc:
+        except Exception as exc:  # a worker's top level: every failure must reach the operator
             self.post_message(ConnectFailed(f"unexpected error: {exc!r}"))
             return
         self.post_message(Connected(identity))
@@ -352,7 +354,7 @@ class GroundStationApp(App[int]):
             return None
         try:
             return view.query_one(CommandPanel)
-        except Exception:
+        except NoMatches:  # the dashboard is being built or torn down
             return None
 
     def send_command(self, command: Message, label: str, *, group: str = "commands") -> bool:
@@ -476,7 +478,7 @@ class GroundStationApp(App[int]):
         assert self.backend is not None
         try:
             params = self.backend.list_params()
-        except Exception as exc:
+        except Exception as exc:  # a worker's top level: every failure must reach the operator
             self.post_message(ParamRefused(0, f"cannot read parameters: {exc}"))
             return
         self.post_message(ParamsLoaded(params))
@@ -499,7 +501,7 @@ class GroundStationApp(App[int]):
                 reason += f" (limit {exc.detail})"
             self.post_message(ParamRefused(param_id, reason))
             return
-        except Exception as exc:
+        except Exception as exc:  # a worker's top level: every failure must reach the operator
             self.post_message(ParamRefused(param_id, f"{name} not set: {exc}"))
             return
         self.post_message(ParamUpdated(param))
@@ -556,7 +558,7 @@ class GroundStationApp(App[int]):
                 status = self.backend.start_recording(self.log_dir)
             else:
                 status = self.backend.stop_recording()
-        except Exception as exc:
+        except Exception as exc:  # a worker's top level: every failure must reach the operator
             self.post_message(RecordingChanged(None, f"recording failed: {exc}"))
             return
         self.post_message(RecordingChanged(status))
@@ -573,8 +575,14 @@ class GroundStationApp(App[int]):
             self.log_ui(Severity.INFO, "ui", f"recording to {status.path}")
             self.notify(f"Recording to {status.path}", timeout=3)
         else:
-            self.log_ui(Severity.INFO, "ui", f"recording stopped: {status.path}")
-            self.notify(f"Saved {status.path}", timeout=4)
+            if status.error:
+                self.log_ui(Severity.WARNING, "ui", f"recording stopped: {status.path} is "
+                            f"incomplete ({status.error})")
+                self.notify(f"Saved {status.path} up to the failed write", severity="warning",
+                            timeout=6)
+            else:
+                self.log_ui(Severity.INFO, "ui", f"recording stopped: {status.path}")
+                self.notify(f"Saved {status.path}", timeout=4)
         self._tick()
 
     # --- replay -----------------------------------------------------------------------------
@@ -597,7 +605,7 @@ class GroundStationApp(App[int]):
         except GroundStationError as exc:
             self.post_message(ReplayFailed(str(exc)))
             return
-        except Exception as exc:
+        except Exception as exc:  # a worker's top level: every failure must reach the operator
             self.post_message(ReplayFailed(f"{path}: {exc!r}"))
             return
         self.post_message(ReplayLoaded(data))

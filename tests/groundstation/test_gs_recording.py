@@ -21,7 +21,6 @@ from protocol import REGISTRY, SCHEMA_HASH, Frame, StreamDecoder
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, int]]:
     """A real session with the emulator (a child process) at full speed: calibrate, a 1 m
     straight, a parameter read. Returns the file and the live decoder's counters."""
-    pytest.importorskip("firmware_emulator.cli")
     path = tmp_path_factory.mktemp("rec") / "session.mcap"
     rec = Recorder(path, command_line="pytest", metadata={"emulator": {"seed": 0}})
     link = Link(EmbeddedTransport(EmbeddedEmulator(speedup="max")), listeners=[rec])
@@ -165,6 +164,15 @@ def test_truncated_file_is_read_up_to_the_break_and_recovered(session_file: Path
         assert sum(1 for _ in reader.iter_messages()) == report.messages
     meta = Recording(fixed).metadata()
     assert "recovery" in meta and meta["session"]["command_line"] == "pytest"
+
+
+def test_a_wrong_call_is_an_error_not_a_damaged_file(session_file: Path) -> None:
+    """mcap raises a bad time range as ValueError; the reader must not take it for damage."""
+    rec = Recording(session_file)
+    with pytest.raises(ValueError, match="before start_ns"):
+        list(rec.messages(start_ns=10, end_ns=5))
+    assert not rec.damaged and rec.error is None
+    assert next(iter(rec.messages(["/device/telemetry"]))).topic == "/device/telemetry"
 
 
 def test_csv_export_one_file_per_topic(session_file: Path, tmp_path: Path) -> None:

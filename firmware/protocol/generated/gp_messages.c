@@ -663,6 +663,7 @@ size_t gp_encode_ack(const gp_ack_t *m, uint8_t *out)
     out[4] = m->progress;
     out[5] = m->field;
     gp_put_u32(out + 6, (uint32_t)m->detail);
+    gp_put_u32(out + 10, (uint32_t)m->time_ms);
     return GP_ACK_SIZE;
 }
 
@@ -682,6 +683,7 @@ void gp_decode_ack(gp_ack_t *m, const uint8_t *p, size_t n)
     m->progress = p[4];
     m->field = p[5];
     m->detail = gp_s32(gp_get_u32(p + 6));
+    m->time_ms = gp_get_u32(p + 10);
 }
 
 int gp_validate_ack(const gp_ack_t *m, int64_t *limit)
@@ -1098,6 +1100,7 @@ static const gp_field_desc_t fields_ack[] = {
     {"progress", (uint16_t)offsetof(gp_ack_t, progress), 4u, GP_FIELD_U8, 1u},
     {"field", (uint16_t)offsetof(gp_ack_t, field), 5u, GP_FIELD_U8, 1u},
     {"detail", (uint16_t)offsetof(gp_ack_t, detail), 6u, GP_FIELD_I32, 4u},
+    {"time_ms", (uint16_t)offsetof(gp_ack_t, time_ms), 10u, GP_FIELD_U32, 4u},
 };
 
 static const gp_field_desc_t fields_telemetry[] = {
@@ -1198,7 +1201,7 @@ const gp_msg_desc_t gp_msg_descs[GP_MSG_COUNT] = {
     {GP_MSG_PARAM_GET, GP_PARAM_GET_SIZE, 2u, 0u, 1u, "PARAM_GET", fields_param_get},
     {GP_MSG_PARAM_SET, GP_PARAM_SET_SIZE, 3u, 0u, 1u, "PARAM_SET", fields_param_set},
     {GP_MSG_PARAM_VALUE, GP_PARAM_VALUE_SIZE, 12u, 0u, 0u, "PARAM_VALUE", fields_param_value},
-    {GP_MSG_ACK, GP_ACK_SIZE, 6u, 0u, 0u, "ACK", fields_ack},
+    {GP_MSG_ACK, GP_ACK_SIZE, 7u, 0u, 0u, "ACK", fields_ack},
     {GP_MSG_TELEMETRY, GP_TELEMETRY_SIZE, 14u, 0u, 0u, "TELEMETRY", fields_telemetry},
     {GP_MSG_MOVE_PROGRESS, GP_MOVE_PROGRESS_SIZE, 7u, 0u, 0u, "MOVE_PROGRESS", fields_move_progress},
     {GP_MSG_MOVE_RESULT, GP_MOVE_RESULT_SIZE, 11u, 0u, 0u, "MOVE_RESULT", fields_move_result},
