@@ -138,7 +138,8 @@ def _add_arm(parser: argparse.ArgumentParser) -> None:
     arm.add_argument("--trace-mmio", default=None, metavar="FILE",
                      help="--firmware arm: write every peripheral register access with its "
                           "device time to FILE")
-    arm.add_argument("--hang-ms", type=_int_in(10, 3_600_000), default=500, metavar="MS",
+    arm.add_argument("--hang-ms", type=argtypes.integer(10, 3_600_000, "ms"), default=500,
+                     metavar="MS",
                      help="--firmware arm: report a hang when no servo period began for this "
                           "long in device time (default: 500)")
 
