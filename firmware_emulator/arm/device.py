@@ -1,0 +1,506 @@
+"""ArmDevice: the firmware's ARM image on the emulated LPC2294, with the plant behind its pins.
+
+The same API as :class:`firmware_emulator.device.Device` (what the runtime drives: receive,
+note_uart_overruns, advance, take_tx, tx_pending, host_echo_time_ms, tick, time_ms, truth),
+so the pty/TCP server, lockstep and the ground station work unchanged.
+
+Time. Device time runs in 60 MHz units from reset (:mod:`.clock`). The board's time origin is
+one tick before Timer0's first match: plant tick t covers ``origin + [6000 t, 6000 (t + 1))``.
+The boot code before it (clock set-up, ADC set-up, the build id's CRC) runs in
+:meth:`ArmDevice.__init__`, before the plant's time starts; the device is then at tick 0.
+Servo period k is ``[origin + 600000 k, origin + 600000 (k + 1))``: at its start the motor
+controller's status frame is delivered (:mod:`.motorlink`) and Timer0's match fires, whose
+ISR reads the period's last sample, and the main loop runs the core's fw_period().
+
+Between events the core runs in slices of the instructions that fit until the next event
+(CPI 1.5), or, once it has written PCON.IDL, the clock jumps to the next event: the timer's
+next match or the period's end. Host bytes the runtime delivers after a period are in UART0's
+RX FIFO before the next period starts, as the model parses them at its next period; bytes
+UART0 has finished sending go to the runtime's TX line through :meth:`take_tx`.
+
+The plant is stepped one 100-tick block at a time, when the ADS1256 is first asked for a
+conversion of the block or at the period's end. The period's work often outlasts its first
+tick (a command period takes about 7,000 instructions before its wheel command), so a block
+stepped while the work is still running is speculative: a wheel command, cut or epoch that
+comes later in the same period rewinds the plant to the block's start and steps it again with
+the event at its true tick (``stats()["rewinds"]``). Commands cannot affect the samples already
+read (the motor link takes 42 ticks); an epoch's restarted noise can, for the one or two
+samples read before it, which is what the chip's timing means here.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import struct
+from collections.abc import Callable
+from pathlib import Path
+from typing import IO, Any
+
+from unicorn import UC_HOOK_CODE
+
+from protocol import Frame as ProtoFrame
+from protocol import Heartbeat, Message, MoveKind, StreamDecoder
+
+from ..config import EmulatorConfig
+from ..device import DeviceTruth, _i16, _i32, _set_gyro_drift, _with_seed
+from ..errors import DeviceError
+from ..hardware import Plant, PlantBlock, PlantTruth, epoch_rng
+from .ads1256 import Ads1256
+from .clock import UNITS_PER_S, UNITS_PER_TICK, instructions_in, units_per_instruction
+from .cpu import Cpu
+from .errors import ArmFault, ImageError
+from .faults import FaultReport
+from .image import Image, load_image
+from .line import Frame, receive
+from .memmap import (
+    GPIO_BASE,
+    PINSEL_BASE,
+    SPI0_BASE,
+    SYSCON_BASE,
+    TIMER0_BASE,
+    UART0_BASE,
+    UART1_BASE,
+    VIC_BASE,
+)
+from .motorlink import CONTROLLER_FRAME, MotorLink, status_frame
+from .pins import Gpio, PinSel
+from .simport import SIM_PORT_BASE, SimPort, boot_block
+from .spi import Spi
+from .syscon import SysCon
+from .timer import Timer
+from .uart import Uart
+from .vic import CH_SPI0, CH_TIMER0, CH_UART0, CH_UART1, Vic
+
+TICKS_PER_PERIOD = 100
+UNITS_PER_PERIOD = UNITS_PER_TICK * TICKS_PER_PERIOD
+PIN_ADS_CS, PIN_MOTOR_CUT, PIN_ADS_DRDY = 7, 10, 16
+BOOT_LIMIT_S = 2.0
+"""Reset to Timer0 start: longer is reported as a hang."""
+DEFAULT_HANG_MS = 500
+_MDEG_PER_RAD = 180e3 / math.pi
+REPO = Path(__file__).resolve().parents[2]
+DEFAULT_ELF = REPO / "firmware" / "build" / "lpc2294" / "gyrobot.elf"
+
+
+class ArmDevice:
+    """The LPC2294 running ``elf`` (default: what ``make firmware`` built)."""
+
+    def __init__(self, config: EmulatorConfig | None = None, *, elf: str | Path | None = None,
+                 host_baud: int = 115200, trace_mmio: IO[str] | None = None,
+                 hang_ms: int = DEFAULT_HANG_MS) -> None:
+        cfg = config if config is not None else EmulatorConfig()
+        if cfg.transport != "wire":
+            raise DeviceError("the ARM firmware speaks bytes: config.transport must be 'wire'")
+        self.config = cfg
+        self.seed = cfg.seed
+        path = Path(elf) if elf is not None else DEFAULT_ELF
+        if elf is None and not path.exists():
+            raise ImageError(f"no firmware image at {path}: run `make firmware` first, or "
+                             f"give --elf PATH")
+        self.image: Image = load_image(path)
+        self.plant = Plant(_with_seed(cfg))
+        self.epoch = 0
+        self._cal_drift_dps: float | None = None
+        self._anchor = (0.0, 0.0, 0.0, 1.0, 0.0)
+        self._blocks: dict[int, PlantBlock] = {}
+        self._boundary_truth: PlantTruth | None = None
+        self._period_busy = False  # in the servo period's work (fw_period entered, no idle)
+        self._spec: dict[str, Any] | None = None
+        self._spec_events: list[tuple[Any, ...]] = []
+        self.rewinds = 0
+        self.tick = 0
+        self.now = 0
+        self.origin: int | None = None
+        self._host_frame = Frame(host_baud)
+        self._host_out = bytearray()
+        self._host_raw = bytearray()
+        self._echo_decoder = StreamDecoder()
+        self._echo_next: int | None = None
+        self._host_echo: int | None = None
+        self._wire_decoder: StreamDecoder | None = None
+        self._hang_units = hang_ms * UNITS_PER_S // 1000
+        self._last_period_at: int | None = None
+        self.periods_entered = 0
+        self.late_commands = 0
+        self._build(trace_mmio)
+        self._boot()
+
+    # ---- the chip -----------------------------------------------------------------------
+
+    def _build(self, trace: IO[str] | None) -> None:
+        now: Callable[[], int] = lambda: self.now  # noqa: E731
+        self.cpu = cpu = Cpu(self.image, self._time_s, lambda: self.now / UNITS_PER_S)
+        cpu.bus.trace = trace
+        fault = cpu.fault
+
+        def model_fault(msg: str) -> None:
+            fault("model", msg)
+
+        self.syscon = SysCon(now, cpu.request_idle, model_fault)
+        pclk = lambda: self.syscon.pclk_hz  # noqa: E731
+        self.pinsel = PinSel()
+        self.gpio = Gpio(self.pinsel)
+        self.timer = Timer(now, pclk, model_fault)
+        self.syscon.on_clock_change = self.timer.rebase_clock
+        self.timer.on_start = cpu.stop_early  # the next match must bound the running slice
+        self.uart0 = Uart("UART0", now, pclk, lambda: self.pinsel.connected("UART0"),
+                          self._host_byte)
+        self.uart1 = Uart("UART1", now, pclk, lambda: self.pinsel.connected("UART1"),
+                          self._motor_byte)
+        self.uart1.early_sink = True
+        self.motor_link = MotorLink(lambda: self.uart1.frame, self._motor_command)
+        self.ads = Ads1256(self._since_origin, self._sample)
+        self.spi = Spi(self.ads, pclk, lambda: self.pinsel.connected("SPI0"),
+                       lambda: not (self.gpio.out >> PIN_ADS_CS) & 1
+                       and (self.gpio.dir >> PIN_ADS_CS) & 1 == 1, model_fault)
+        self.gpio.inputs[PIN_ADS_DRDY] = lambda: 0 if self.ads.drdy_low() else 1
+        self.gpio.on_edge[PIN_MOTOR_CUT] = self._cut_edge
+        self.vic = Vic(model_fault)
+        self.vic.sources = {CH_TIMER0: lambda: self.timer.irq, CH_UART0: self.uart0.irq,
+                            CH_UART1: self.uart1.irq, CH_SPI0: self.spi.irq}
+        bus = cpu.bus
+        # the status registers the drivers spin on are mirrored: read without a callback
+        for base, dev in ((TIMER0_BASE, self.timer), (PINSEL_BASE, self.pinsel),
+                          (SYSCON_BASE, self.syscon)):
+            bus.map(base, dev)
+        # VICVectAddr is mirrored too: the IRQ vector's load of it is answered at IRQ entry
+        bus.map(VIC_BASE, self.vic, mirrors=(0x030,))
+        self._vect = bus.mirror(VIC_BASE + 0x030)
+        bus.map(UART0_BASE, self.uart0, mirrors=(0x14,))
+        bus.map(UART1_BASE, self.uart1, mirrors=(0x14,))
+        bus.map(SPI0_BASE, self.spi, mirrors=(0x04,))
+        bus.map(GPIO_BASE, self.gpio, mirrors=(0x00,))
+        self.uart0.mirror = bus.mirror(UART0_BASE + 0x14)
+        self.uart1.mirror = bus.mirror(UART1_BASE + 0x14)
+        self.spi.mirror = bus.mirror(SPI0_BASE + 0x04)
+        self.gpio.mirror = bus.mirror(GPIO_BASE + 0x00)
+        self.ads.on_read = self.gpio.refresh  # a conversion read raises /DRDY
+        for dev in (self.uart0, self.uart1, self.gpio):
+            dev.refresh()
+        self.spi.mirror(0)
+        boot = self.image.symbol("board_emu_boot")
+        self._mailbox = self.image.symbol("board_emu_truth")
+        if boot is not None:
+            cpu.uc.mem_write(boot, boot_block(self.config.capabilities,
+                                              self.config.tx_buffer_bytes,
+                                              dict(self.config.params)))
+            bus.map(SIM_PORT_BASE, SimPort(self._on_epoch, self._anchor_odom_frame,
+                                           self._truth_words, self._write_mailbox))
+        period = self.image.symbol("fw_period")
+        if period is not None:
+            cpu.uc.hook_add(UC_HOOK_CODE, self._on_period, begin=period, end=period)
+
+    def _time_s(self) -> float:
+        return (self.now - (self.origin or 0)) / UNITS_PER_S
+
+    def _since_origin(self) -> int | None:
+        return None if self.origin is None else self.now - self.origin
+
+    def _on_period(self, uc: object, addr: int, size: int, _ud: object) -> None:
+        if not self.cpu.bus.replaying:
+            self._last_period_at = self.now
+            self.periods_entered += 1
+            self._period_busy = True
+
+    # ---- running ------------------------------------------------------------------------
+
+    def _boot(self) -> None:
+        limit = self.now + int(BOOT_LIMIT_S * UNITS_PER_S)
+        step = UNITS_PER_TICK * 10
+        while self.timer.started_at is None:
+            if self.now >= limit:
+                self._raise("hang", f"Timer0 was not started within {BOOT_LIMIT_S:g} s of "
+                                    f"reset: the board's time never began")
+            self._run_until(min(limit, self.now + step), boot=True)
+        # the board's time origin: one tick before Timer0's first match (the plant's tick
+        # grid then lines up with the firmware's sampling whatever its timer set-up)
+        first = self.timer.next_match()
+        self.origin = (first - UNITS_PER_TICK) if first is not None else self.timer.started_at
+        if self._last_period_at is None:
+            self._last_period_at = self.now
+
+    def advance(self, periods: int = 1) -> None:
+        """Run ``periods`` servo periods of the chip (10 ms of device time each)."""
+        for _ in range(periods):
+            assert self.origin is not None
+            start = self.origin + self.tick * UNITS_PER_TICK
+            self._host_echo = self._echo_next if self._echo_next is not None else \
+                self._host_echo
+            if self.tick > 0:  # the controller's status of the period that just ended
+                self._ensure_plant(self.tick)
+                enc = self.plant.motor.encoder_counts()
+                spd = self.plant.motor.measured_speed_mm_s()
+                self.uart1.deliver(status_frame(enc[0], enc[1], spd[0], spd[1]),
+                                   CONTROLLER_FRAME)
+            self._ensure_plant(self.tick)
+            self._spec = None
+            self._period_busy = False
+            self._boundary_truth = self.plant.truth
+            if self.now < start:
+                self.now = start
+            self._run_until(start + UNITS_PER_PERIOD)
+            self.tick += TICKS_PER_PERIOD
+            self._ensure_plant(self.tick)
+            self._trim_blocks()
+
+    def _run_until(self, end: int, boot: bool = False) -> None:
+        cpu = self.cpu
+        timer = self.timer
+        while True:
+            m = timer.next_match()
+            while m is not None and m <= self.now:
+                timer.fire_match()
+                m = timer.next_match()
+            if self.now >= end or (boot and timer.started_at is not None):
+                break
+            begin = None
+            if self.vic.irq_pending():
+                cpu.wake()
+                pc, cpsr = cpu.pc_cpsr()
+                if not cpsr & 0x80:
+                    self._vect(self.vic.read(0x030))  # what the vector's load will find
+                    cpu.enter_irq(pc, cpsr)
+                    begin = 0x18
+            stop = end if m is None else min(m, end)
+            if cpu.idle:
+                self._period_busy = False
+                self.now = stop
+            else:
+                cclk = self.syscon.cclk_hz
+                n = instructions_in(stop - self.now, cclk)
+                self.uart0.refresh()
+                self.uart1.refresh()
+                self.gpio.refresh()
+                done = cpu.run(n, begin)
+                if cpu.pending is not None:
+                    report = cpu.pending
+                    cpu.pending = None
+                    raise ArmFault(report)
+                if done == n:
+                    self.now = max(stop, self.now + int(n * units_per_instruction(cclk)))
+            self.uart0.flush_tx(self.now)
+            self._host_flush()
+            self.uart1.flush_tx(self.now)
+            if not boot and self._last_period_at is not None \
+                    and self.now - self._last_period_at > self._hang_units:
+                last = (self._last_period_at - (self.origin or 0)) / UNITS_PER_S * 1e3
+                self._raise("hang", f"no servo period (fw_period) for "
+                                    f"{self._hang_units * 1000 // UNITS_PER_S} ms of device "
+                                    f"time; the last began at {last:.1f} ms")
+
+    def _raise(self, kind: str, message: str) -> None:
+        cpu = self.cpu
+        cpu._pending_kind = (kind, message)  # noqa: SLF001 - the report builder's input
+        report: FaultReport = cpu._report(None, cpu.last_n)  # noqa: SLF001
+        raise ArmFault(report)
+
+    # ---- plant --------------------------------------------------------------------------
+
+    def _ensure_plant(self, tick: int) -> None:
+        """Step the plant (whole blocks) until it has simulated the ticks before ``tick``.
+
+        A block stepped while the firmware is still in its servo period's work is
+        speculative: the plant's state before it is kept, so that a wheel command, cut or
+        epoch the firmware sends later in the same period can be put in at its true tick
+        (:meth:`_late`) instead of a block late."""
+        plant = self.plant
+        while plant.tick < tick:
+            start = plant.tick
+            if self._period_busy and start == self.tick and self._spec is None:
+                self._spec = copy.deepcopy(plant.__dict__)
+                self._spec_events = []
+            self._blocks[start] = plant.step(TICKS_PER_PERIOD)
+
+    def _late(self, event: tuple[Any, ...]) -> bool:
+        """Put ``event`` into the current period's already stepped block at its true time:
+        rewind the plant to the block's start, replay the period's earlier late events, add
+        this one and step the block again. False when there is nothing to rewind."""
+        if self._spec is None or self.plant.tick != self.tick + TICKS_PER_PERIOD:
+            return False
+        plant = self.plant
+        plant.__dict__.clear()
+        plant.__dict__.update(copy.deepcopy(self._spec))
+        for old in self._spec_events:
+            self._apply(old, replay=True)
+        self._spec_events.append(event)
+        self._apply(event, replay=False)
+        self._blocks[self.tick] = plant.step(TICKS_PER_PERIOD)
+        self.rewinds += 1
+        return True
+
+    def _apply(self, event: tuple[Any, ...], replay: bool) -> None:
+        # a replay bypasses instance-level wrappers (tests record each event once)
+        plant = self.plant
+        if event[0] == "command":
+            _, left, right, tick = event
+            if replay:
+                Plant.command_wheels(plant, left, right, tick)
+            else:
+                plant.command_wheels(left, right, tick)
+        elif event[0] == "cut":
+            if replay:
+                Plant.emergency_cut(plant)
+            else:
+                plant.emergency_cut()
+        elif event[0] == "epoch":
+            self._epoch_now(event[1], replay)
+
+    def _trim_blocks(self) -> None:
+        for start in [s for s in self._blocks if s < self.tick - 2 * TICKS_PER_PERIOD]:
+            del self._blocks[start]
+
+    def _sample(self, tick: int) -> int:
+        self._ensure_plant(tick + 1)
+        start = tick - tick % TICKS_PER_PERIOD
+        block = self._blocks.get(start)
+        if block is None:
+            return 0
+        return int(block.adc_counts[tick - start])
+
+    def _tick_of(self, t: int) -> int:
+        return 0 if self.origin is None else max(0, (t - self.origin) // UNITS_PER_TICK)
+
+    def _motor_byte(self, start: int, byte: int) -> None:
+        self.motor_link.byte(start, byte)
+
+    def _motor_command(self, left: int, right: int, start: int) -> None:
+        tick = self._tick_of(start)
+        if tick < self.plant.tick:
+            if tick >= self.tick and self._late(("command", left, right, tick)):
+                return
+            self.late_commands += 1  # cannot rewind: it takes effect a block late
+            tick = self.plant.tick
+        self.plant.command_wheels(left, right, tick)
+
+    def _cut_edge(self, level: int) -> None:
+        if not level:
+            return
+        if self.plant.tick > self.tick and self._late(("cut",)):
+            return
+        self.plant.emergency_cut()
+
+    # ---- host UART ----------------------------------------------------------------------
+
+    def _host_byte(self, start: int, byte: int) -> None:
+        self._host_raw.append(byte)
+
+    def _host_flush(self) -> None:
+        """What the host's receiver (at the line's baud) makes of what UART0 sent."""
+        if self._host_raw:
+            self._host_out += receive(bytes(self._host_raw), self.uart0.frame, self._host_frame)
+            self._host_raw.clear()
+
+    def receive(self, data: bytes) -> None:
+        """Host bytes (paced by the runtime's line model) into UART0's receiver."""
+        if not data:
+            return
+        self.uart0.deliver(bytes(data), self._host_frame)
+        for item in self._echo_decoder.feed(bytes(data)):
+            if isinstance(item, ProtoFrame) and isinstance(item.msg, Heartbeat):
+                self._echo_next = item.msg.echo_time_ms
+
+    def note_uart_overruns(self, n: int) -> None:
+        self.uart0.note_overruns(n)
+
+    def take_tx(self, max_bytes: int) -> bytes:
+        out = bytes(self._host_out[:max_bytes])
+        del self._host_out[:max_bytes]
+        return out
+
+    @property
+    def tx_pending(self) -> int:
+        return len(self._host_out)
+
+    @property
+    def host_echo_time_ms(self) -> int | None:
+        return self._host_echo
+
+    @property
+    def time_ms(self) -> int:
+        return self.tick // 10
+
+    def drain_messages(self) -> list[Message]:
+        """Decode everything UART0 has sent so far (tests)."""
+        if self._wire_decoder is None:
+            self._wire_decoder = StreamDecoder()
+        data = self.take_tx(len(self._host_out))
+        return [i.msg for i in self._wire_decoder.feed(data) if isinstance(i, ProtoFrame)]
+
+    # ---- emulator hooks (sim port) ------------------------------------------------------
+
+    def _write_mailbox(self, data: bytes) -> None:
+        if self._mailbox is not None:
+            self.cpu.uc.mem_write(self._mailbox, data)
+
+    def _truth_words(self, time_ms: int) -> bytes | None:
+        # the truth after the period that just ended, as Device's: the plant may already be
+        # a block further if the period's work outlasted its first tick
+        t = self._boundary_truth if self._boundary_truth is not None else self.plant.truth
+        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
+        return struct.pack("<Iiiiiiii", 1, _i32(ox * 1e6), _i32(oy * 1e6),
+                           _i32(oth * _MDEG_PER_RAD), _i32(t.yaw_rate_rad_s * _MDEG_PER_RAD),
+                           _i32(t.gyro_bias_rad_s * _MDEG_PER_RAD),
+                           _i16(t.ground_left_m_s * 1e3), _i16(t.ground_right_m_s * 1e3))
+
+    @property
+    def truth(self) -> DeviceTruth:
+        t = self.plant.truth
+        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
+        return DeviceTruth(t.x_m, t.y_m, t.theta_rad, ox, oy, oth, t.yaw_rate_rad_s,
+                           t.gyro_bias_rad_s, t.ground_left_m_s, t.ground_right_m_s, t.tick)
+
+    def _to_odom(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
+        ax, ay, ath, c, s = self._anchor
+        dx, dy = x - ax, y - ay
+        return c * dx + s * dy, -s * dx + c * dy, theta - ath
+
+    def _anchor_odom_frame(self) -> None:
+        x, y, theta = self.plant.robot.pose
+        self._anchor = (x, y, theta, math.cos(theta), math.sin(theta))
+
+    def _on_epoch(self, kind: int) -> None:
+        """As Device._new_epoch: the plant's process noise restarts from (seed, epoch), at
+        the start of the period in which the firmware accepted the move (rewinding the
+        period's block if it was already stepped)."""
+        self.epoch += 1
+        if self.plant.tick > self.tick and self._late(("epoch", kind, self.epoch)):
+            return
+        self._epoch_now((kind, self.epoch), replay=False)
+
+    def _epoch_now(self, kind_epoch: Any, replay: bool) -> None:
+        kind, epoch = kind_epoch if isinstance(kind_epoch, tuple) else (kind_epoch, self.epoch)
+        rng = epoch_rng(self.seed, epoch)
+        gyro = self.plant.gyro
+        if kind == MoveKind.CALIBRATION or self._cal_drift_dps is None:
+            self.plant.new_epoch(rng, redraw_drift=True)
+            if kind == MoveKind.CALIBRATION:
+                self._cal_drift_dps = gyro.drift_dps
+        else:
+            self.plant.new_epoch(rng, redraw_drift=False)
+            _set_gyro_drift(gyro, self._cal_drift_dps)
+        if self.plant.tick == self.tick:  # the truth at the boundary, with the new drift
+            self._boundary_truth = self.plant.truth
+
+    # ---- figures ------------------------------------------------------------------------
+
+    def stats(self) -> dict[str, Any]:
+        """What the chip model did: MMIO callbacks per peripheral, slices, instructions."""
+        return {
+            "mmio_callbacks": dict(self.cpu.bus.counts),
+            "mmio_total": self.cpu.bus.total,
+            "slices": self.cpu.slices,
+            "instructions": self.cpu.instructions,
+            "late_commands": self.late_commands,
+            "rewinds": self.rewinds,
+            "periods_entered": self.periods_entered,
+            "uart0": dict(self.uart0.stats),
+            "uart1": dict(self.uart1.stats),
+            "motor_link": dict(self.motor_link.stats),
+            "ads1256": dict(self.ads.stats),
+            "spi": dict(self.spi.stats),
+            "cclk_hz": self.syscon.cclk_hz,
+            "pclk_hz": self.syscon.pclk_hz,
+            "uart0_baud": self.uart0.baud,
+            "uart1_baud": self.uart1.baud,
+        }
