@@ -10,7 +10,7 @@ STAMP := $(VENV)/.installed-test
 REPORT_STAMP := $(VENV)/.installed-test+report
 BENCH_STAMP := $(VENV)/.installed-test+bench
 
-.PHONY: demo test lint generate clean bench report firmware fuzz
+.PHONY: demo test lint generate clean bench report firmware fuzz cframe
 
 $(VENV)/.installed-%: pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -18,7 +18,7 @@ $(VENV)/.installed-%: pyproject.toml
 	$(PY) -m pip install --quiet -e '.[$(subst +,$(comma),$*)]'
 	touch $@
 
-demo: $(STAMP)
+demo: $(STAMP) cframe
 	$(VENV)/bin/groundstation
 
 # The C firmware (firmware/Makefile): the host library, the C vector test and fuzz harnesses,
@@ -33,7 +33,12 @@ firmware: $(STAMP)
 fuzz: firmware
 	$(PY) -m protocol cfuzz --runs 10000000 --cross-check 1000000
 
-test: $(STAMP) firmware
+# The frame encoder and the decoder's loop in C (protocol/_cframe.c over firmware/protocol/),
+# built in place by ziglang's clang; without it protocol.framing runs its pure-Python path.
+cframe: $(STAMP)
+	$(PY) -m protocol.cbuild
+
+test: $(STAMP) firmware cframe
 	$(PY) -m ruff check .
 	$(PY) -m protocol check
 	$(PY) -m pytest -q
@@ -51,8 +56,8 @@ report: $(REPORT_STAMP)
 	$(VENV)/bin/groundstation reproduce --out reports/
 
 # Performance figures against peers measured in the same run -> benchmarks/RESULTS.md.
-bench: $(BENCH_STAMP)
+bench: $(BENCH_STAMP) cframe
 	$(PY) -m benchmarks
 
 clean:
-	rm -rf $(VENV) .pytest_cache firmware/build
+	rm -rf $(VENV) .pytest_cache firmware/build protocol/_cframe*.so

@@ -39,9 +39,11 @@ from protocol import (
     StreamDecoder,
     Telemetry,
 )
+from protocol.framing import C_FRAME_PATH, PyFrameEncoder, PyStreamDecoder
 from protocol.samples import realistic
 
-TARGET_RATIO = 5.0
+TARGET_RATIO = 5.0  # encode
+TARGET_DECODE_RATIO = 6.0  # issue 17: decode keeps a clear margin over encode's target
 CHUNK = 4096
 DISTINCT = 1000
 
@@ -202,8 +204,8 @@ def run(quick: bool) -> Section:
     wire_att = att[0].pack(mav.MAVLink(_NullFile()))
 
     # encode ------------------------------------------------------------------------------
-    def ours_encode(n: int) -> float:
-        enc = FrameEncoder()
+    def ours_encode(n: int, cls: type = FrameEncoder) -> float:
+        enc = cls()
         f = enc.encode
         msgs = tel
         loops = max(1, n // len(msgs))
@@ -229,7 +231,8 @@ def run(quick: bool) -> Section:
     floor_loops = max(1, n_ours // DISTINCT)
     enc_rates = interleave({"ours": lambda: ours_encode(n_ours),
                             "pymavlink": lambda: peer_encode(n_peer),
-                            "floor": lambda: encode_floor(tel, floor_loops)}, rounds)
+                            "floor": lambda: encode_floor(tel, floor_loops),
+                            "pure": lambda: ours_encode(n_ours, PyFrameEncoder)}, rounds)
     enc_ratio = best_ratio(enc_rates["ours"], enc_rates["pymavlink"])
 
     # decode, 4 KiB chunks ----------------------------------------------------------------
@@ -239,8 +242,8 @@ def run(quick: bool) -> Section:
     our_chunks, peer_chunks = _chunks(our_stream, CHUNK), _chunks(peer_stream, CHUNK)
     n_frames = len(tel) * reps
 
-    def ours_decode(chunks: list[bytes], expect: int) -> float:
-        dec = StreamDecoder()
+    def ours_decode(chunks: list[bytes], expect: int, cls: type = StreamDecoder) -> float:
+        dec = cls()
         feed = dec.feed
         got = 0
         t0 = perf_counter()
@@ -268,7 +271,9 @@ def run(quick: bool) -> Section:
     progress("codec: decode (4 KiB chunks)")
     dec_rates = interleave({"ours": lambda: ours_decode(our_chunks, n_frames),
                             "pymavlink": lambda: peer_decode(peer_chunks, n_frames),
-                            "floor": lambda: decode_floor(our_chunks, n_frames)}, rounds)
+                            "floor": lambda: decode_floor(our_chunks, n_frames),
+                            "pure": lambda: ours_decode(our_chunks, n_frames, PyStreamDecoder)},
+                           rounds)
     dec_ratio = best_ratio(dec_rates["ours"], dec_rates["pymavlink"])
 
     # decode, 1-byte chunks ---------------------------------------------------------------
@@ -304,26 +309,39 @@ def run(quick: bool) -> Section:
     mean_frame = len(stream) / n_mixed
 
     # figures -----------------------------------------------------------------------------
+    path = ("C frame path (protocol._cframe)" if C_FRAME_PATH else
+            "WARNING: protocol._cframe is not built, so this is the pure-Python path")
     sec.add("encode_ratio_vs_pymavlink", "encode rate, ours / pymavlink", enc_ratio, "x",
-            "FrameEncoder.encode(TELEMETRY) vs ATTITUDE.pack(mav), ready messages; best of "
-            f"{rounds} interleaved rounds each (median of per-round ratios "
+            f"FrameEncoder.encode(TELEMETRY) vs ATTITUDE.pack(mav), ready messages, {path}; "
+            f"best of {rounds} interleaved rounds each (median of per-round ratios "
             f"{paired_ratio(enc_rates['ours'], enc_rates['pymavlink']):.2f}x)",
             (">=", TARGET_RATIO))
     sec.add("decode_ratio_vs_pymavlink", "decode rate (4 KiB chunks), ours / pymavlink",
             dec_ratio, "x",
             "StreamDecoder.feed vs MAVLink.parse_buffer on 4 KiB chunks of the same number of "
-            f"frames, into typed messages; best of {rounds} interleaved rounds each (median of "
-            f"per-round ratios {paired_ratio(dec_rates['ours'], dec_rates['pymavlink']):.2f}x)",
-            (">=", TARGET_RATIO))
+            f"frames, into typed messages, {path}; best of {rounds} interleaved rounds each "
+            "(median of per-round ratios "
+            f"{paired_ratio(dec_rates['ours'], dec_rates['pymavlink']):.2f}x)",
+            (">=", TARGET_DECODE_RATIO))
+    sec.add("encode_pure_ratio_vs_pymavlink", "encode rate, pure-Python fallback / pymavlink",
+            best_ratio(enc_rates["pure"], enc_rates["pymavlink"]), "x",
+            "PyFrameEncoder (the path without protocol._cframe), same rounds; the C path is "
+            f"{best_ratio(enc_rates['ours'], enc_rates['pure']):.2f}x it")
+    sec.add("decode_pure_ratio_vs_pymavlink",
+            "decode rate (4 KiB chunks), pure-Python fallback / pymavlink",
+            best_ratio(dec_rates["pure"], dec_rates["pymavlink"]), "x",
+            "PyStreamDecoder (the path without protocol._cframe), same rounds; the C path is "
+            f"{best_ratio(dec_rates['ours'], dec_rates['pure']):.2f}x it")
     sec.add("encode_floor_ratio_vs_pymavlink", "encode: C calls alone / pymavlink",
             best_ratio(enc_rates["floor"], enc_rates["pymavlink"]), "x",
             "struct pack + crc_hqx + COBS + concatenations with no Python bookkeeping: the "
-            "ceiling of a pure-Python encoder on these primitives; ours reaches "
-            f"{best_ratio(enc_rates['ours'], enc_rates['floor']):.2f} of it")
+            "ceiling of a pure-Python encoder on these primitives; the pure-Python fallback "
+            f"reaches {best_ratio(enc_rates['pure'], enc_rates['floor']):.2f} of it")
     sec.add("decode_floor_ratio_vs_pymavlink", "decode: C calls alone / pymavlink",
             best_ratio(dec_rates["floor"], dec_rates["pymavlink"]), "x",
-            "split + COBS + crc_hqx + unpack + the two tuples, no checks or counting; ours "
-            f"reaches {best_ratio(dec_rates['ours'], dec_rates['floor']):.2f} of it")
+            "split + COBS + crc_hqx + unpack + the two tuples, no checks or counting; the "
+            "pure-Python fallback reaches "
+            f"{best_ratio(dec_rates['pure'], dec_rates['floor']):.2f} of it")
     sec.add("encode_rate", "encode rate, ours (best round)", max(enc_rates["ours"]), "msg/s",
             f"pymavlink best {max(enc_rates['pymavlink']):,.0f} msg/s")
     sec.add("decode_rate", "decode rate 4 KiB chunks, ours (best round)",
@@ -355,12 +373,13 @@ def run(quick: bool) -> Section:
         "pymavlink_crc": type(mav.x25crc(b"")).__name__,
         "mixed_stream": {"frames": n_mixed, "bytes": len(stream)},
     }
-    for what, rates, ratio in (("Encode", enc_rates, enc_ratio), ("Decode", dec_rates, dec_ratio)):
-        if ratio >= TARGET_RATIO:
+    for what, rates, ratio, target in (("Encode", enc_rates, enc_ratio, TARGET_RATIO),
+                                       ("Decode", dec_rates, dec_ratio, TARGET_DECODE_RATIO)):
+        if ratio >= target or C_FRAME_PATH:
             continue
         ours_ns, floor_ns = 1e9 / max(rates["ours"]), 1e9 / max(rates["floor"])
         sec.notes.append(
-            f"{what} misses {TARGET_RATIO:g}x by {100 * (1 - ratio / TARGET_RATIO):.0f} %. Its C "
+            f"{what} misses {target:g}x by {100 * (1 - ratio / target):.0f} %. Its C "
             f"calls alone take {floor_ns:.0f} ns of our {ours_ns:.0f} ns per frame "
             f"({100 * floor_ns / ours_ns:.0f} %) and would reach only "
             f"{best_ratio(rates['floor'], rates['pymavlink']):.2f}x of pymavlink with no Python "

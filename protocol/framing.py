@@ -6,10 +6,13 @@ returns decoded :class:`Frame` objects and typed errors, resynchronising at ever
 
 from __future__ import annotations
 
+import os
 import struct
+import warnings
 from binascii import crc_hqx
 from collections.abc import Callable
 from dataclasses import dataclass, fields
+from types import ModuleType
 from typing import NamedTuple
 
 from cobs import cobs
@@ -33,7 +36,7 @@ from protocol.errors import (
     UnknownMessageError,
     VersionError,
 )
-from protocol.schema import Message
+from protocol.schema import REGISTRY, Message
 
 _HEADER = struct.Struct("<BBBBB")
 _SIM = int(FrameFlags.SIM)
@@ -84,6 +87,10 @@ _FRAME_PARTS: dict[type[Message], tuple[tuple[bytes, ...], Callable[..., bytes]]
 def encode_frame(msg: Message, seq: int = 0, flags: int = 0, *,
                  version: int = PROTOCOL_MAJOR) -> bytes:
     """The complete wire bytes of one frame, delimiter included."""
+    if _cframe is not None and version == PROTOCOL_MAJOR:
+        data = _cframe.encode(msg, seq, flags)
+        if data is not None:
+            return data  # (None: a case only the Python path below takes or reports)
     parts = _FRAME_PARTS.get(type(msg))
     if parts is not None and not flags and version == PROTOCOL_MAJOR:
         try:
@@ -154,8 +161,11 @@ def decode_frame(encoded: bytes) -> Frame:
     return Frame(unpack(payload), raw[2], raw[3], encoded)
 
 
-class FrameEncoder:
-    """Encodes messages with a sequence number that increments per frame and wraps at 256."""
+class PyFrameEncoder:
+    """Encodes messages with a sequence number that increments per frame and wraps at 256.
+
+    The pure-Python encoder: :class:`FrameEncoder` is this, or the same in C (protocol._cframe)
+    where that module is built; both give the same bytes, counters and errors."""
 
     def __init__(self, seq: int = 0) -> None:
         self.seq = seq & 0xFF
@@ -225,8 +235,11 @@ for _id, _fast in FAST_BY_ID.items():
         _FAST_DECODE[_id] = (_fast.cls, _fast.unpack_from, _fast.size, _fast.size + MIN_RAW)
 
 
-class StreamDecoder:
+class PyStreamDecoder:
     """Feed it chunks of any size; it returns frames and typed errors in stream order.
+
+    The pure-Python decoder: :class:`StreamDecoder` is this, with its split loop in C
+    (protocol._cframe) where that module is built; both return the same frames and errors.
 
     Memory is bounded: at most :data:`MAX_ENCODED` bytes are held between delimiters; a longer
     run is reported once as a :class:`LengthError` and skipped up to the next delimiter.
@@ -302,6 +315,11 @@ class StreamDecoder:
                     stats.seq_repeats += repeats
         else:
             tail = data  # no delimiter yet (one byte at a time, say): nothing to decode
+        return self._keep_tail(out, tail)
+
+    def _keep_tail(self, out: list[Frame | FrameError], tail: bytes) -> list[Frame | FrameError]:
+        """Hold the bytes after the last delimiter, or report and drop an oversized run."""
+        stats = self.stats
         if self._discarding:
             tail = b""
         elif len(tail) > MAX_ENCODED:
@@ -317,3 +335,81 @@ class StreamDecoder:
     def pending(self) -> int:
         """Bytes held while waiting for a delimiter."""
         return len(self._buf)
+
+
+class CStreamDecoder(PyStreamDecoder):
+    """:class:`PyStreamDecoder` with the loop over delimited runs in C (protocol._cframe).
+
+    The C loop decodes a valid frame of a numeric message of exactly this version's size and
+    hands every other run to :func:`decode_frame`, as the Python loop does.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._slow = self._decode_other  # bound once: the C loop calls it per unusual run
+
+    def _decode_other(self, part: bytes) -> Frame | FrameError:
+        try:
+            return decode_frame(part)
+        except FrameError as err:
+            name = _COUNTER[type(err)]
+            setattr(self.stats, name, getattr(self.stats, name) + 1)
+            return err
+
+    def feed(self, data: bytes) -> list[Frame | FrameError]:
+        stats = self.stats
+        stats.bytes += len(data)
+        if self._buf:
+            data = self._buf + data
+        elif type(data) is not bytes:
+            data = bytes(data)  # (bytearray, memoryview: the C loop reads bytes)
+        if 0 not in data:
+            return self._keep_tail([], data)
+        last = self._last_seq
+        out, tail, frames, gaps, repeats, last = _cframe.feed_split(
+            data, self._discarding, -1 if last is None else last, self._slow)
+        self._discarding = False
+        self._last_seq = None if last < 0 else last
+        if frames:
+            stats.frames += frames
+            if gaps:
+                stats.seq_gaps += gaps
+            if repeats:
+                stats.seq_repeats += repeats
+        return self._keep_tail(out, tail)
+
+
+def _load_c_path() -> ModuleType | None:
+    """protocol._cframe bound to this message table, or None (not built, disabled by
+    ``GYROBOT_PURE_PYTHON=1``, or generated from another table: then a warning says so)."""
+    if os.environ.get("GYROBOT_PURE_PYTHON"):
+        return None
+    try:
+        from protocol import _cframe as mod
+    except ImportError:
+        return None
+    try:
+        for mdef in REGISTRY.values():
+            mod.register(mdef.cls, mdef.msg_id, tuple(f.name for f in mdef.fields), mdef.size)
+    except ValueError as exc:
+        warnings.warn(f"protocol._cframe not used: {exc} (rebuild: python -m protocol.cbuild)",
+                      RuntimeWarning, stacklevel=2)
+        return None
+    mod.bind(Frame, _encode_general)
+    return mod
+
+
+_cframe = _load_c_path()
+#: True where the frame encoder and the decoder's loop run in C (protocol._cframe).
+C_FRAME_PATH: bool = _cframe is not None
+
+if _cframe is not None:
+    class CFrameEncoder(_cframe.Encoder):  # type: ignore[name-defined,misc]
+        """:class:`PyFrameEncoder` in C: the same bytes, counters (``seq``, ``frames``,
+        ``bytes``) and errors; values the C path cannot take go through the Python one."""
+
+    FrameEncoder: type[PyFrameEncoder] = CFrameEncoder  # type: ignore[assignment]
+    StreamDecoder: type[PyStreamDecoder] = CStreamDecoder
+else:
+    FrameEncoder = PyFrameEncoder
+    StreamDecoder = PyStreamDecoder

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import pytest
+from frame_paths import PATHS, use_path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from protocol_strategies import messages_of
@@ -22,6 +25,12 @@ from protocol import (
     validate,
 )
 from protocol.schema import Message
+
+
+@pytest.fixture(autouse=True, scope="module", params=PATHS)
+def _frame_path(request: pytest.FixtureRequest) -> Iterator[None]:
+    """Every test here runs on the C frame path and on the pure-Python fallback."""
+    yield from use_path(request.param, globals())
 
 
 @pytest.mark.parametrize("cls", ALL_MESSAGES, ids=lambda c: c.DEF.name)

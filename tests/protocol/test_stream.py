@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import random
+from collections.abc import Iterator
 
+import pytest
+from frame_paths import PATHS, use_path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -24,6 +27,12 @@ from protocol import (
     VersionError,
 )
 from protocol.samples import realistic
+
+
+@pytest.fixture(autouse=True, scope="module", params=PATHS)
+def _frame_path(request: pytest.FixtureRequest) -> Iterator[None]:
+    """Every test here runs on the C frame path and on the pure-Python fallback."""
+    yield from use_path(request.param, globals())
 
 
 def _outcomes(items: list) -> list:
