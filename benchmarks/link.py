@@ -12,7 +12,8 @@ host is :class:`groundstation.link.Link` over pyserial, as in production. For ea
 - **command round trip**: PARAM_GET through ``Link.param_get`` one after another at the
   firmware's own load, against the wire time of the bytes involved (request + PARAM_VALUE +
   ACK, 10 bits per byte). The device answers at its next servo period (every 10 ms), so about
-  5 ms on average above the wire time is the design's floor.
+  5 ms on average above the wire time is the design's floor; the target is the wire time plus
+  two servo periods plus 5 ms at p99.
 """
 
 from __future__ import annotations
@@ -29,6 +30,8 @@ from groundstation.link import Link, SerialTransport
 from protocol import ParamGet, encode_frame
 
 BAUDS = (115200, 921600)
+SERVO_PERIOD_MS = 10.0
+RTT_SLACK_MS = 5.0  # issue 17: p99 within the wire time + two servo periods + 5 ms
 TARGET_FRACTION = 0.9
 
 
@@ -153,8 +156,11 @@ def _one_baud(baud: int, quick: bool, sec: Section) -> dict[str, Any]:
             f"{len(rt['rtt_ms'])} round trips through Link.param_get at random phases, "
             f"firmware's own load; wire time of request + PARAM_VALUE + ACK "
             f"({sum(rt['sizes'] or (0,))} B) = {wire_ms:.2f} ms")
+    target = wire_ms + 2 * SERVO_PERIOD_MS + RTT_SLACK_MS
     sec.add(f"rtt_p99_ms_{tag}", f"{baud} baud: PARAM_GET round trip p99", p99, "ms",
-            f"max {max(rt['rtt_ms']):.1f} ms; {rt['retransmitted']} retransmitted")
+            f"{len(rt['rtt_ms'])} round trips; max {max(rt['rtt_ms']):.1f} ms; "
+            f"{rt['retransmitted']} retransmitted; target = wire {wire_ms:.2f} ms + 2 servo "
+            f"periods + {RTT_SLACK_MS:g} ms", ("<", round(target, 1)))
     sec.add(f"rtt_p50_vs_wire_{tag}", f"{baud} baud: round trip p50 / wire time",
             p50 / wire_ms if wire_ms else None, "x",
             f"p50 - wire = {p50 - wire_ms:.1f} ms (servo-period alignment, see below)")
@@ -192,10 +198,12 @@ def run(quick: bool) -> Section:
         "TX buffer; loss is counted at both ends (host: sequence gaps and bad frames; "
         "emulator: firmware TX overflows and bytes its host buffer dropped).")
     sec.notes.append(
-        "Round trips: the emulator's runtime puts host bytes on the line at the start of the "
-        "next servo period it runs (up to 10 ms late, by design: their effect then depends "
-        "only on the order of bytes and periods) and the firmware parses them at the "
-        "following period boundary, so about 10-20 ms above the wire time is the emulator's "
-        "floor, at any baud; the "
-        "ratio to the wire time therefore grows with the baud rate.")
+        "Round trips: host bytes read by the emulator go on its line in the servo period that "
+        "ran last, and the firmware parses them at the next period boundary, as a board does, "
+        "so 0-10 ms (5 ms on average) above the wire time is the design's floor at any baud, "
+        "before the scheduling of three processes' threads on a shared machine; the "
+        "target allows two servo periods and 5 ms above the wire time. (Until issue 17 the "
+        "bytes went on the line at the start of the next period to run and were parsed one "
+        "period later: 10-20 ms above the wire time.) The ratio to the wire time therefore "
+        "grows with the baud rate.")
     return sec

@@ -5,13 +5,20 @@ simulated times and the same fault seed, it produces the same bytes at the same 
 whatever the wall clock does. The server only decides *when* to call :meth:`LinkEngine.step`
 and moves bytes between the port and the engine.
 
-Order within a period [t0, t1) (SPEC: bytes are parsed at the next servo period):
+Order of one step, which runs the period [t0, t1) (SPEC: bytes are parsed at the next servo
+period):
 
-1. ``device.advance()``: the firmware runs the period (it parses what it received before);
-2. the RX line runs over [t0, t1): the ISR's deliveries go to ``device.receive`` (parsed at t1),
-   FIFO overruns to ``device.note_uart_overruns``;
+1. the RX line runs over the period that ran last, [t0 - 10 ms, t0): host bytes read from the
+   port since then go on the wire there, the ISR's deliveries go to ``device.receive`` and FIFO
+   overruns to ``device.note_uart_overruns``. Nothing the firmware computed for that period
+   depended on them (it only parses at period boundaries), so this is causal; it is where the
+   bytes were on a real line: read from the port during that period, so sent during it;
+2. ``device.advance()``: the firmware runs [t0, t1) and parses what was delivered at t0;
 3. the TX line runs over [t0, t1]: it drains at most one byte per byte time from the firmware's
    ring; the bytes go to the host buffer with the time they reach the host.
+
+(Putting host bytes on the line at t0 instead, the start of the period to run, made every
+answer one servo period later than the board's: the bytes were then parsed at t1.)
 """
 
 from __future__ import annotations
@@ -58,7 +65,7 @@ class LinkEngine:
         # the firmware parses the same bytes itself.
         self._watch = StreamDecoder()
         self._on_host_frame = on_host_frame
-        self._unparsed = False
+        self._rx_u = self.timing.from_tick(device.tick)  # where the RX line has run up to
         self.periods = 0
 
     def now_u(self) -> int:
@@ -67,12 +74,12 @@ class LinkEngine:
 
     @property
     def bytes_in_flight(self) -> bool:
-        """Host bytes on the way to, or not yet parsed by, the firmware."""
-        return self._unparsed or self.rx.pending
+        """Host bytes on the way to the firmware (delivered bytes are parsed in the same step)."""
+        return self.rx.pending
 
     def feed_host(self, data: bytes) -> None:
-        """Bytes read from the port now; they go on the wire at the frontier."""
-        self.rx.feed(data, self.now_u())
+        """Bytes read from the port now; they go on the wire in the period that ran last."""
+        self.rx.feed(data, self._rx_u)
 
     def fresh_link(self) -> None:
         """A new client: drop what was on the line in either direction."""
@@ -83,19 +90,18 @@ class LinkEngine:
     def step(self) -> None:
         dev = self.device
         t0 = self.timing.from_tick(dev.tick)
-        dev.advance()
-        self._unparsed = False
-        t1 = self.timing.from_tick(dev.tick)
-        res = self.rx.run(t0, t1)
+        res = self.rx.run(self._rx_u, t0)
+        self._rx_u = t0
         if res.overruns:
             dev.note_uart_overruns(res.overruns)
         if res.delivered:
             dev.receive(res.delivered)
-            self._unparsed = True
             if self._on_host_frame is not None:
                 for item in self._watch.feed(res.delivered):
                     if isinstance(item, Frame):
                         self._on_host_frame(dev.time_ms)
+        dev.advance()
+        t1 = self.timing.from_tick(dev.tick)
         times, data = self.tx.run(t0, t1, dev.take_tx)
         if data:
             self.out.push(times, data)

@@ -20,9 +20,10 @@ Time. The device's clock is the only clock of the simulation. The server runs on
 Nothing is unbounded: the line queue towards the device holds 4 KiB (then the port is not read,
 and the host's writes block in the kernel), the RX FIFO 16 bytes, the host buffer 4 KiB.
 
-Host bytes join the line at the simulation's frontier (the start of the next period to run), so
-in real time they are up to one servo period late, and in any mode their effect depends only on
-the order of bytes and periods, never on the wall clock. A new TCP client gets a fresh link:
+Host bytes join the line in the period that ran last (they were read while it was the latest),
+so the firmware parses them at the start of the next period it runs, as a board parses bytes at
+the period boundary after they arrive; in any mode their effect depends only on the order of
+bytes and periods, never on the wall clock. A new TCP client gets a fresh link:
 nothing left on the line either way, and its first byte is the start of a frame. A pty cannot
 tell when a client opens it: the client may get a partial first frame (COBS resynchronises).
 """

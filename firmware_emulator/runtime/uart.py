@@ -123,7 +123,8 @@ class UartRx:
         return bool(self._line or self._in_flight or self._fifo)
 
     def feed(self, data: bytes, now_u: int) -> None:
-        """Bytes from the port at simulated time ``now_u`` (the simulation's frontier)."""
+        """Bytes from the port, on the line from simulated time ``now_u`` (the engine gives the
+        start of the period that ran last)."""
         if not data:
             return
         if len(data) > self.room:

@@ -34,18 +34,31 @@ def test_bytes_are_parsed_at_the_period_after_they_arrive(fake_device) -> None:
     dev = fake_device()
     eng = _engine(dev)
     for _ in range(3):
-        eng.step()
-    eng.feed_host(HELLO)  # joins the line at 30 ms
-    arrival_u = eng.now_u() + len(HELLO) * U_PER_BYTE  # its last byte's stop bit, < 40 ms
-    assert arrival_u < eng.now_u() + TIMING.u_per_period
-    eng.step()  # [30, 40) ms: the bytes arrive and are handed over...
-    assert dev.bytes_rx == len(HELLO) and not dev.received
-    assert eng.bytes_in_flight  # ...but not parsed yet
-    eng.step()  # [40, 50) ms: parsed, answered (the answer queues behind what is on the line)
+        eng.step()  # [0, 30) ms have run
+    # Read from the port while [20, 30) ms was the period that ran last: on the line there,
+    # as on a real line, where they were sent while that period ran.
+    eng.feed_host(HELLO)
+    assert len(HELLO) * U_PER_BYTE < TIMING.u_per_period  # all of it arrives by 30 ms
+    assert eng.bytes_in_flight and not dev.received
+    eng.step()  # handed over at 30 ms, then [30, 40) ms: parsed and answered in that period
+    assert dev.bytes_rx == len(HELLO)
     assert [type(m) for m in dev.received] == [Hello]
+    assert not eng.bytes_in_flight
     _, out = _run(eng, 2)
     items = StreamDecoder().feed(out)
     assert any(isinstance(getattr(f, "msg", None), DeviceInfo) for f in items)
+
+
+def test_bytes_longer_than_a_period_finish_arriving_in_the_next(fake_device) -> None:
+    dev = fake_device()
+    eng = _engine(dev)
+    eng.step()
+    n = TIMING.u_per_period // U_PER_BYTE + 20  # more than one period of line time
+    eng.feed_host(bytes(range(1, 256)) * (n // 255) + bytes(range(1, 1 + n % 255)))
+    eng.step()
+    assert 0 < dev.bytes_rx < n and eng.bytes_in_flight
+    eng.step()
+    assert dev.bytes_rx == n and not eng.bytes_in_flight
 
 
 def test_engine_output_is_deterministic_with_faults(fake_device) -> None:
