@@ -34,7 +34,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 #: wall-clock limit of one area's child process (full, quick)
 AREA_TIMEOUT_S = {"codec": (240, 90), "link": (240, 90), "emulator": (240, 90),
-                  "recording": (240, 90), "ui": (240, 120)}
+                  "recording": (480, 120), "ui": (720, 120)}
 
 
 def _areas(only: list[str]) -> list[str]:

@@ -21,6 +21,8 @@
 from __future__ import annotations
 
 import statistics
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -221,6 +223,62 @@ def _scan_to(path: Path, start_ns: int) -> float:
     return time.perf_counter() - t0
 
 
+OPEN_TARGET_S = 1.0  # issue 17 item 5 (issue 13 item 20): a recording opens for replay in < 1 s
+LONG_OPEN_LIMIT_S = 90.0  # the 60-minute open runs in a child process stopped after this
+
+_OPEN_CHILD = """
+import sys, time
+from groundstation.ui.replay_data import load_replay
+t0 = time.perf_counter()
+data = load_replay(sys.argv[1])
+print(time.perf_counter() - t0, data.duration)
+"""
+
+
+def _ui_open_figures(sec: Section, tmp: Path, long_path: Path, long_s: int,
+                     quick: bool) -> dict[str, Any]:
+    """The UI's open path for replay (``load_replay``, whatever it is at the time) on a
+    3-minute session written by the Recorder, and on the long synthetic file."""
+    from groundstation.ui.replay_data import load_replay
+
+    minutes = 1 if quick else 3
+    progress(f"recording: opening a {minutes}-minute recording as the UI does")
+    path = tmp / "ui-open.mcap"
+    record(path, session(60 * minutes))
+    t0 = time.perf_counter()
+    data = load_replay(path)
+    open_s = time.perf_counter() - t0
+    size = path.stat().st_size
+    sec.add(f"ui_open_s_{minutes}min", f"UI: open a {minutes}-minute recording for replay",
+            open_s, "s",
+            f"groundstation.ui.replay_data.load_replay (the replay screen's open path) on a "
+            f"{size / 1e6:.1f} MB Recorder file of {data.duration:.0f} s; one open, warm page "
+            "cache", ("<", OPEN_TARGET_S))
+    out: dict[str, Any] = {"short_s": open_s, "short_bytes": size}
+    if quick:
+        return out
+    progress(f"recording: opening the {long_s // 60}-minute file as the UI does "
+             f"(stopped after {LONG_OPEN_LIMIT_S:g} s)")
+    try:
+        proc = subprocess.run([sys.executable, "-c", _OPEN_CHILD, str(long_path)],
+                              capture_output=True, text=True, timeout=LONG_OPEN_LIMIT_S,
+                              check=True)
+        long_open = float(proc.stdout.split()[0])
+        detail = (f"the same path on the {long_path.stat().st_size / 1e6:.0f} MB synthetic "
+                  f"{long_s // 60}-minute file above, in a child process")
+    except subprocess.TimeoutExpired:
+        long_open = None
+        detail = (f"not finished within {LONG_OPEN_LIMIT_S:g} s (stopped); the "
+                  f"{minutes}-minute open took {open_s:.1f} s")
+    except subprocess.CalledProcessError as exc:
+        long_open = None
+        detail = f"failed: {exc.stderr.strip().splitlines()[-1] if exc.stderr else exc}"
+    sec.add(f"ui_open_s_{long_s // 60}min", f"UI: open a {long_s // 60}-minute recording",
+            long_open, "s", detail)
+    out["long_s"] = long_open
+    return out
+
+
 def run(quick: bool) -> Section:
     sec = Section("recording", "Recording: MCAP write, seek and replay")
     tmp = Path(tempfile.mkdtemp(prefix="bench-rec-"))
@@ -326,7 +384,10 @@ def _run(sec: Section, tmp: Path, quick: bool) -> Section:
             f"= {seconds / total:.0f}x real time")
     sec.add("replay_deliver_messages_per_s", "Player delivery alone", delivered
             / statistics.median(plays), "frames/s", "after loading")
-    sec.details = {"write_rates": {"recorder": rec_rates, "plain": plain_rates,
+    # opening a recording in the UI --------------------------------------------------------
+    ui_open = _ui_open_figures(sec, tmp, long_path, long_s, quick)
+
+    sec.details = {"ui_open": ui_open, "write_rates": {"recorder": rec_rates, "plain": plain_rates,
                                    "crash_safe_plain": safe_rates, "default_plain": default_rates,
                                    "mb_per_s": mb_rates},
                    "seek": {"first_s": seeks, "from_start_s": starts, "read_1s_s": reads,

@@ -34,6 +34,9 @@ from benchmarks.report import Section
 from benchmarks.timing import percentile, progress
 
 TARGET_LATENCY_MS = 100.0
+TARGET_TERMINAL_CPU = 0.10  # issue 17: in a real terminal at 160x48
+MIN_SAMPLES = 300
+TERMINAL_SIZES = ((160, 48), (80, 24), (240, 70))
 TARGET_CPU = 0.15  # BRIEF §5: 15 % of one core at 100 Hz telemetry
 SIZE = (160, 48)
 
@@ -158,7 +161,7 @@ async def _session(quick: bool, log_dir: Path) -> dict[str, Any]:
 
     window = 2.0 if quick else 4.0
     windows = 1 if quick else 3
-    samples = 5 if quick else 40
+    samples = 5 if quick else 300  # per figure (switch: F5 and F2 count one each)
     rng = random.Random(4)
     backend = LinkBackend(None, speedup=1, seed=5)
     app = GroundStationApp(backend, log_dir=log_dir)
@@ -188,7 +191,7 @@ async def _session(quick: bool, log_dir: Path) -> dict[str, Any]:
             progress("ui: keystroke latency")
             switch: list[float] = []
             missed = 0
-            for _ in range(samples):
+            for _ in range(max(1, samples // 2)):
                 for key, screen in (("f5", LogScreen), ("f2", DashboardScreen)):
                     await asyncio.sleep(rng.uniform(0.02, 0.08))
                     ms = await writes.latency(app, key,
@@ -221,10 +224,56 @@ async def _session(quick: bool, log_dir: Path) -> dict[str, Any]:
     return out
 
 
+def _terminal_figures(sec: Section, quick: bool) -> None:
+    """The UI process in a pty of each size: idle on the dashboard, then driving a straight."""
+    from benchmarks.ui_terminal import session
+
+    try:
+        import pyte  # noqa: F401  (the bench extra: `make bench` installs it)
+    except ImportError:
+        sec.notes.append("Real-terminal figures not measured: pyte is not installed "
+                         "(`make bench` installs the bench extra).")
+        return
+    windows, window_s = (1, 2.0) if quick else (3, 4.0)
+    sizes = TERMINAL_SIZES[:1] if quick else TERMINAL_SIZES
+    runs = {}
+    for cols, rows in sizes:
+        tag = f"{cols}x{rows}"
+        runs[tag] = r = session(cols, rows, windows, window_s, drive=not quick)
+        target = ("<", TARGET_TERMINAL_CPU) if (cols, rows) == (160, 48) else None
+        for state, key, what in (("moving", "terminal_cpu_s_per_s", "driving a straight"),
+                                 ("idle", "terminal_idle_cpu_s_per_s", "idle on the dashboard")):
+            ws = r.get(state)
+            label = f"CPU s per s in a real terminal at {tag}, {what}"
+            if not ws:
+                sec.add(f"{key}_{tag}", label, None, "CPU s/s",
+                        r.get(f"{state}_error", "not measured"), target)
+                continue
+            values = [w["cpu_s_per_s"] for w in ws]
+            med = statistics.median(values)
+            sec.add(f"{key}_{tag}", label, med, "CPU s/s",
+                    f"the UI process (all threads) on a pty read as fast as it writes; median of "
+                    f"{len(values)} windows of {window_s:g} s ("
+                    + ", ".join(f"{v:.3f}" for v in values) + "); "
+                    f"{statistics.median(w['terminal_bytes_per_s'] for w in ws) / 1e3:.0f} kB/s "
+                    "written to the terminal", target)
+    sec.details["terminal"] = runs
+    sec.notes.append(
+        "Real terminal: `groundstation` (the UI and its embedded emulator, as `make demo` runs "
+        "it) on the slave side of a pty of each size, TERM=xterm-256color; the benchmark is "
+        "the terminal, reading everything as it comes (a VT emulator, pyte, reads the screen "
+        "while the harness waits for a state, not inside the windows). CPU is the UI "
+        "process's utime + stime from /proc (the emulator is its own process). The headless "
+        "figures above it are `App.run_test` in this process. This machine is shared with "
+        "other jobs (see the load average): absolute CPU figures move by tens of percent "
+        "between runs, so compare sizes and states within one run.")
+
+
 def run(quick: bool) -> Section:
-    sec = Section("ui", "UI: headless Textual app at 160x48 with live 100 Hz telemetry")
+    sec = Section("ui", "UI: in a real terminal (pty) and headless, with live 100 Hz telemetry")
     with tempfile.TemporaryDirectory(prefix="bench-ui-") as tmp:
         data = asyncio.run(_session(quick, Path(tmp)))
+    _terminal_figures(sec, quick)
     cpu, lat = data["cpu"], data["latency"]
     sec.add("cpu_s_per_s", "CPU s per s, whole ground-station process (plots on screen)",
             cpu["total"], "CPU s/s",
@@ -250,8 +299,12 @@ def run(quick: bool) -> Section:
                 f"{len(values)} keys; mean {statistics.fmean(values):.1f} ms",
                 ("<", TARGET_LATENCY_MS))
         sec.add(f"key_{kind}_p99_ms", f"keystroke to screen, {label}: p99",
-                percentile(values, 99), "ms", f"max {max(values):.1f} ms",
-                ("<", TARGET_LATENCY_MS))
+                percentile(values, 99), "ms", f"{len(values)} keys", ("<", TARGET_LATENCY_MS))
+        sec.add(f"key_{kind}_max_ms", f"keystroke to screen, {label}: max", max(values), "ms",
+                f"the worst of {len(values)} keys")
+        sec.add(f"key_{kind}_samples", f"keystroke to screen, {label}: samples", len(values),
+                "count", "keys measured (issue 17: at least 300, so p99 is not the worst one)",
+                (">=", MIN_SAMPLES))
     if lat["missed"]:
         sec.notes.append(f"{lat['missed']} keys never showed on screen within 5 s.")
     sec.details = data

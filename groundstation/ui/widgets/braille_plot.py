@@ -20,6 +20,7 @@ from typing import ClassVar
 import numpy as np
 from rich.segment import Segment
 from rich.style import Style
+from textual.geometry import Region
 from textual.strip import Strip
 from textual.widget import Widget
 
@@ -56,6 +57,22 @@ def _limits(values: Sequence[np.ndarray], min_span: float,
         lo, hi = mid - min_span / 2, mid + min_span / 2
         span = min_span
     return lo - pad * span, hi + pad * span
+
+
+def _changed_rows(old: Sequence[Strip], new: Sequence[Strip], width: int) -> list[Region]:
+    """One region per run of consecutive rows whose strips differ."""
+    regions: list[Region] = []
+    start = -1
+    for y, (a, b) in enumerate(zip(old, new, strict=True)):
+        if a != b:
+            if start < 0:
+                start = y
+        elif start >= 0:
+            regions.append(Region(0, start, width, y - start))
+            start = -1
+    if start >= 0:
+        regions.append(Region(0, start, width, len(new) - start))
+    return regions
 
 
 class BraillePlot(Widget):
@@ -124,8 +141,16 @@ class BraillePlot(Widget):
         strips, signature = self._build(width, height)
         if signature == self._signature and self._cache_key == (width, height):
             return False
+        old = self._strips if self._cache_key == (width, height) else None
         self._strips, self._signature, self._cache_key = strips, signature, (width, height)
-        self.refresh()
+        if old is None or len(old) != len(strips):
+            self.refresh()
+        else:
+            # Repaint only the rows that changed (a flat trace, the labels, the legend keep
+            # theirs): Textual then re-renders and sends those lines alone.
+            changed = _changed_rows(old, strips, width)
+            if changed:  # (no region at all would mean the whole widget)
+                self.refresh(*changed)
         return True
 
     @property
