@@ -48,6 +48,7 @@ from protocol import (
 )
 
 TARGET_RTF = 100.0
+TARGET_PTY_RATIO = 0.8  # issue 17 item 6: on a pty within 80 % of in-process
 PERIOD_S = 0.01
 MOVE_MM, MOVE_SPEED = 100_000, 200  # 500 s of device time per move
 RESTART_BELOW_S = 300.0  # a window runs at most ~2 s x 130x: start afresh with less left
@@ -234,13 +235,36 @@ def run(quick: bool) -> Section:
     rows, areas = _profile(wire, 0.5 if quick else 1.5)
 
     progress("emulator: served over a pty, speed-up max")
+    # in-process windows right before and after: the pty figure's peer in the same minute
+    around = [_rtf_window([wire], window)[0]]
     served = _served(quick)
+    around.append(_rtf_window([wire], window)[0])
+    stall_rate = served["lockstep_stalls"] / served["device_s"] if served["device_s"] else 0.0
     sec.add("realtime_factor_pty_max", "one robot served on a pty, --speedup max, Link attached",
             served["rtf"], "x",
             f"device time seen by the host over {served['wall_s']:.1f} s during CMD_STRAIGHT "
             f"(emulator in a child process, Link at 115200 baud); "
-            f"{served['lockstep_stalls']} lockstep stalls (each 50 ms of device time waits for "
-            "the host's HEARTBEAT echo)")
+            f"{served['lockstep_stalls']} lockstep stalls, {stall_rate:.1f} per device second "
+            "(see below)")
+    sec.add("pty_vs_inprocess_ratio", "served on a pty / in-process, same minute",
+            served["rtf"] / statistics.median(around), "x",
+            "realtime_factor_pty_max over the in-process figure measured just before and "
+            "after it (" + ", ".join(f"{x:.1f}x" for x in around) + ")",
+            (">=", TARGET_PTY_RATIO))
+    sec.notes.append(
+        "Lockstep stalls (SPEC §7): the device may run at most 100 ms of device time past the "
+        "latest HEARTBEAT echo it has parsed, and the host echoes every 50 ms of device time "
+        "it has seen. An echo reaches the firmware after the TELEMETRY that carried the time "
+        "crossed the 115200 line (its queue and wire time, 5-8 ms of device time), the host's "
+        "reaction (pty wake-up, decode, the heartbeat written back), the HEARTBEAT's own wire "
+        "time (1.3 ms) and the period boundary at which it is parsed. Only the host's "
+        "reaction is wall time, and at about 100x real time each wall millisecond of it is "
+        "100 ms of device time: a stall happens whenever one echo round trip takes more than "
+        "about (100 - 50 - 15) ms / speed-up, 0.3 ms of wall time at 100x. So the stalls "
+        "measure the host's and the emulator's thread wake-ups on this machine, not a "
+        "protocol cost; fewer need a host that echoes sooner (a shorter step) or is woken "
+        "sooner, not a faster emulator. Since issue 17 host bytes are parsed one servo "
+        "period sooner (runtime/engine.py), which gives each echo 10 ms more slack.")
 
     progress("emulator: batch of 8")
     batch = [Driver(10 + i) for i in range(8)]
@@ -260,7 +284,8 @@ def run(quick: bool) -> Section:
 
     sec.details = {"wire_rtf": wire_rtf, "wire_rtf_cpu": wire_cpu, "messages_rtf": msg_rtf,
                    "batch_rates": batch_rates, "batch_rates_cpu": batch_cpu,
-                   "served": served, "profile_top": rows, "profile_areas": areas,
+                   "served": served, "inprocess_around_served": around,
+                   "profile_top": rows, "profile_areas": areas,
                    "moves_running_throughout": still}
     table = ["| where (tottime share) | share |", "|---|---|"]
     table += [f"| {k} | {100 * v:.0f} % |" for k, v in areas.items() if v >= 0.01]
