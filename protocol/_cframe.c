@@ -31,6 +31,7 @@ typedef struct {
 static entry_t by_id[256];
 static PyTypeObject *frame_cls;      /* protocol.framing.Frame */
 static PyObject *encode_general;     /* protocol.framing._encode_general(msg, seq, flags, v) */
+static PyTypeObject *unknown_cls;    /* protocol.UnknownMessageError */
 
 /* The entry of a message class (a few pointer compares: the table has ~23 ids). */
 static const entry_t *lookup_cls(PyTypeObject *cls)
@@ -419,13 +420,30 @@ static PyObject *mod_feed_split(PyObject *module, PyObject *const *args, Py_ssiz
         if (item == NULL) {
             goto fail;
         }
+        long seq = -1;
         if (Py_TYPE(item) == frame_cls) {
-            long seq = PyLong_AsLong(PyTuple_GET_ITEM(item, 1));
+            seq = PyLong_AsLong(PyTuple_GET_ITEM(item, 1));
             if (seq == -1 && PyErr_Occurred()) {
                 Py_DECREF(item);
                 goto fail;
             }
             frames++;
+        } else if (Py_TYPE(item) == unknown_cls) {
+            /* A CRC-valid frame of an id this table lacks: where the Python decoder gives
+             * the error the frame's sequence number (seq), it counts as seen, not lost. */
+            PyObject *s = PyObject_GetAttrString(item, "seq");
+            if (s == NULL) {
+                PyErr_Clear();
+            } else {
+                seq = PyLong_Check(s) ? PyLong_AsLong(s) : -1;
+                Py_DECREF(s);
+                if (seq == -1 && PyErr_Occurred()) {
+                    Py_DECREF(item);
+                    goto fail;
+                }
+            }
+        }
+        if (seq >= 0) {
             if (last >= 0) {
                 long step = (seq - last) & 0xFF;
                 if (step == 0) {
@@ -493,14 +511,17 @@ static PyObject *mod_register(PyObject *module, PyObject *args)
     Py_RETURN_NONE;
 }
 
-/* bind(frame_cls, encode_general): the Frame class and the Python fallback encoder. */
+/* bind(frame_cls, encode_general, unknown_cls): the Frame class, the Python fallback
+ * encoder and the error class of CRC-valid frames of unknown ids. */
 static PyObject *mod_bind(PyObject *module, PyObject *args)
 {
     (void)module;
-    PyObject *fc, *general;
-    if (!PyArg_ParseTuple(args, "O!O:bind", &PyType_Type, &fc, &general)) {
+    PyObject *fc, *general, *uc;
+    if (!PyArg_ParseTuple(args, "O!OO!:bind", &PyType_Type, &fc, &general, &PyType_Type, &uc)) {
         return NULL;
     }
+    Py_INCREF(uc);
+    Py_XSETREF(unknown_cls, (PyTypeObject *)uc);
     Py_INCREF(fc);
     Py_XSETREF(frame_cls, (PyTypeObject *)fc);
     Py_INCREF(general);
@@ -510,7 +531,7 @@ static PyObject *mod_bind(PyObject *module, PyObject *args)
 
 static PyMethodDef module_methods[] = {
     {"register", mod_register, METH_VARARGS, "register(cls, msg_id, field_names, size)"},
-    {"bind", mod_bind, METH_VARARGS, "bind(frame_cls, encode_general)"},
+    {"bind", mod_bind, METH_VARARGS, "bind(frame_cls, encode_general, unknown_cls)"},
     {"encode", (PyCFunction)(void (*)(void))mod_encode, METH_FASTCALL,
      "encode(msg, seq, flags) -> bytes, or None where the Python path must do it"},
     {"feed_split", (PyCFunction)(void (*)(void))mod_feed_split, METH_FASTCALL,
@@ -541,7 +562,9 @@ PyMODINIT_FUNC PyInit__cframe(void)
         Py_DECREF(m);
         return NULL;
     }
-    if (PyModule_AddIntConstant(m, "MAX_WIRE", GP_MAX_WIRE) < 0) {
+    /* protocol.framing checks API: a module built from older glue is not used */
+    if (PyModule_AddIntConstant(m, "API", 2) < 0 ||
+        PyModule_AddIntConstant(m, "MAX_WIRE", GP_MAX_WIRE) < 0) {
         Py_DECREF(m);
         return NULL;
     }

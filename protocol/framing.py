@@ -389,14 +389,20 @@ def _load_c_path() -> ModuleType | None:
     except ImportError:
         return None
     try:
+        if getattr(mod, "API", None) != _CFRAME_API:
+            raise ValueError(f"built for API {getattr(mod, 'API', 1)}, this code needs "
+                             f"{_CFRAME_API}")
         for mdef in REGISTRY.values():
             mod.register(mdef.cls, mdef.msg_id, tuple(f.name for f in mdef.fields), mdef.size)
-    except ValueError as exc:
+        mod.bind(Frame, _encode_general, UnknownMessageError)
+    except (ValueError, TypeError) as exc:
         warnings.warn(f"protocol._cframe not used: {exc} (rebuild: python -m protocol.cbuild)",
                       RuntimeWarning, stacklevel=2)
         return None
-    mod.bind(Frame, _encode_general)
     return mod
+
+
+_CFRAME_API = 2  # protocol/_cframe.c's API constant: the glue this module calls
 
 
 _cframe = _load_c_path()
