@@ -16,11 +16,11 @@ const gp_param_def_t gp_params[GP_PARAM_COUNT] = {
     /* Derivative time Td (eq. 9). */
     {GP_PARAM_TD, GP_PARAM_TYPE_INT, 0, 0u, 0u, 0, 60000L, 20, "td", "ms"},
     /* A = Kp(1 + T/Ti + Td/T) (eq. 10), derived from kp, ti, td. */
-    {GP_PARAM_PID_A, GP_PARAM_TYPE_INT, -3, 1u, 0u, (-2147483647L - 1L), 2147483647L, 0, "pid_a", "mm/s/deg"},
+    {GP_PARAM_PID_A, GP_PARAM_TYPE_INT, -3, 1u, 1u, (-2147483647L - 1L), 2147483647L, 0, "pid_a", "mm/s/deg"},
     /* B = Kp(1 + 2 Td/T) (eq. 10), derived. */
-    {GP_PARAM_PID_B, GP_PARAM_TYPE_INT, -3, 1u, 0u, (-2147483647L - 1L), 2147483647L, 0, "pid_b", "mm/s/deg"},
+    {GP_PARAM_PID_B, GP_PARAM_TYPE_INT, -3, 1u, 1u, (-2147483647L - 1L), 2147483647L, 0, "pid_b", "mm/s/deg"},
     /* C = Kp Td/T (eq. 10), derived. */
-    {GP_PARAM_PID_C, GP_PARAM_TYPE_INT, -3, 1u, 0u, (-2147483647L - 1L), 2147483647L, 0, "pid_c", "mm/s/deg"},
+    {GP_PARAM_PID_C, GP_PARAM_TYPE_INT, -3, 1u, 1u, (-2147483647L - 1L), 2147483647L, 0, "pid_c", "mm/s/deg"},
     /* Dead zone eps: the PID holds its output while |e(k)| <= eps (eq. 14). */
     {GP_PARAM_DEAD_ZONE, GP_PARAM_TYPE_INT, 0, 0u, 0u, 0, 10000, 50, "dead_zone", "mdeg"},
     /* 1: the heading loop uses the gyro; 0: encoders only (the paper's baseline). */
