@@ -36,7 +36,9 @@ FIGURES = ("fig7_straight_encoders.png", "fig8_straight_gyro.png", "fig_turns.pn
 @pytest.fixture(scope="module")
 def out(tmp_path_factory: pytest.TempPathFactory) -> Path:
     d = tmp_path_factory.mktemp("reports")
-    assert main(["reproduce", "--out", str(d), "--quick", "--jobs", "2", "--quiet"]) == 0
+    # three sessions at a time on two cores: a session is a host and an emulator in lockstep,
+    # which leave each other idle at every hand-over (same CPU time, ~25 % less wall time)
+    assert main(["reproduce", "--out", str(d), "--quick", "--jobs", "3", "--quiet"]) == 0
     return d
 
 
