@@ -246,8 +246,9 @@ def run(quick: bool) -> Section:
             f"(emulator in a child process, Link at 115200 baud); "
             f"{served['lockstep_stalls']} lockstep stalls, {stall_rate:.1f} per device second "
             "(see below)")
+    peer = statistics.median(around)
     sec.add("pty_vs_inprocess_ratio", "served on a pty / in-process, same minute",
-            served["rtf"] / statistics.median(around), "x",
+            served["rtf"] / peer if peer > 0 else None, "x",
             "realtime_factor_pty_max over the in-process figure measured just before and "
             "after it (" + ", ".join(f"{x:.1f}x" for x in around) + ")",
             (">=", TARGET_PTY_RATIO))

@@ -228,18 +228,20 @@ def _terminal_figures(sec: Section, quick: bool) -> None:
     """The UI process in a pty of each size: idle on the dashboard, then driving a straight."""
     from benchmarks.ui_terminal import session
 
+    if quick:  # (the suite's smoke run: a UI process of its own would not fit its time)
+        sec.notes.append("Real-terminal figures are not measured in quick mode.")
+        return
     try:
         import pyte  # noqa: F401  (the bench extra: `make bench` installs it)
     except ImportError:
         sec.notes.append("Real-terminal figures not measured: pyte is not installed "
                          "(`make bench` installs the bench extra).")
         return
-    windows, window_s = (1, 2.0) if quick else (3, 4.0)
-    sizes = TERMINAL_SIZES[:1] if quick else TERMINAL_SIZES
+    windows, window_s = 3, 4.0
     runs = {}
-    for cols, rows in sizes:
+    for cols, rows in TERMINAL_SIZES:
         tag = f"{cols}x{rows}"
-        runs[tag] = r = session(cols, rows, windows, window_s, drive=not quick)
+        runs[tag] = r = session(cols, rows, windows, window_s, drive=True)
         target = ("<", TARGET_TERMINAL_CPU) if (cols, rows) == (160, 48) else None
         for state, key, what in (("moving", "terminal_cpu_s_per_s", "driving a straight"),
                                  ("idle", "terminal_idle_cpu_s_per_s", "idle on the dashboard")):

@@ -18,13 +18,15 @@ ROOT = Path(__file__).resolve().parents[2]
 #: area -> keys its section must hold as numbers (what the README and the lead read)
 REQUIRED = {
     "codec": ("encode_ratio_vs_pymavlink", "decode_ratio_vs_pymavlink", "decode_1byte_rate",
-              "mixed_stream_rate"),
+              "mixed_stream_rate", "encode_pure_ratio_vs_pymavlink",
+              "decode_pure_ratio_vs_pymavlink"),
     "link": ("saturated_fraction_115k2", "saturated_fraction_921k", "rtt_p50_ms_115k2",
-             "rtt_p99_vs_wire_921k"),
-    "emulator": ("realtime_factor", "realtime_factor_pty_max", "batch8_robot_seconds_per_s"),
+             "rtt_p99_ms_115k2", "rtt_p99_vs_wire_921k"),
+    "emulator": ("realtime_factor", "realtime_factor_pty_max", "pty_vs_inprocess_ratio",
+                 "batch8_robot_seconds_per_s"),
     "recording": ("write_messages_per_s", "write_ratio_vs_plain_writer",
-                  "seek_first_message_ms", "replay_messages_per_s"),
-    "ui": ("cpu_s_per_s", "key_switch_p50_ms", "key_typing_p50_ms"),
+                  "seek_first_message_ms", "replay_messages_per_s", "ui_open_s_1min"),
+    "ui": ("cpu_s_per_s", "key_switch_p50_ms", "key_typing_p50_ms", "key_switch_samples"),
 }
 
 
