@@ -15,7 +15,7 @@
 #define FW_SERVO_PERIOD_US 10000
 #define FW_REST_PERIODS 5 /* encoders unchanged this long (and zero speeds): at rest */
 #define FW_NO_FIELD 255
-#define FW_MAX_WIRE 256
+#define FW_MAX_WIRE GP_MAX_WIRE
 
 /* reporting schedule, in servo periods (model: reporting.py) */
 #define FW_HEARTBEAT_PERIODS 10

@@ -2,6 +2,7 @@
 #include "moves.h"
 
 #include "fixedpoint.h"
+#include "generated/gp_messages.h"
 
 #define SETTLE_TIMEOUT_PERIODS 300
 #define REST_TIMEOUT_PERIODS 300
@@ -9,16 +10,16 @@
 #define MOTOR_LAG_MS 64
 #define FULL_TURN_MDEG 360000
 
-/* MoveKind / MoveState / ResultCode values used here (protocol/enums.py) */
-#define KIND_STRAIGHT 2
-#define KIND_TURN 3
-#define KIND_POLYGON 4
-#define STATE_STRAIGHT 2
-#define STATE_TURN 3
-#define STATE_POLYGON 4
-#define RESULT_COMPLETED 2
-#define RESULT_ABORTED_STOP 11
-#define RESULT_FAILED 14
+/* MoveKind / MoveState / ResultCode values from the generated codec (protocol/enums.py) */
+#define KIND_STRAIGHT GP_MOVE_KIND_STRAIGHT
+#define KIND_TURN GP_MOVE_KIND_TURN
+#define KIND_POLYGON GP_MOVE_KIND_POLYGON
+#define STATE_STRAIGHT GP_MOVE_STATE_STRAIGHT
+#define STATE_TURN GP_MOVE_STATE_TURN
+#define STATE_POLYGON GP_MOVE_STATE_POLYGON
+#define RESULT_COMPLETED GP_RESULT_COMPLETED
+#define RESULT_ABORTED_STOP GP_RESULT_ABORTED_STOP
+#define RESULT_FAILED GP_RESULT_FAILED
 
 /* ---- segments ------------------------------------------------------------------------------ */
 

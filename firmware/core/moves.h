@@ -67,7 +67,7 @@ typedef struct move {
     segment_t current;
 } move_t;
 
-/* kind: MoveKind numbers (2 straight, 3 turn, 4 polygon); see protocol enums. */
+/* kind: a MoveKind (GP_MOVE_KIND_STRAIGHT, _TURN or _POLYGON). */
 void move_init(move_t *m, uint8_t kind, uint16_t request_id, uint8_t command_id,
                uint32_t start_ms, uint32_t start_period, fw_pid_t *pid,
                const move_settings_t *settings, int32_t speed_mm_s, int32_t distance_mm,

@@ -8,7 +8,9 @@
 
 #include "fw_string.h"
 
-#define MAX_WIRE 256 /* the longest frame on the wire (SPEC section 3) */
+#include "generated/gp_messages.h"
+
+#define MAX_WIRE GP_MAX_WIRE /* the longest frame on the wire (SPEC section 3) */
 
 void txq_init(txqueue_t *q, uint16_t capacity)
 {
