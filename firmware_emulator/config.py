@@ -23,11 +23,12 @@ from .hardware import PlantParams
 
 TRANSPORTS = ("wire", "messages")
 FIRMWARES = ("model", "native")
-DEFAULT_FIRMWARE = os.environ.get("GYROBOT_FIRMWARE", "model")
-"""``model``: the Python reference model (firmware_emulator/firmware); ``native``: the C
-firmware (firmware/core, the code the LPC2294 runs) built for the host and loaded with ctypes.
-The environment variable GYROBOT_FIRMWARE changes the default (so the whole test suite can run
-on either: ``GYROBOT_FIRMWARE=native make test``)."""
+DEFAULT_FIRMWARE = os.environ.get("GYROBOT_FIRMWARE", "native")
+"""``native`` (the default): the C firmware (firmware/core, the code the LPC2294 runs) built for
+the host and loaded with ctypes; ``model``: its Python reference model (firmware_emulator/
+firmware), which tests of the model's own internals ask for by name. The environment variable
+GYROBOT_FIRMWARE changes the default (``GYROBOT_FIRMWARE=model make test`` runs the whole suite
+on the model)."""
 if DEFAULT_FIRMWARE not in FIRMWARES:
     raise ConfigError(f"GYROBOT_FIRMWARE must be one of {FIRMWARES}, not {DEFAULT_FIRMWARE!r}")
 

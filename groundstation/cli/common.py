@@ -45,8 +45,8 @@ def add_connection_options(p: argparse.ArgumentParser, *, suppress: bool) -> Non
                    help="embedded emulator: random seed (default 0)")
     g.add_argument("--emulator-args", default=d(""), metavar="ARGS",
                    help="embedded emulator: extra options, one quoted string "
-                   "(e.g. \"--fault-drop 0.02 --wheel-ratio 1.005\"; \"--firmware native\" "
-                   "runs the C firmware instead of the Python model)")
+                   "(e.g. \"--fault-drop 0.02 --wheel-ratio 1.005\"; \"--firmware model\" "
+                   "runs the Python reference model instead of the C firmware)")
 
 
 def add_output_options(p: argparse.ArgumentParser, *, suppress: bool) -> None:

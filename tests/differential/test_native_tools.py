@@ -1,4 +1,4 @@
-"""The tools run the C firmware as they run the model: simulate and the conformance suite."""
+"""The tools run the model as they run the C firmware (the default): simulate, conformance."""
 
 from __future__ import annotations
 
@@ -23,9 +23,10 @@ def test_simulate_gives_the_same_result_with_either_firmware() -> None:
     assert native == model
 
 
-def test_conformance_passes_against_the_native_firmware() -> None:
+def test_conformance_passes_against_the_model_too() -> None:
+    # (tests/conformance runs it against the default, the native firmware)
     res = subprocess.run([sys.executable, "-m", "groundstation.cli.main", "conformance",
-                          "--speedup", "max", "--emulator-args", "--firmware native", "--json"],
+                          "--speedup", "max", "--emulator-args", "--firmware model", "--json"],
                          capture_output=True, text=True, timeout=240)
     assert res.returncode == 0, res.stdout + res.stderr[-3000:]
     doc = json.loads(res.stdout)
