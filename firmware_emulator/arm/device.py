@@ -184,7 +184,8 @@ class ArmDevice:
         if boot is not None:
             cpu.uc.mem_write(boot, boot_block(self.config.capabilities,
                                               self.config.tx_buffer_bytes,
-                                              dict(self.config.params)))
+                                              dict(self.config.params),
+                                              getattr(self.config, "protocol_minor", 0)))
             bus.map(SIM_PORT_BASE, SimPort(self._on_epoch, self._anchor_odom_frame,
                                            self._truth_words, self._write_mailbox))
         period = self.image.symbol("fw_period")

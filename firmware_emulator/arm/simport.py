@@ -18,7 +18,8 @@ EMU_MAGIC = 0x3155_4D45
 MAX_PARAMS = 24
 
 
-def boot_block(capabilities: int, tx_buffer_bytes: int, params: Mapping[str, int]) -> bytes:
+def boot_block(capabilities: int, tx_buffer_bytes: int, params: Mapping[str, int],
+               protocol_minor: int) -> bytes:
     """The emu_boot_t the board's emu_present() accepts."""
     if len(params) > MAX_PARAMS:
         raise ImageError(f"{len(params)} parameter overrides: the boot block holds "
@@ -27,8 +28,8 @@ def boot_block(capabilities: int, tx_buffer_bytes: int, params: Mapping[str, int
     raws = [int(v) for v in params.values()]
     ids += [0] * (MAX_PARAMS - len(ids))
     raws += [0] * (MAX_PARAMS - len(raws))
-    body = struct.pack(f"<IIII{MAX_PARAMS}I{MAX_PARAMS}i", EMU_MAGIC, capabilities,
-                       tx_buffer_bytes, len(params), *ids, *raws)
+    body = struct.pack(f"<IIII{MAX_PARAMS}I{MAX_PARAMS}iI", EMU_MAGIC, capabilities,
+                       tx_buffer_bytes, len(params), *ids, *raws, protocol_minor)
     return body + struct.pack("<I", zlib.crc32(body))
 
 

@@ -27,6 +27,7 @@ typedef struct emu_boot {
     uint32_t n_params;
     uint32_t param_id[EMU_MAX_PARAMS];
     int32_t param_raw[EMU_MAX_PARAMS];
+    uint32_t protocol_minor;           /* the minor version to speak (fw_set_protocol_minor) */
     uint32_t crc;                      /* CRC-32 of every word above */
 } emu_boot_t;
 

@@ -176,6 +176,7 @@ int main(void)
             (void)fw_boot_param(&fw, (uint8_t)board_emu_boot.param_id[i],
                                 board_emu_boot.param_raw[i]);
         }
+        (void)fw_set_protocol_minor(&fw, (uint8_t)board_emu_boot.protocol_minor);
     }
 
     tick_start(on_tick);

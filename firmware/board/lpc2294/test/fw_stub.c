@@ -102,6 +102,12 @@ static void handle(fw_t *fw)
     fw->rx_len -= i;
 }
 
+bool fw_set_protocol_minor(fw_t *fw, uint8_t minor)
+{
+    (void)fw;
+    return minor <= 1u;
+}
+
 void fw_period(fw_t *fw, const fw_sense_t *sense)
 {
     handle(fw);

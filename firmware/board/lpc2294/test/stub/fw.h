@@ -38,6 +38,7 @@ typedef struct fw {
 
 void fw_init(fw_t *fw, const fw_config_t *cfg, const board_ops_t *board);
 bool fw_boot_param(fw_t *fw, uint8_t param_id, int32_t raw);
+bool fw_set_protocol_minor(fw_t *fw, uint8_t minor);
 void fw_period(fw_t *fw, const fw_sense_t *sense);
 void fw_rx(fw_t *fw, const uint8_t *data, uint32_t n);
 void fw_note_uart_overruns(fw_t *fw, uint32_t n);
