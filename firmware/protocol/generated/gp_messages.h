@@ -175,221 +175,221 @@ typedef enum gp_param_type {
 
 /* HELLO (0x01, host→device, frozen): Opens a session. The device answers DEVICE_INFO whatever the version fields say. */
 typedef struct gp_hello {
-    uint8_t proto_major; /* Host's protocol major version. (since 1.0) */
-    uint8_t proto_minor; /* Host's protocol minor version. (since 1.0) */
-    uint32_t schema_hash; /* Host's schema hash of the message table (see §Versioning). (since 1.0) */
-    char host_name[16]; /* Host software name, UTF-8, NUL-padded. (since 1.0) Not NUL-terminated when full. */
+    uint8_t proto_major; /* Host's protocol major version. */
+    uint8_t proto_minor; /* Host's protocol minor version. */
+    uint32_t schema_hash; /* Host's schema hash of the message table (see §Versioning). */
+    char host_name[16]; /* Host software name, UTF-8, NUL-padded. Not NUL-terminated when full. */
 } gp_hello_t;
 
 /* DEVICE_INFO (0x02, device→host, frozen): The device's answer to HELLO: who it is and what it speaks. Layout frozen across versions. */
 typedef struct gp_device_info {
-    uint8_t proto_major; /* Device's protocol major version. (since 1.0) */
-    uint8_t proto_minor; /* Device's protocol minor version. (since 1.0) */
-    uint32_t schema_hash; /* Device's schema hash of the message table. (since 1.0) */
-    uint32_t capabilities; /* Capability bit set (see Capability). (since 1.0) */
-    uint8_t fw_major; /* Firmware version, major. (since 1.0) */
-    uint8_t fw_minor; /* Firmware version, minor. (since 1.0) */
-    uint8_t fw_patch; /* Firmware version, patch. (since 1.0) */
-    uint16_t servo_period_us; /* [us] Servo (control and telemetry) period. (since 1.0) */
-    uint32_t serial_number; /* Board serial number (0 if none). (since 1.0) */
-    char firmware_name[16]; /* Firmware name, UTF-8, NUL-padded. (since 1.0) Not NUL-terminated when full. */
-    char board[16]; /* Board name, UTF-8, NUL-padded. (since 1.0) Not NUL-terminated when full. */
+    uint8_t proto_major; /* Device's protocol major version. */
+    uint8_t proto_minor; /* Device's protocol minor version. */
+    uint32_t schema_hash; /* Device's schema hash of the message table. */
+    uint32_t capabilities; /* Capability bit set (see Capability). */
+    uint8_t fw_major; /* Firmware version, major. */
+    uint8_t fw_minor; /* Firmware version, minor. */
+    uint8_t fw_patch; /* Firmware version, patch. */
+    uint16_t servo_period_us; /* [us] Servo (control and telemetry) period. */
+    uint32_t serial_number; /* Board serial number (0 if none). */
+    char firmware_name[16]; /* Firmware name, UTF-8, NUL-padded. Not NUL-terminated when full. */
+    char board[16]; /* Board name, UTF-8, NUL-padded. Not NUL-terminated when full. */
 } gp_device_info_t;
 
 /* HEARTBEAT (0x03, both): Liveness, both ways, every 100 ms. The host's heartbeat also clears failsafe. */
 typedef struct gp_heartbeat {
-    uint32_t time_ms; /* [ms] Sender's clock (device: time since boot). (since 1.0) */
-    uint32_t echo_time_ms; /* [ms] Latest time_ms the sender has received from its peer. (since 1.0) */
-    uint8_t state; /* Device: its MoveState. Host: 0. (since 1.0) */
-    uint8_t flags; /* Device: its StatusFlags. Host: 0. (since 1.0) */
+    uint32_t time_ms; /* [ms] Sender's clock (device: time since boot). */
+    uint32_t echo_time_ms; /* [ms] Latest time_ms the sender has received from its peer. */
+    uint8_t state; /* Device: its MoveState. Host: 0. */
+    uint8_t flags; /* Device: its StatusFlags. Host: 0. */
 } gp_heartbeat_t;
 
 /* CMD_STRAIGHT (0x10, host→device, a command): Drive straight along the current heading (gyro-held unless gyro_enabled is 0). */
 typedef struct gp_cmd_straight {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
-    int32_t distance_mm; /* [mm] Distance to travel; negative drives backwards. (since 1.0) */
-    uint16_t speed_mm_s; /* [mm/s] Cruise speed of the robot's centre. (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
+    int32_t distance_mm; /* [mm] Distance to travel; negative drives backwards. */
+    uint16_t speed_mm_s; /* [mm/s] Cruise speed of the robot's centre. */
 } gp_cmd_straight_t;
 
 /* CMD_TURN (0x11, host→device, a command): Turn on the spot by a fixed angle relative to the current heading. */
 typedef struct gp_cmd_turn {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
-    int32_t angle_mdeg; /* [mdeg] Angle to turn; positive is counter-clockwise (left). (since 1.0) */
-    uint16_t speed_mm_s; /* [mm/s] Wheel surface speed during the turn. (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
+    int32_t angle_mdeg; /* [mdeg] Angle to turn; positive is counter-clockwise (left). */
+    uint16_t speed_mm_s; /* [mm/s] Wheel surface speed during the turn. */
 } gp_cmd_turn_t;
 
 /* CMD_POLYGON (0x12, host→device, a command): Drive a regular polygon: `sides` straight sides joined by turns of 360/sides degrees. */
 typedef struct gp_cmd_polygon {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
-    uint8_t sides; /* Number of sides. (since 1.0) */
-    uint32_t side_mm; /* [mm] Length of each side. (since 1.0) */
-    uint16_t speed_mm_s; /* [mm/s] Cruise speed on the sides and wheel speed in turns. (since 1.0) */
-    uint8_t closure; /* 1: carry heading errors into the turns (eq. 17); 0: plain. (since 1.0) */
-    uint8_t clockwise; /* 0: turn left at corners (counter-clockwise); 1: right. (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
+    uint8_t sides; /* Number of sides. */
+    uint32_t side_mm; /* [mm] Length of each side. */
+    uint16_t speed_mm_s; /* [mm/s] Cruise speed on the sides and wheel speed in turns. */
+    uint8_t closure; /* 1: carry heading errors into the turns (eq. 17); 0: plain. */
+    uint8_t clockwise; /* 0: turn left at corners (counter-clockwise); 1: right. */
 } gp_cmd_polygon_t;
 
 /* CMD_STOP (0x13, host→device, a command): Decelerate to rest at the acceleration limit and end the current move (ABORTED_STOP). */
 typedef struct gp_cmd_stop {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
 } gp_cmd_stop_t;
 
 /* CMD_ESTOP (0x14, host→device, a command): Emergency stop: wheel setpoints to zero at once, latched until CMD_CLEAR_ESTOP. */
 typedef struct gp_cmd_estop {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
 } gp_cmd_estop_t;
 
 /* CMD_CLEAR_ESTOP (0x15, host→device, a command): Release a latched emergency stop. The robot stays at rest. */
 typedef struct gp_cmd_clear_estop {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
 } gp_cmd_clear_estop_t;
 
 /* CMD_CALIBRATE (0x16, host→device, a command): Measure the gyro null at rest over `duration_ms` (the robot must not move). */
 typedef struct gp_cmd_calibrate {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
-    uint16_t duration_ms; /* [ms] Averaging time at rest. (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
+    uint16_t duration_ms; /* [ms] Averaging time at rest. */
 } gp_cmd_calibrate_t;
 
 /* CMD_SET_TELEMETRY_RATE (0x17, host→device, a command): Set the TELEMETRY (and SIM_TRUTH) rate; the same as setting parameter telemetry_rate. */
 typedef struct gp_cmd_set_telemetry_rate {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
-    uint16_t rate_hz; /* [Hz] Telemetry rate; 0 turns telemetry off. Sent every round(100/rate)-th servo period. (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
+    uint16_t rate_hz; /* [Hz] Telemetry rate; 0 turns telemetry off. Sent every round(100/rate)-th servo period. */
 } gp_cmd_set_telemetry_rate_t;
 
 /* CMD_RESET_POSE (0x18, host→device, a command): Zero the odometry pose and the integrated yaw (only at rest). */
 typedef struct gp_cmd_reset_pose {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
 } gp_cmd_reset_pose_t;
 
 /* PARAM_LIST (0x20, host→device, a command): Ask for every parameter: one PARAM_VALUE each, then ACK COMPLETED. */
 typedef struct gp_param_list {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
 } gp_param_list_t;
 
 /* PARAM_GET (0x21, host→device, a command): Ask for one parameter: PARAM_VALUE, then ACK COMPLETED (or UNKNOWN_PARAM). */
 typedef struct gp_param_get {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
-    uint8_t param_id; /* Parameter id (see §Parameters). (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
+    uint8_t param_id; /* Parameter id (see §Parameters). */
 } gp_param_get_t;
 
 /* PARAM_SET (0x22, host→device, a command): Set one parameter: PARAM_VALUE with the value now in force, then ACK COMPLETED. */
 typedef struct gp_param_set {
-    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. (since 1.0) */
-    uint8_t param_id; /* Parameter id (see §Parameters). (since 1.0) */
-    int32_t value; /* New raw value (value * 10^scale_exp in the parameter's unit). (since 1.0) */
+    uint16_t request_id; /* Host-chosen id of this request, echoed by ACK; 0 is reserved. */
+    uint8_t param_id; /* Parameter id (see §Parameters). */
+    int32_t value; /* New raw value (value * 10^scale_exp in the parameter's unit). */
 } gp_param_set_t;
 
 /* PARAM_VALUE (0x23, device→host): One parameter: its id, name, type, range and value. */
 typedef struct gp_param_value {
-    uint16_t request_id; /* The request it answers; 0 if unsolicited. (since 1.0) */
-    uint8_t param_id; /* Parameter id. (since 1.0) */
-    uint8_t index; /* Position in the device's list (0-based). (since 1.0) */
-    uint8_t count; /* Number of parameters the device has. (since 1.0) */
-    uint8_t type; /* ParamType. (since 1.0) */
-    int8_t scale_exp; /* Decimal exponent: SI-ish value = raw * 10^scale_exp unit. (since 1.0) */
-    uint8_t read_only; /* 1 if PARAM_SET is refused with READ_ONLY. (since 1.0) */
-    int32_t value; /* Raw value in force. (since 1.0) */
-    int32_t min; /* Smallest raw value accepted. (since 1.0) */
-    int32_t max; /* Largest raw value accepted. (since 1.0) */
-    char name[16]; /* Parameter name, ASCII, NUL-padded. (since 1.0) Not NUL-terminated when full. */
-    char unit[8]; /* Unit of raw * 10^scale_exp, ASCII, NUL-padded. (since 1.0) Not NUL-terminated when full. */
+    uint16_t request_id; /* The request it answers; 0 if unsolicited. */
+    uint8_t param_id; /* Parameter id. */
+    uint8_t index; /* Position in the device's list (0-based). */
+    uint8_t count; /* Number of parameters the device has. */
+    uint8_t type; /* ParamType. */
+    int8_t scale_exp; /* Decimal exponent: SI-ish value = raw * 10^scale_exp unit. */
+    uint8_t read_only; /* 1 if PARAM_SET is refused with READ_ONLY. */
+    int32_t value; /* Raw value in force. */
+    int32_t min; /* Smallest raw value accepted. */
+    int32_t max; /* Largest raw value accepted. */
+    char name[16]; /* Parameter name, ASCII, NUL-padded. Not NUL-terminated when full. */
+    char unit[8]; /* Unit of raw * 10^scale_exp, ASCII, NUL-padded. Not NUL-terminated when full. */
 } gp_param_value_t;
 
 /* ACK (0x30, device→host): The device's answer to a command: interim (ACCEPTED, IN_PROGRESS) or final. */
 typedef struct gp_ack {
-    uint16_t request_id; /* request_id of the command answered. (since 1.0) */
-    uint8_t command_id; /* Message id of the command answered. (since 1.0) */
-    uint8_t result; /* ResultCode. (since 1.0) */
-    uint8_t progress; /* [%] Percent done (IN_PROGRESS; 100 on COMPLETED). (since 1.0) */
-    uint8_t field; /* INVALID_ARGUMENT: 0-based index of the offending field in the command; 255 otherwise. (since 1.0) */
-    int32_t detail; /* INVALID_ARGUMENT: the limit violated, in the field's units; otherwise 0. (since 1.0) */
+    uint16_t request_id; /* request_id of the command answered. */
+    uint8_t command_id; /* Message id of the command answered. */
+    uint8_t result; /* ResultCode. */
+    uint8_t progress; /* [%] Percent done (IN_PROGRESS; 100 on COMPLETED). */
+    uint8_t field; /* INVALID_ARGUMENT: 0-based index of the offending field in the command; 255 otherwise. */
+    int32_t detail; /* INVALID_ARGUMENT: the limit violated, in the field's units; otherwise 0. */
     uint32_t time_ms; /* [ms] Device time of the servo period that queued this ACK (SPEC §8: at most one period after the command's last byte); 0 from a 1.0 device. (since 1.1) */
 } gp_ack_t;
 
 /* TELEMETRY (0x40, device→host): Servo-rate state: the heading loop's inputs and outputs and the odometry pose. */
 typedef struct gp_telemetry {
-    uint32_t time_ms; /* [ms] Device time since boot. (since 1.0) */
-    int32_t yaw_mdeg; /* [mdeg] Gyro yaw integrated since calibration or pose reset, unwrapped, CCW positive; 0 until calibrated. (since 1.0) */
-    int32_t yaw_rate_mdeg_s; /* [mdeg/s] Yaw rate: mean of the last 100 gyro samples minus the null. (since 1.0) */
-    int16_t cmd_left_mm_s; /* [mm/s] Left wheel speed command sent to the motor controller. (since 1.0) */
-    int16_t cmd_right_mm_s; /* [mm/s] Right wheel speed command. (since 1.0) */
-    int16_t meas_left_mm_s; /* [mm/s] Left wheel speed measured from its encoder. (since 1.0) */
-    int16_t meas_right_mm_s; /* [mm/s] Right wheel speed measured from its encoder. (since 1.0) */
-    int32_t pid_error_mdeg; /* [mdeg] e(k) = reference yaw - yaw (eq. 13). (since 1.0) */
-    int32_t pid_output_um_s; /* [um/s] Differential speed du (eq. 14): left = v - du, right = v + du (eq. 8). (since 1.0) */
-    int32_t x_mm; /* [mm] Odometry x in the odom frame (x forward at reset). (since 1.0) */
-    int32_t y_mm; /* [mm] Odometry y in the odom frame (y left at reset). (since 1.0) */
-    int32_t theta_mdeg; /* [mdeg] Heading the loop uses: gyro yaw if gyro_enabled, else the encoders' (s_R - s_L)/b; unwrapped. (since 1.0) */
-    uint8_t state; /* MoveState. (since 1.0) */
-    uint8_t flags; /* StatusFlags. (since 1.0) */
+    uint32_t time_ms; /* [ms] Device time since boot. */
+    int32_t yaw_mdeg; /* [mdeg] Gyro yaw integrated since calibration or pose reset, unwrapped, CCW positive; 0 until calibrated. */
+    int32_t yaw_rate_mdeg_s; /* [mdeg/s] Yaw rate: mean of the last 100 gyro samples minus the null. */
+    int16_t cmd_left_mm_s; /* [mm/s] Left wheel speed command sent to the motor controller. */
+    int16_t cmd_right_mm_s; /* [mm/s] Right wheel speed command. */
+    int16_t meas_left_mm_s; /* [mm/s] Left wheel speed measured from its encoder. */
+    int16_t meas_right_mm_s; /* [mm/s] Right wheel speed measured from its encoder. */
+    int32_t pid_error_mdeg; /* [mdeg] e(k) = reference yaw - yaw (eq. 13). */
+    int32_t pid_output_um_s; /* [um/s] Differential speed du (eq. 14): left = v - du, right = v + du (eq. 8). */
+    int32_t x_mm; /* [mm] Odometry x in the odom frame (x forward at reset). */
+    int32_t y_mm; /* [mm] Odometry y in the odom frame (y left at reset). */
+    int32_t theta_mdeg; /* [mdeg] Heading the loop uses: gyro yaw if gyro_enabled, else the encoders' (s_R - s_L)/b; unwrapped. */
+    uint8_t state; /* MoveState. */
+    uint8_t flags; /* StatusFlags. */
 } gp_telemetry_t;
 
 /* MOVE_PROGRESS (0x41, device→host): Progress of the running move, at 10 Hz. */
 typedef struct gp_move_progress {
-    uint16_t request_id; /* request_id of the move. (since 1.0) */
-    uint8_t kind; /* MoveKind. (since 1.0) */
-    uint8_t segment; /* Current segment, 0-based (polygon: side i is 2i, turn 2i+1). (since 1.0) */
-    uint8_t segments; /* Number of segments in the move. (since 1.0) */
-    uint16_t progress_permille; /* [permille] Fraction of the move done. (since 1.0) */
-    int32_t distance_mm; /* [mm] Distance travelled in this move (odometry). (since 1.0) */
-    int32_t angle_mdeg; /* [mdeg] Yaw change in this move. (since 1.0) */
+    uint16_t request_id; /* request_id of the move. */
+    uint8_t kind; /* MoveKind. */
+    uint8_t segment; /* Current segment, 0-based (polygon: side i is 2i, turn 2i+1). */
+    uint8_t segments; /* Number of segments in the move. */
+    uint16_t progress_permille; /* [permille] Fraction of the move done. */
+    int32_t distance_mm; /* [mm] Distance travelled in this move (odometry). */
+    int32_t angle_mdeg; /* [mdeg] Yaw change in this move. */
 } gp_move_progress_t;
 
 /* MOVE_RESULT (0x42, device→host): How a move ended, sent once with its final ACK. Pose in the frame of the move's start. */
 typedef struct gp_move_result {
-    uint16_t request_id; /* request_id of the move. (since 1.0) */
-    uint8_t kind; /* MoveKind. (since 1.0) */
-    uint8_t result; /* Final ResultCode (COMPLETED or ABORTED_*). (since 1.0) */
-    uint32_t duration_ms; /* [ms] Time from start to rest. (since 1.0) */
-    int32_t distance_mm; /* [mm] Path length travelled (odometry, signed). (since 1.0) */
-    int32_t yaw_mdeg; /* [mdeg] Yaw change over the move (the heading estimate). (since 1.0) */
-    int32_t heading_error_mdeg; /* [mdeg] Final heading minus the intended final heading. (since 1.0) */
-    int32_t x_mm; /* [mm] Odometry end x, move-start frame. (since 1.0) */
-    int32_t y_mm; /* [mm] Odometry end y, move-start frame. (since 1.0) */
-    int32_t theta_mdeg; /* [mdeg] Odometry end heading, move-start frame. (since 1.0) */
-    uint8_t segments_done; /* Segments completed. (since 1.0) */
+    uint16_t request_id; /* request_id of the move. */
+    uint8_t kind; /* MoveKind. */
+    uint8_t result; /* Final ResultCode (COMPLETED or ABORTED_*). */
+    uint32_t duration_ms; /* [ms] Time from start to rest. */
+    int32_t distance_mm; /* [mm] Path length travelled (odometry, signed). */
+    int32_t yaw_mdeg; /* [mdeg] Yaw change over the move (the heading estimate). */
+    int32_t heading_error_mdeg; /* [mdeg] Final heading minus the intended final heading. */
+    int32_t x_mm; /* [mm] Odometry end x, move-start frame. */
+    int32_t y_mm; /* [mm] Odometry end y, move-start frame. */
+    int32_t theta_mdeg; /* [mdeg] Odometry end heading, move-start frame. */
+    uint8_t segments_done; /* Segments completed. */
 } gp_move_result_t;
 
 /* DEVICE_STATUS (0x43, device→host): State and link counters, at 1 Hz and on every state change. Counters wrap at 2^32. */
 typedef struct gp_device_status {
-    uint32_t time_ms; /* [ms] Device time since boot. (since 1.0) */
-    uint8_t state; /* MoveState. (since 1.0) */
-    uint8_t flags; /* StatusFlags. (since 1.0) */
-    uint32_t frames_rx; /* Valid frames received. (since 1.0) */
-    uint32_t frames_tx; /* Frames sent: counted as each takes its sequence number, so it includes frames later dropped from the TX buffer. (since 1.0) */
-    uint32_t bytes_rx; /* Bytes received by the UART (after overruns). (since 1.0) */
-    uint32_t bytes_tx; /* Bytes sent. (since 1.0) */
-    uint32_t crc_errors; /* Frames dropped for a bad CRC. (since 1.0) */
-    uint32_t framing_errors; /* Frames dropped for bad COBS. (since 1.0) */
-    uint32_t length_errors; /* Frames dropped as runt, oversized or length mismatch. (since 1.0) */
-    uint32_t unknown_ids; /* CRC-valid frames with an unknown message id. (since 1.0) */
-    uint32_t version_errors; /* CRC-valid frames with another major version. (since 1.0) */
-    uint32_t seq_gaps; /* Frames missing according to the host's sequence numbers. (since 1.0) */
-    uint32_t uart_overruns; /* Bytes lost because the 16-byte RX FIFO was full. (since 1.0) */
-    uint32_t tx_overflows; /* Frames not sent because the TX buffer was full. (since 1.0) */
-    uint32_t duplicates; /* Repeated commands answered without executing them. (since 1.0) */
-    uint16_t failsafe_events; /* Times failsafe was entered since boot. (since 1.0) */
-    int32_t gyro_null_counts; /* [counts] Calibrated gyro null in ADC counts (0 if not calibrated). (since 1.0) */
+    uint32_t time_ms; /* [ms] Device time since boot. */
+    uint8_t state; /* MoveState. */
+    uint8_t flags; /* StatusFlags. */
+    uint32_t frames_rx; /* Valid frames received. */
+    uint32_t frames_tx; /* Frames sent: counted as each takes its sequence number, so it includes frames later dropped from the TX buffer. */
+    uint32_t bytes_rx; /* Bytes received by the UART (after overruns). */
+    uint32_t bytes_tx; /* Bytes sent. */
+    uint32_t crc_errors; /* Frames dropped for a bad CRC. */
+    uint32_t framing_errors; /* Frames dropped for bad COBS. */
+    uint32_t length_errors; /* Frames dropped as runt, oversized or length mismatch. */
+    uint32_t unknown_ids; /* CRC-valid frames with an unknown message id. */
+    uint32_t version_errors; /* CRC-valid frames with another major version. */
+    uint32_t seq_gaps; /* Frames missing according to the host's sequence numbers. */
+    uint32_t uart_overruns; /* Bytes lost because the 16-byte RX FIFO was full. */
+    uint32_t tx_overflows; /* Frames not sent because the TX buffer was full. */
+    uint32_t duplicates; /* Repeated commands answered without executing them. */
+    uint16_t failsafe_events; /* Times failsafe was entered since boot. */
+    int32_t gyro_null_counts; /* [counts] Calibrated gyro null in ADC counts (0 if not calibrated). */
 } gp_device_status_t;
 
 /* EVENT (0x44, device→host): Something the operator should see in the event log. */
 typedef struct gp_event {
-    uint32_t time_ms; /* [ms] Device time since boot. (since 1.0) */
-    uint8_t severity; /* Severity. (since 1.0) */
-    uint16_t code; /* EventCode. (since 1.0) */
-    int32_t value; /* A number that goes with the code (e.g. a counter). (since 1.0) */
-    char text[40]; /* Human-readable text, UTF-8, NUL-padded. (since 1.0) Not NUL-terminated when full. */
+    uint32_t time_ms; /* [ms] Device time since boot. */
+    uint8_t severity; /* Severity. */
+    uint16_t code; /* EventCode. */
+    int32_t value; /* A number that goes with the code (e.g. a counter). */
+    char text[40]; /* Human-readable text, UTF-8, NUL-padded. Not NUL-terminated when full. */
 } gp_event_t;
 
 /* SIM_TRUTH (0x50, device→host, sim only): SIMULATION ONLY: the emulator's true pose, which no real board can know. FLAG_SIM is set. */
 typedef struct gp_sim_truth {
-    uint32_t time_ms; /* [ms] Device time since boot. (since 1.0) */
-    int32_t x_um; /* [um] True x. (since 1.0) */
-    int32_t y_um; /* [um] True y. (since 1.0) */
-    int32_t theta_mdeg; /* [mdeg] True heading, CCW positive, unwrapped. (since 1.0) */
-    int32_t yaw_rate_mdeg_s; /* [mdeg/s] True yaw rate. (since 1.0) */
-    int32_t gyro_bias_mdeg_s; /* [mdeg/s] True gyro bias now (turn-on + drift + temperature). (since 1.0) */
-    int16_t left_mm_s; /* [mm/s] True left wheel ground speed. (since 1.0) */
-    int16_t right_mm_s; /* [mm/s] True right wheel ground speed. (since 1.0) */
+    uint32_t time_ms; /* [ms] Device time since boot. */
+    int32_t x_um; /* [um] True x. */
+    int32_t y_um; /* [um] True y. */
+    int32_t theta_mdeg; /* [mdeg] True heading, CCW positive, unwrapped. */
+    int32_t yaw_rate_mdeg_s; /* [mdeg/s] True yaw rate. */
+    int32_t gyro_bias_mdeg_s; /* [mdeg/s] True gyro bias now (turn-on + drift + temperature). */
+    int16_t left_mm_s; /* [mm/s] True left wheel ground speed. */
+    int16_t right_mm_s; /* [mm/s] True right wheel ground speed. */
 } gp_sim_truth_t;
 
 /* Any message, by id. */
