@@ -46,7 +46,7 @@ def test_cli_flag_is_checked() -> None:
     assert res.returncode == 2 and "usage:" in res.stderr and "--firmware" in res.stderr
     res = subprocess.run([sys.executable, "-m", "firmware_emulator", "--help"],
                          capture_output=True, text=True, timeout=60)
-    assert "--firmware {model,native}" in res.stdout
+    assert "--firmware {model,native,arm}" in res.stdout  # arm: the emulated LPC2294
 
 
 def test_a_hello_with_a_host_name_that_is_not_utf8_is_answered_by_both() -> None:
