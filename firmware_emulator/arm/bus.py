@@ -199,10 +199,12 @@ class Bus:
             self.fault_access = self.slice_accesses
 
     def _replay_step(self) -> None:
-        """In a replay, after access number ``slice_accesses``: the mirror updates the first
-        run made there, and the stop at the faulting access."""
+        """In a replay, at access number ``slice_accesses``: the mirror updates the first run
+        made while handling it, and the stop at the faulting access."""
         n = self.slice_accesses
-        while self._poke_pos < len(self._pokes) and self._pokes[self._poke_pos][0] <= n - 1:
+        # the first run's pokes made while handling this access (e.g. SPIF after an S0SPDR
+        # write): the firmware's next look at a mirror, which is no access, must see them
+        while self._poke_pos < len(self._pokes) and self._pokes[self._poke_pos][0] <= n:
             _, addr, value = self._pokes[self._poke_pos]
             base = addr & ~0xFFF
             struct.pack_into("<I", self._bufs[base], addr - base, value & 0xFFFF_FFFF)

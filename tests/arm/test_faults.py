@@ -86,3 +86,18 @@ def test_fault_cli_exits_nonzero_with_one_report(arm_images: dict[str, Path]) ->
     assert proc.returncode != 0
     assert proc.stderr.count("LPC2294 FAULT") == 1, proc.stderr
     assert "unmapped access" in proc.stderr
+
+
+def test_hang_in_the_real_board_code(arm_images: dict[str, Path]) -> None:
+    """The test core's 'H' spins inside fw_period with the board's peripherals in use: the
+    report comes from a replay of the slice with the mirrored status registers restored."""
+    dev = ArmDevice(elf=arm_images["stub"], hang_ms=50)
+    dev.advance(2)
+    dev.receive(b"H")
+    with pytest.raises(ArmFault) as info:
+        dev.advance(20)
+    f = info.value
+    _common(f)
+    assert f.report.kind == "hang"
+    assert f.report.function is not None and f.report.function.startswith("fw_period")
+    assert all(t.where and t.where.startswith("fw_period") for t in f.report.trace)
