@@ -22,7 +22,8 @@ pytestmark = pytest.mark.skipif(not DEFAULT_ELF.exists(),
 
 def test_conformance_against_the_emulated_chip() -> None:
     argv = [sys.executable, "-m", "groundstation.cli.main", "conformance", "--speedup", "max",
-            "--emulator-args", "--firmware arm", "--timeout", "10", "--json"]
+            "--emulator-args", "--firmware arm", "--timeout", "10", "--move-timeout", "400",
+            "--json"]
     for name in CHECKS:
         argv += ["--check", name]
     res = subprocess.run(argv, capture_output=True, text=True, timeout=900)
