@@ -301,7 +301,7 @@ class PyStreamDecoder:
                         # minor version's message) was sent, not lost: its sequence number
                         # counts as seen, so it is not taken for line loss.
                         frame = None
-                        seq = err.seq  # type: ignore[attr-defined]
+                        seq = err.seq
                     else:
                         seq = frame.seq
                 if last is not None and (seq - last) & 0xFF != 1:  # (in order: one compare)
@@ -418,11 +418,11 @@ _cframe = _load_c_path()
 C_FRAME_PATH: bool = _cframe is not None
 
 if _cframe is not None:
-    class CFrameEncoder(_cframe.Encoder):  # type: ignore[name-defined,misc]
+    class CFrameEncoder(_cframe.Encoder):
         """:class:`PyFrameEncoder` in C: the same bytes, counters (``seq``, ``frames``,
         ``bytes``) and errors; values the C path cannot take go through the Python one."""
 
-    FrameEncoder: type[PyFrameEncoder] = CFrameEncoder  # type: ignore[assignment]
+    FrameEncoder: type[PyFrameEncoder] = CFrameEncoder
     StreamDecoder: type[PyStreamDecoder] = CStreamDecoder
 else:
     FrameEncoder = PyFrameEncoder

@@ -374,5 +374,5 @@ CLOCK_MESSAGES: frozenset[type[Message]] = frozenset(
 
 def clock_ms(msg: Message) -> int | None:
     """The sender's clock carried by ``msg``, or None if it carries none."""
-    return msg.time_ms if type(msg) in CLOCK_MESSAGES else None  # type: ignore[attr-defined]
+    return msg.time_ms if type(msg) in CLOCK_MESSAGES else None
 

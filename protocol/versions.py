@@ -61,4 +61,4 @@ def seen_at(msg: Message, minor: int) -> Message:
     if minor >= PROTOCOL_MINOR or len(mdef.fields_at(minor)) == len(mdef.fields):
         return msg
     blank = {f.name: ("" if f.is_text else 0) for f in mdef.fields if f.since[1] > minor}
-    return msg._replace(**blank)  # type: ignore[attr-defined,no-any-return]
+    return msg._replace(**blank)

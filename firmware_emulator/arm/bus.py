@@ -109,7 +109,7 @@ class Bus:
 
         def set_value(value: int) -> None:
             if value != last[0] or addr in stale or self.replaying:
-                last[0] = value  # type: ignore[assignment]
+                last[0] = value
                 stale.discard(addr)
                 self.poke(addr, value)
 

@@ -187,8 +187,8 @@ class Cpu:
             sp = int(uc.reg_read(UC_ARM_REG_SP))
             self._pending_kind = (
                 "stack overflow",
-                f"write to 0x{addr:08x} in the stack guard (0x{self.guard[0]:08x}.."  # type: ignore[index]
-                f"0x{self.guard[1] - 1:08x}, between .bss and the stacks) with SP=0x{sp:08x}: "  # type: ignore[index]
+                f"write to 0x{addr:08x} in the stack guard (0x{self.guard[0]:08x}.."
+                f"0x{self.guard[1] - 1:08x}, between .bss and the stacks) with SP=0x{sp:08x}: "
                 f"the stack has grown into the data")
         uc.emu_stop()
 

@@ -763,7 +763,7 @@ def result_recovery(ctx: Context) -> str:
         raise CheckFailed(f"the retransmission got {kinds}, expected MOVE_RESULT then ACK")
     if answer[0].msg != results[0]:
         raise CheckFailed("the MOVE_RESULT re-sent differs from the original")
-    if not all(r.item.flags & FrameFlags.RETRANSMIT for r in answer[:2]):  # type: ignore[union-attr]
+    if not all(r.item.flags & FrameFlags.RETRANSMIT for r in answer[:2]):
         raise CheckFailed("the answer from memory lacks flag RETRANSMIT")
     del ack
     return "MOVE_RESULT and final ACK re-sent, flagged RETRANSMIT"

@@ -12,7 +12,7 @@ REPO = Path(__file__).resolve().parents[2]
 BUILD = REPO / "firmware" / "board" / "lpc2294" / "test" / "build.py"
 
 
-def _build_module():  # type: ignore[no-untyped-def]
+def _build_module():
     spec = importlib.util.spec_from_file_location("lpc2294_test_build", BUILD)
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)

@@ -25,7 +25,7 @@ def _records(data: bytes) -> list[tuple[int, int, int, int, int, int, int]]:
         _, *rest = REC.unpack_from(data, i)
         out.append(tuple(rest))
         i += REC.size
-    return out  # type: ignore[return-value]
+    return out
 
 
 class Recorder:
@@ -37,14 +37,14 @@ class Recorder:
         plant = dev.plant
         step = plant.step
 
-        def recording(n: int = 100):  # type: ignore[no-untyped-def]
+        def recording(n: int = 100):
             block = step(n)
             self.sums[block.start_tick] = int(block.adc_counts.sum())
             enc, spd = block.encoder_counts, block.measured_speed_mm_s
             self.sensors[block.end_tick] = (enc[0], enc[1], spd[0], spd[1])
             return block
 
-        plant.step = recording  # type: ignore[method-assign]
+        plant.step = recording
 
 
 @pytest.fixture
@@ -89,7 +89,7 @@ def test_motor_frame_starts_at_its_period(stub: ArmDevice) -> None:
         seen.append((left, right, int(tick or 0)))
         return cmd(left, right, tick)
 
-    stub.plant.command_wheels = spy  # type: ignore[method-assign]
+    stub.plant.command_wheels = spy
     stub.advance(3)
     stub.receive(b"M" + struct.pack("<hh", -120, 80))
     stub.advance(2)

@@ -45,7 +45,7 @@ def test_device_info_names_the_board_and_build() -> None:
     info = [m for m in arm_messages(arm) if isinstance(m, DeviceInfo)]
     assert len(info) == 1
     assert info[0].board == "LPC2294"
-    assert info[0].serial_number == arm.device.image.build_id  # type: ignore[attr-defined]
+    assert info[0].serial_number == arm.device.image.build_id
 
 
 def test_calibration_params_and_bad_frames() -> None:

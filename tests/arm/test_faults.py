@@ -11,7 +11,7 @@ from firmware_emulator.arm import ArmDevice, ArmFault
 
 def _fault(elf: Path, periods: int = 5, **kw: object) -> ArmFault:
     with pytest.raises(ArmFault) as info:
-        dev = ArmDevice(elf=elf, **kw)  # type: ignore[arg-type]
+        dev = ArmDevice(elf=elf, **kw)
         dev.advance(periods)
     return info.value
 

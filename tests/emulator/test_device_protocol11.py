@@ -33,14 +33,14 @@ class WireHost:
     """Drives a wire-transport Device period by period, draining its UART at a line's rate."""
 
     def __init__(self, minor: int = 1, **cfg: object) -> None:
-        self.dev = Device(EmulatorConfig(seed=5, **cfg))  # type: ignore[arg-type]
+        self.dev = Device(EmulatorConfig(seed=5, **cfg))
         self.enc = FrameEncoder()
         self.dec = StreamDecoder()
         self.frames: list[Frame] = []
         self.minor = minor
 
     def send(self, msg: object, flags: int = 0) -> None:
-        self.dev.receive(self.enc.encode(msg, flags))  # type: ignore[arg-type]
+        self.dev.receive(self.enc.encode(msg, flags))
 
     def step(self, n: int = 1, drain: int | None = LINE_BYTES_PER_PERIOD) -> list[Frame]:
         got: list[Frame] = []

@@ -18,7 +18,7 @@ def test_a_clean_real_time_session_drops_nothing_and_gets_no_extra_heartbeats() 
             start_ms, start_sent = server.device.time_ms, link.heartbeat.sent
             assert server.wait_device_time(start_ms + 1000, timeout=10)
             beats = link.heartbeat.sent - start_sent
-            fw = server.device.firmware  # type: ignore[attr-defined]
+            fw = server.device.firmware
             assert fw.link.tx_overflows == 0  # 1.0: 2 frames dropped ~110 ms after HELLO
             assert not link.heartbeat.accelerated
     # 10 per second of wall time (about one device second at 1x); 1.0's rule sent ~36

@@ -44,8 +44,8 @@ def run_arm(script: Iterable[tuple[int, Action]], periods: int, *,
         events.append(("cut", dev.tick))
         cut()
 
-    plant.command_wheels = record_command  # type: ignore[method-assign]
-    plant.emergency_cut = record_cut  # type: ignore[method-assign]
+    plant.command_wheels = record_command
+    plant.emergency_cut = record_cut
     by_period: dict[int, list[Action]] = {}
     for k, action in script:
         by_period.setdefault(k, []).append(action)
@@ -64,7 +64,7 @@ def run_arm(script: Iterable[tuple[int, Action]], periods: int, *,
         trace.host.append(dev.take_tx(1 << 20))
         trace.motor.append(list(events))
         events.clear()
-    trace.device = dev  # type: ignore[attr-defined]
+    trace.device = dev
     return trace
 
 

@@ -144,8 +144,8 @@ def late_acks(config: Any) -> Device:
         for msg in due:
             handle(msg)
 
-    fw.handle_command = defer  # type: ignore[method-assign]
-    fw._receive = receive_then_due  # type: ignore[method-assign]
+    fw.handle_command = defer
+    fw._receive = receive_then_due
     return dev
 
 
@@ -170,7 +170,7 @@ def unpaced_param_list(config: Any) -> Device:
             return None
         return ack(request_id, command_id, result, *args, **kw)
 
-    fw.ack = no_accepted  # type: ignore[method-assign]
+    fw.ack = no_accepted
     return dev
 
 
@@ -198,14 +198,14 @@ def unknown_param_for_zero(config: Any) -> Device:
             return
         handle(msg)
 
-    fw.handle_command = zero_unknown  # type: ignore[method-assign]
+    fw.handle_command = zero_unknown
     return dev
 
 
 def ignores_foreign_hello(config: Any) -> Device:
     """Does not answer a HELLO framed in another major version."""
     dev = Device(config)
-    dev.firmware._foreign_hello = lambda err: None  # type: ignore[method-assign]
+    dev.firmware._foreign_hello = lambda err: None
     return dev
 
 

@@ -64,8 +64,8 @@ def run(firmware: str, script: Iterable[tuple[int, Action]], periods: int, *,
         events.append(("cut", dev.tick))
         cut()
 
-    plant.command_wheels = record_command  # type: ignore[method-assign]
-    plant.emergency_cut = record_cut  # type: ignore[method-assign]
+    plant.command_wheels = record_command
+    plant.emergency_cut = record_cut
     by_period: dict[int, list[Action]] = {}
     for k, action in script:
         by_period.setdefault(k, []).append(action)
