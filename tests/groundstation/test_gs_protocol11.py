@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.runtime import EmulatorServer
 from groundstation.link import Link, SerialTransport
 from protocol import Capability
 
 
 def test_a_clean_real_time_session_drops_nothing_and_gets_no_extra_heartbeats() -> None:
-    with EmulatorServer(speedup=1.0) as server:
+    # the model, whose TX-overflow counter the test reads directly (fw.link)
+    with EmulatorServer(EmulatorConfig(firmware="model"), speedup=1.0) as server:
         assert server.address is not None
         with Link(SerialTransport(server.address)) as link:
             info = link.device_info

@@ -114,21 +114,21 @@ class _UnknownIdsAreLosses(LinkCounters):
 
 
 def unknown_ids_are_losses(config: Any) -> Device:
-    dev = Device(config)
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
     dev.firmware.link = _UnknownIdsAreLosses()
     return dev
 
 
 def always_lockstep(config: Any) -> Device:
     """Advertises LOCKSTEP whatever the runtime has in force (1.0's fault at 1x)."""
-    dev = Device(config)
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
     dev.firmware.capabilities |= int(Capability.LOCKSTEP)
     return dev
 
 
 def late_acks(config: Any) -> Device:
     """Handles every command five servo periods after it arrived."""
-    dev = Device(config)
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
     fw = dev.firmware
     handle = fw.handle_command
     receive = fw._receive
@@ -157,7 +157,7 @@ class _UnpacedQueue(TxQueue):
 
 def unpaced_param_list(config: Any) -> Device:
     """1.0's PARAM_LIST: no ACCEPTED first, two values per period however full the buffer."""
-    dev = Device(config)
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
     fw = dev.firmware
     old = fw.tx
     fw.tx = _UnpacedQueue(old.capacity)
@@ -181,14 +181,14 @@ class _ForgetsResults(DuplicateTable):
 
 def forgets_results(config: Any) -> Device:
     """1.0's duplicate memory: a retransmitted ended move gets only its final ACK."""
-    dev = Device(config)
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
     dev.firmware.dedup = _ForgetsResults()
     return dev
 
 
 def unknown_param_for_zero(config: Any) -> Device:
     """Answers PARAM_GET param_id 0 UNKNOWN_PARAM instead of the range check's refusal."""
-    dev = Device(config)
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
     fw = dev.firmware
     handle = fw.handle_command
 
@@ -204,7 +204,7 @@ def unknown_param_for_zero(config: Any) -> Device:
 
 def ignores_foreign_hello(config: Any) -> Device:
     """Does not answer a HELLO framed in another major version."""
-    dev = Device(config)
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
     dev.firmware._foreign_hello = lambda err: None
     return dev
 
