@@ -119,7 +119,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--tx-buffer", type=int, default=1024)
     p.add_argument("--telemetry-rate", type=int, default=100)
     args = p.parse_args(argv)
-    config = EmulatorConfig(seed=args.seed, tx_buffer_bytes=args.tx_buffer,
+    # the model: the filler and the counters above go through its Python TX path and link
+    # counters, which the native firmware keeps in C
+    config = EmulatorConfig(seed=args.seed, tx_buffer_bytes=args.tx_buffer, firmware="model",
                             params={"telemetry_rate": args.telemetry_rate})
     line_bytes_per_period = args.baud / 10 * 0.01
     fill_bytes = int(min(3 * line_bytes_per_period + 128, args.tx_buffer * 3 // 4 - 64))
