@@ -18,7 +18,10 @@ $(VENV)/.installed-%: pyproject.toml
 	$(PY) -m pip install --quiet -e '.[$(subst +,$(comma),$*)]'
 	touch $@
 
+# The embedded emulator runs the C firmware (native): build its host library first, so the UI
+# does not wait for a first build.
 demo: $(STAMP) cframe
+	$(FIRMWARE_MAKE) build/host/libgyrobot.so
 	$(VENV)/bin/groundstation
 
 # The C firmware (firmware/Makefile): the host library, the C vector test and fuzz harnesses,
