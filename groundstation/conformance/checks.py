@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 from itertools import pairwise
 
 from groundstation.conformance.dut import DeviceUnderTest, Received
+from groundstation.link.handshake import HELLO_INTERVAL_S
 from protocol import (
     PARAMS_BY_NAME,
     SCHEMA_HASH,
@@ -164,10 +165,15 @@ def _status_after(ctx: Context, start: int) -> DeviceStatus:
 def handshake(ctx: Context) -> str:
     """HELLO is answered by DEVICE_INFO of major version 1 with our schema hash."""
     start = ctx.dut.count
-    ctx.dut.hello()
-    info = ctx.dut.wait_msg(DeviceInfo, ctx.timeout, start)
+    # As a host does (SPEC §6): HELLO again every 250 ms until answered. One lost HELLO must
+    # not fail the check, and an accelerated device holds at t = 0 until a host frame arrives.
+    deadline = time.monotonic() + ctx.timeout
+    info = None
+    while not isinstance(info, DeviceInfo) and (left := deadline - time.monotonic()) > 0:
+        ctx.dut.hello()
+        info = ctx.dut.wait_msg(DeviceInfo, min(HELLO_INTERVAL_S, left), start)
     if not isinstance(info, DeviceInfo):
-        raise CheckFailed("no DEVICE_INFO answered HELLO")
+        raise CheckFailed(f"no DEVICE_INFO answered HELLO within {ctx.timeout:g} s")
     ctx.info = info
     if info.proto_major != 1:
         raise CheckFailed(f"device reports protocol major {info.proto_major}")
