@@ -51,7 +51,7 @@ class LinkClosed(LinkError):
     """The link was closed (by us, or the port went away) while something waited on it."""
 
 
-class EmulatorError(LinkError):
+class EmbeddedEmulatorError(LinkError):
     """The embedded emulator could not be started or died."""
 
 

@@ -102,7 +102,7 @@ class PaceClock:
             self.rebase(sim_s, wall)
 
 
-class RateMeter:
+class RealtimeFactorMeter:
     """Real-time factor: simulated seconds advanced per wall second, since the start."""
 
     def __init__(self, *, now: Callable[[], float] = time.monotonic) -> None:

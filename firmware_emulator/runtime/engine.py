@@ -29,7 +29,7 @@ from typing import Protocol
 from protocol import Frame, StreamDecoder
 
 from .clock import PERIOD_MS
-from .faults import Link
+from .faults import FaultyLine
 from .outqueue import OUT_QUEUE_LIMIT, OutQueue
 from .uart import LineTiming, UartRx, UartStats, UartTx
 
@@ -51,7 +51,7 @@ class DeviceLike(Protocol):
 class LinkEngine:
     """Steps the device one servo period at a time together with its serial link."""
 
-    def __init__(self, device: DeviceLike, timing: LineTiming, link: Link, *,
+    def __init__(self, device: DeviceLike, timing: LineTiming, link: FaultyLine, *,
                  isr_interval_us: float = 100.0, out_limit: int = OUT_QUEUE_LIMIT,
                  on_host_frame: Callable[[int], None] | None = None) -> None:
         self.device = device

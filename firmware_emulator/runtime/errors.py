@@ -13,11 +13,11 @@ class RuntimeConfigError(EmulatorRuntimeError, ConfigError):
     """An option is out of range or inconsistent (bad baud, probability > 1, ...)."""
 
 
-class PortError(EmulatorRuntimeError, OSError):
+class ServePortError(EmulatorRuntimeError, OSError):
     """The serving port (pty or TCP socket) could not be opened or failed."""
 
 
-class PortClosed(PortError):
+class PortClosed(ServePortError):
     """The peer on the port went away (a TCP client disconnected)."""
 
 

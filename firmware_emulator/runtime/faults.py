@@ -4,7 +4,7 @@ Faults act at the *receiving* end of the wire, byte by byte, after the byte's 8N
 wire (so they never change the pacing): a dropped byte is lost, a flipped byte has one random
 bit inverted, a duplicated byte is received twice, and a delay adds a fixed extra latency (the
 order of bytes is kept: a UART line is a FIFO). A **cut** link loses every byte in both
-directions; it is on while the manual switch is on (API ``Link.cut()``, SIGUSR1 in the CLI) or
+directions; it is on while the manual switch is on (API ``FaultyLine.cut()``, SIGUSR1 in the CLI) or
 while the device time lies in the scheduled window ``[cut_at, cut_at + cut_for)``.
 
 Determinism: each direction has its own ``numpy.random.Generator`` spawned from the fault seed,
@@ -163,7 +163,7 @@ class Channel:
 
 
 @dataclass
-class LinkCounters:
+class LineCounters:
     """Snapshot of both directions plus the cut state, for logs and the API."""
 
     cut: bool
@@ -171,7 +171,7 @@ class LinkCounters:
     to_host: dict[str, int] = field(default_factory=dict)
 
 
-class Link:
+class FaultyLine:
     """Fault controls and counters of the emulated serial link (``EmulatorServer.link``)."""
 
     def __init__(self, config: FaultConfig, *, u_per_s: int,
@@ -226,8 +226,8 @@ class Link:
         t = self._now_u()
         return t >= w.start_u and (w.end_u is None or t < w.end_u)
 
-    def counters(self) -> LinkCounters:
-        return LinkCounters(cut=self.is_cut, to_device=self.to_device.stats.as_dict(),
+    def counters(self) -> LineCounters:
+        return LineCounters(cut=self.is_cut, to_device=self.to_device.stats.as_dict(),
                             to_host=self.to_host.stats.as_dict())
 
     def describe(self) -> str:

@@ -13,7 +13,7 @@ import errno
 import os
 import tty
 
-from .errors import PortError
+from .errors import ServePortError
 
 
 class PtyPort:
@@ -23,14 +23,14 @@ class PtyPort:
         try:
             self._master, self._slave = os.openpty()
         except OSError as exc:
-            raise PortError(f"cannot open a pty pair: {exc}") from exc
+            raise ServePortError(f"cannot open a pty pair: {exc}") from exc
         try:
             tty.setraw(self._slave)
             os.set_blocking(self._master, False)
             self.address = os.ttyname(self._slave)
         except OSError as exc:
             self.close()
-            raise PortError(f"cannot set up the pty: {exc}") from exc
+            raise ServePortError(f"cannot set up the pty: {exc}") from exc
 
     @property
     def connected(self) -> bool:
@@ -53,7 +53,7 @@ class PtyPort:
         except OSError as exc:
             if exc.errno == errno.EIO:  # no slave descriptor open: cannot happen while we hold one
                 return b""
-            raise PortError(f"pty read: {exc}") from exc
+            raise ServePortError(f"pty read: {exc}") from exc
 
     def write(self, data: bytes | bytearray | memoryview) -> int:
         try:
@@ -63,7 +63,7 @@ class PtyPort:
         except OSError as exc:
             if exc.errno == errno.EIO:
                 return 0
-            raise PortError(f"pty write: {exc}") from exc
+            raise ServePortError(f"pty write: {exc}") from exc
 
     def drop_client(self) -> None:
         pass

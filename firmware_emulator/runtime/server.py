@@ -43,10 +43,17 @@ from typing import Any
 
 from protocol import Capability
 
-from .clock import PERIOD_MS, PaceClock, RateMeter, Speedup, describe_speedup, parse_speedup
+from .clock import (
+    PERIOD_MS,
+    PaceClock,
+    RealtimeFactorMeter,
+    Speedup,
+    describe_speedup,
+    parse_speedup,
+)
 from .engine import DeviceLike, LinkEngine
 from .errors import PortClosed, RuntimeConfigError, ServerStateError
-from .faults import FaultConfig, Link
+from .faults import FaultConfig, FaultyLine
 from .lockstep import Lockstep
 from .outqueue import OUT_QUEUE_LIMIT
 from .port import Port
@@ -121,13 +128,13 @@ class EmulatorServer:
             caps = caps | LOCKSTEP_BIT if self._lockstep.enabled else caps & ~LOCKSTEP_BIT
             self.config = dataclasses.replace(self.config, capabilities=caps)
         self.device: DeviceLike = (device_factory or _default_device)(self.config)
-        self.link = Link(self.faults, u_per_s=self.timing.u_per_s)
+        self.link = FaultyLine(self.faults, u_per_s=self.timing.u_per_s)
         self._engine = LinkEngine(self.device, self.timing, self.link,
                                   isr_interval_us=isr_interval_us,
                                   out_limit=out_limit or host_buffer_bytes(baud),
                                   on_host_frame=self._on_host_frame)
         self.link.bind_clock(self._engine.now_u)
-        self._meter = RateMeter()
+        self._meter = RealtimeFactorMeter()
         self._port: Port | None = None
         self.address: str | None = None
         self._thread: threading.Thread | None = None

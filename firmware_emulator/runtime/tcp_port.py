@@ -10,7 +10,7 @@ import contextlib
 import logging
 import socket
 
-from .errors import PortClosed, PortError
+from .errors import PortClosed, ServePortError
 
 log = logging.getLogger(__name__)
 
@@ -20,12 +20,12 @@ class TcpPort:
 
     def __init__(self, port: int, host: str = "127.0.0.1") -> None:
         if not (0 <= port <= 65535):
-            raise PortError(f"TCP port {port}: must be 0 ... 65535")
+            raise ServePortError(f"TCP port {port}: must be 0 ... 65535")
         self._client: socket.socket | None = None
         try:
             self._listener = socket.create_server((host, port), backlog=2)
         except OSError as exc:
-            raise PortError(f"cannot listen on {host}:{port}: {exc}") from exc
+            raise ServePortError(f"cannot listen on {host}:{port}: {exc}") from exc
         self._listener.setblocking(False)
         self.port = self._listener.getsockname()[1]  # the real one when port 0 was asked
         self.address = f"socket://{host}:{self.port}"
@@ -47,7 +47,7 @@ class TcpPort:
         except BlockingIOError:
             return False
         except OSError as exc:
-            raise PortError(f"accept: {exc}") from exc
+            raise ServePortError(f"accept: {exc}") from exc
         if self._client is not None:
             log.warning("refused a second client from %s:%s (one at a time)", *peer[:2])
             sock.close()

@@ -26,7 +26,7 @@ MAX_LISTED = 10
 
 
 @dataclass(frozen=True)
-class Check:
+class DeterminismCheck:
     runs: int
     identical: bool
     differences: list[str]
@@ -67,7 +67,7 @@ def _same(a: Any, b: Any) -> bool:
     return bool(a == b)
 
 
-def compare(a: list[RunRecord], b: list[RunRecord]) -> Check:
+def compare(a: list[RunRecord], b: list[RunRecord]) -> DeterminismCheck:
     diffs: list[str] = []
     exact = sampled = 0
     worst = 0.0
@@ -87,4 +87,4 @@ def compare(a: list[RunRecord], b: list[RunRecord]) -> Check:
                 exact += 1
                 if not _same(va, vb):
                     diffs.append(f"{x.label}: {key} {va} != {vb}")
-    return Check(len(a), not diffs, diffs[:MAX_LISTED], exact, sampled, worst)
+    return DeterminismCheck(len(a), not diffs, diffs[:MAX_LISTED], exact, sampled, worst)

@@ -36,7 +36,7 @@ class Reproduction:
     failures: list[str] = field(default_factory=list)
     wall_s: float = 0.0
     jobs: int = 0
-    determinism: determinism.Check | None = None
+    determinism: determinism.DeterminismCheck | None = None
 
     def records_of(self, name: str) -> list[RunRecord]:
         return [r for r in self.records if r.experiment == name]

@@ -19,7 +19,7 @@ import time
 from collections import deque
 from collections.abc import Sequence
 
-from groundstation.errors import EmulatorError
+from groundstation.errors import EmbeddedEmulatorError
 from groundstation.link.transport import DEFAULT_BAUD, SerialTransport
 
 START_TIMEOUT_S = 15.0
@@ -84,7 +84,8 @@ class EmbeddedEmulator:
                                          bufsize=0, start_new_session=True,
                                          preexec_fn=_die_with_parent if tie else None)
         except OSError as exc:
-            raise EmulatorError(f"cannot start the emulator ({self.argv[0]}): {exc}") from None
+            msg = f"cannot start the emulator ({self.argv[0]}): {exc}"
+            raise EmbeddedEmulatorError(msg) from None
         line = self._first_line()
         self.port = line
         threading.Thread(target=self._drain, name="gs-emulator-stdout", daemon=True).start()
@@ -101,15 +102,15 @@ class EmbeddedEmulator:
                 left = deadline - time.monotonic()
                 if left <= 0:
                     self.stop()
-                    raise EmulatorError(f"emulator printed no port within "
+                    raise EmbeddedEmulatorError(f"emulator printed no port within "
                                         f"{self.start_timeout:g} s{self._stderr_tail()}")
                 if not sel.select(left):
                     continue
                 chunk = os.read(out.fileno(), 4096)
                 if not chunk:
                     code = self.proc.wait(timeout=5)
-                    raise EmulatorError(f"emulator exited with status {code} before printing "
-                                        f"its port{self._stderr_tail()}")
+                    raise EmbeddedEmulatorError(f"emulator exited with status {code} before "
+                                                f"printing its port{self._stderr_tail()}")
                 buf += chunk
         line, _, rest = buf.partition(b"\n")
         if rest:
@@ -117,7 +118,8 @@ class EmbeddedEmulator:
         path = line.decode("utf-8", "replace").strip()
         if not path:
             self.stop()
-            raise EmulatorError(f"emulator printed an empty first line{self._stderr_tail()}")
+            raise EmbeddedEmulatorError("emulator printed an empty first line"
+                                        + self._stderr_tail())
         return path
 
     def _drain(self) -> None:

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from firmware_emulator.runtime.clock import PaceClock, RateMeter, parse_speedup
+from firmware_emulator.runtime.clock import PaceClock, RealtimeFactorMeter, parse_speedup
 from firmware_emulator.runtime.errors import RuntimeConfigError
 from firmware_emulator.runtime.lockstep import Lockstep
 
@@ -61,7 +61,7 @@ def test_rebase_and_catch_up() -> None:
 
 def test_rate_meter() -> None:
     wall = FakeWall()
-    m = RateMeter(now=wall)
+    m = RealtimeFactorMeter(now=wall)
     m.add(5.0)
     wall.t += 0.5
     assert m.factor == pytest.approx(10.0)

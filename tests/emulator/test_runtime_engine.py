@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from firmware_emulator.runtime.engine import LinkEngine
-from firmware_emulator.runtime.faults import FaultConfig, Link
+from firmware_emulator.runtime.faults import FaultConfig, FaultyLine
 from firmware_emulator.runtime.uart import U_PER_BYTE, LineTiming
 from protocol import PROTOCOL_MAJOR, SCHEMA_HASH, DeviceInfo, FrameEncoder, Hello, StreamDecoder
 
@@ -13,7 +13,7 @@ HELLO = FrameEncoder().encode(Hello(proto_major=PROTOCOL_MAJOR, proto_minor=0,
 
 
 def _engine(device, faults: FaultConfig | None = None) -> LinkEngine:
-    return LinkEngine(device, TIMING, Link(faults or FaultConfig(), u_per_s=TIMING.u_per_s))
+    return LinkEngine(device, TIMING, FaultyLine(faults or FaultConfig(), u_per_s=TIMING.u_per_s))
 
 
 def _run(engine: LinkEngine, periods: int) -> tuple[list[int | None], bytes]:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from firmware_emulator.runtime.errors import RuntimeConfigError
-from firmware_emulator.runtime.faults import FaultConfig, FaultDirection, Link
+from firmware_emulator.runtime.faults import FaultConfig, FaultDirection, FaultyLine
 from firmware_emulator.runtime.uart import U_PER_BYTE, LineTiming
 
 TIMING = LineTiming(115200)
@@ -19,8 +19,8 @@ def _stream(n: int, seed: int = 7) -> tuple[list[int], bytes]:
     return [U_PER_BYTE * (i + 1) for i in range(n)], data
 
 
-def _link(**kw: object) -> Link:
-    return Link(FaultConfig(**kw), u_per_s=TIMING.u_per_s)
+def _link(**kw: object) -> FaultyLine:
+    return FaultyLine(FaultConfig(**kw), u_per_s=TIMING.u_per_s)
 
 
 def _within(count: int, n: int, p: float, sigmas: float = 5.0) -> bool:
@@ -136,7 +136,7 @@ def test_manual_cut_and_toggle() -> None:
 
 def test_is_cut_follows_the_device_clock() -> None:
     now = [0]
-    link = Link(FaultConfig(cut_at_s=1.0, cut_for_s=0.5), u_per_s=TIMING.u_per_s,
+    link = FaultyLine(FaultConfig(cut_at_s=1.0, cut_for_s=0.5), u_per_s=TIMING.u_per_s,
                 now_u=lambda: now[0])
     assert not link.is_cut
     now[0] = TIMING.from_s(1.2)

@@ -7,7 +7,7 @@ import itertools
 import pytest
 
 from firmware_emulator.runtime.errors import RuntimeConfigError
-from firmware_emulator.runtime.faults import FaultConfig, Link
+from firmware_emulator.runtime.faults import FaultConfig, FaultyLine
 from firmware_emulator.runtime.outqueue import OutQueue
 from firmware_emulator.runtime.uart import (
     FIFO_DEPTH,
@@ -21,7 +21,7 @@ from firmware_emulator.runtime.uart import (
 
 def _rx(baud: int, isr_us: float = 100.0, faults: FaultConfig | None = None) -> UartRx:
     timing = LineTiming(baud)
-    link = Link(faults or FaultConfig(), u_per_s=timing.u_per_s)
+    link = FaultyLine(faults or FaultConfig(), u_per_s=timing.u_per_s)
     return UartRx(timing, link.to_device, UartStats(), isr_interval_us=isr_us)
 
 
@@ -51,7 +51,7 @@ def test_bad_baud_is_refused(bad: object) -> None:
 @pytest.mark.parametrize("baud", [9600, 115200, 921600])
 def test_tx_drains_at_most_baud_over_ten_bytes_per_second(baud: int) -> None:
     timing = LineTiming(baud)
-    tx = UartTx(Link(FaultConfig(), u_per_s=timing.u_per_s).to_host, UartStats())
+    tx = UartTx(FaultyLine(FaultConfig(), u_per_s=timing.u_per_s).to_host, UartStats())
     ring = bytearray(b"\x55" * 100_000)
 
     def take(n: int) -> bytes:
@@ -76,7 +76,7 @@ def test_tx_drains_at_most_baud_over_ten_bytes_per_second(baud: int) -> None:
 
 def test_tx_idle_line_starts_at_the_period() -> None:
     timing = LineTiming(115200)
-    tx = UartTx(Link(FaultConfig(), u_per_s=timing.u_per_s).to_host, UartStats())
+    tx = UartTx(FaultyLine(FaultConfig(), u_per_s=timing.u_per_s).to_host, UartStats())
     tx.run(0, timing.u_per_period, lambda n: b"")
     p = 5 * timing.u_per_period
     times, data = tx.run(p, p + timing.u_per_period, lambda n: b"abc"[:n])

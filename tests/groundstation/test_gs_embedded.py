@@ -6,7 +6,7 @@ import threading
 
 import pytest
 
-from groundstation.errors import EmulatorError
+from groundstation.errors import EmbeddedEmulatorError
 from groundstation.link import EmbeddedEmulator, EmbeddedTransport, Link, open_link
 
 
@@ -37,7 +37,7 @@ def test_emulator_opened_from_a_worker_thread_outlives_the_thread() -> None:
 
 def test_bad_emulator_options_report_the_emulators_own_message() -> None:
     link = Link(EmbeddedTransport(EmbeddedEmulator(extra_args=["--no-such-option"])))
-    with pytest.raises(EmulatorError) as exc:
+    with pytest.raises(EmbeddedEmulatorError) as exc:
         link.open()
     text = str(exc.value)
     assert "exited with status 2 before printing its port" in text
