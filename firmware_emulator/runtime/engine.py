@@ -31,7 +31,7 @@ from protocol import Frame, StreamDecoder
 from .clock import PERIOD_MS
 from .faults import Link
 from .outqueue import OUT_QUEUE_LIMIT, OutQueue
-from .uart import LineTiming, UartRx, UartStats, UartTx
+from .uart import LineTiming, RxResult, UartRx, UartStats, UartTx
 
 
 class DeviceLike(Protocol):
@@ -87,25 +87,46 @@ class LinkEngine:
         self.out.clear()
         self._watch = StreamDecoder()
 
+    def deliver_held(self) -> None:
+        """The device's clock is held (SPEC section 7: at t = 0 until the first valid host
+        frame): the host bytes on their way still reach the firmware, at the held instant,
+        frame by frame up to the first valid one. No period runs: the first one after the hold
+        parses them, as a board's first period parses what its UART took in before. What
+        follows that frame stays on the line, paced from t = 0 on (taking a whole burst in at
+        one instant would overflow the firmware's per-period frame queue by however much the
+        port happened to have read)."""
+        while self.rx.pending:
+            if self._take(self.rx.drain(self._rx_u, through=0)):
+                return
+
     def step(self) -> None:
         dev = self.device
         t0 = self.timing.from_tick(dev.tick)
         res = self.rx.run(self._rx_u, t0)
         self._rx_u = t0
-        if res.overruns:
-            dev.note_uart_overruns(res.overruns)
-        if res.delivered:
-            dev.receive(res.delivered)
-            if self._on_host_frame is not None:
-                for item in self._watch.feed(res.delivered):
-                    if isinstance(item, Frame):
-                        self._on_host_frame(dev.time_ms)
+        self._take(res)
         dev.advance()
         t1 = self.timing.from_tick(dev.tick)
         times, data = self.tx.run(t0, t1, dev.take_tx)
         if data:
             self.out.push(times, data)
         self.periods += 1
+
+    def _take(self, res: RxResult) -> bool:
+        """What the UART's ISR handed over (and lost) goes to the firmware; True if it
+        completed a valid host frame (seen only with ``on_host_frame``)."""
+        dev = self.device
+        if res.overruns:
+            dev.note_uart_overruns(res.overruns)
+        seen = False
+        if res.delivered:
+            dev.receive(res.delivered)
+            if self._on_host_frame is not None:
+                for item in self._watch.feed(res.delivered):
+                    if isinstance(item, Frame):
+                        self._on_host_frame(dev.time_ms)
+                        seen = True
+        return seen
 
     @property
     def period_ms(self) -> int:

@@ -15,6 +15,12 @@ window until its 100 ms wall-clock heartbeat: measured, max mode fell to about 1
 Before the first valid host frame the device is held at t = 0, as simulators hold their
 lockstep for the first controller frame: an accelerated device with no host would otherwise run
 free and fill the line with stale frames that a host opening the port later must wade through.
+Its clock does not run at all then, not even for bytes in flight: host bytes that arrive are
+taken in at the held instant (``LinkEngine.deliver_held``, called by the server while
+:attr:`Lockstep.holding`), and the first valid frame among them starts the clock, whose first
+period parses it. (Running periods for bytes in flight here, as below, let a HELLO arriving in
+pieces creep the held clock on, and one read just after the server had decided to wait was never
+taken in: the device waited for a frame it already had.)
 
 Two refinements keep the rule live (both bounded, both documented in the server):
 
@@ -85,6 +91,11 @@ class Lockstep:
         return None if t is None else t + self.host_gone_s
 
     @property
+    def holding(self) -> bool:
+        """Held at t = 0: the rule is in force and no valid host frame has arrived yet."""
+        return self.enabled and self._last_frame_device_ms is None
+
+    @property
     def stalled(self) -> bool:
         return self._stalled
 
@@ -103,10 +114,12 @@ class Lockstep:
 
     def _blocks(self, now: float, device_ms: int, echo_ms: int | None,
                 bytes_in_flight: bool) -> bool:
-        if not self.enabled or bytes_in_flight:
+        if not self.enabled:
             return False
         if self._last_frame_device_ms is None:
             return True  # no host frame yet: held at t = 0 (SPEC section 7), no stale flood
+        if bytes_in_flight:
+            return False
         if not self.host_alive(now):
             return False
         anchor = echo_ms if echo_ms is not None else self._last_frame_device_ms

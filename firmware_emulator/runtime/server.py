@@ -143,6 +143,8 @@ class EmulatorServer:
         self._wake_r = self._wake_w = -1  # a self-pipe that wakes the clock thread (start())
         self._armed: dict[int, int] = {}
         self._listen_fd: int | None = None
+        self._resync = False  # the clock was held back: rebase pacing before the next period
+        self._escapes_logged = 0
 
     # --- life cycle ------------------------------------------------------------------------
 
@@ -313,13 +315,49 @@ class EmulatorServer:
     def _sim_s(self) -> float:
         return self.device.tick * 1e-4
 
-    def _loop(self, sel: selectors.BaseSelector, port: Port) -> None:
+    def advance(self, now: float | None = None) -> Blocked | None:
+        """One decision of the clock: run the next servo period, or take in the host bytes
+        that reach a device held at t = 0 (SPEC section 7; no period runs for them), and return
+        None; or return why neither can happen yet.
+
+        The clock thread calls this between servicing the port; a server that was never
+        started can be driven with it in memory, host bytes given to ``engine.feed_host``.
+        """
         clock, engine = self._clock, self._engine
+        now = clock.now() if now is None else now
+        why = self._blocked(now)
+        if why is Blocked.LOCKSTEP and self._lockstep.holding and engine.bytes_in_flight:
+            engine.deliver_held()  # may hold the first valid host frame: then the clock starts
+            self._notify()
+            return None
+        if why is not None:
+            if why is not Blocked.PACING:
+                self._resync = True
+            if self.blocked is not why:
+                self.blocked = why
+                self._notify()
+            return why
+        if self._lockstep.stats.escapes != self._escapes_logged:
+            self._escapes_logged = self._lockstep.stats.escapes
+            log.info("no valid host frame for %.0f ms of wall time at device time "
+                     "%.3f s: lockstep released", self._lockstep.host_gone_s * 1000,
+                     self.device.time_ms / 1000)
+        if self._resync:
+            clock.rebase(self._sim_s(), now)
+            self._resync = False
+        else:
+            clock.catch_up(self._sim_s(), now)
+        self.blocked = None
+        engine.step()
+        self._meter.add(PERIOD_MS * 1e-3)
+        self._notify()
+        return None
+
+    def _loop(self, sel: selectors.BaseSelector, port: Port) -> None:
+        clock = self._clock
         clock.rebase(self._sim_s(), clock.now())
         self._meter.restart()
         next_io = 0.0
-        resync = False  # the clock was held back: rebase pacing before the next period
-        escapes = 0
         while not self._stop:
             now = clock.now()
             if now >= next_io:
@@ -327,31 +365,16 @@ class EmulatorServer:
                 # Unpaced, serve the port every period: the host must see the device's time
                 # (and answer with its echo) before the lockstep window runs out.
                 next_io = now if clock.unpaced else now + IO_INTERVAL_S
-            why = self._blocked(now)
+            why = self.advance(now)
             if why is None:
-                if self._lockstep.stats.escapes != escapes:
-                    escapes = self._lockstep.stats.escapes
-                    log.info("no valid host frame for %.0f ms of wall time at device time "
-                             "%.3f s: lockstep released", self._lockstep.host_gone_s * 1000,
-                             self.device.time_ms / 1000)
-                if resync:
-                    clock.rebase(self._sim_s(), now)
-                    resync = False
-                else:
-                    clock.catch_up(self._sim_s(), now)
-                self.blocked = None
-                engine.step()
-                self._meter.add(PERIOD_MS * 1e-3)
-                self._notify()
                 continue
-            if why is not Blocked.PACING:
-                resync = True
-            if self.blocked is not why:
-                self.blocked = why
-                self._notify()
-            self._service(sel, port, now)
-            self._wait(sel, port, why, now)
             next_io = 0.0
+            if self._service(sel, port, now):
+                # Bytes read after the decision may lift it (bytes in flight, the hold at
+                # t = 0): decide again. Waiting instead left a held device waiting for ever
+                # for a HELLO it had already read.
+                continue
+            self._wait(sel, port, why, now)
 
     def _blocked(self, now: float) -> Blocked | None:
         dev, engine = self.device, self._engine
@@ -391,13 +414,14 @@ class EmulatorServer:
         else:
             self._armed.pop(fd, None)
 
-    def _service(self, sel: selectors.BaseSelector, port: Port, now: float) -> None:
-        """Accept clients, read host bytes, write due bytes."""
+    def _service(self, sel: selectors.BaseSelector, port: Port, now: float) -> bool:
+        """Accept clients, read host bytes, write due bytes; True if host bytes were read."""
         engine = self._engine
         if self._listen_fd is not None and port.accept():
             engine.fresh_link()
             self._lockstep.forget_host()
             self._skip_partial = True
+        read = False
         try:
             room = engine.rx.room
             while room > 0:
@@ -405,6 +429,7 @@ class EmulatorServer:
                 if not data:
                     break
                 engine.feed_host(data)
+                read = True
                 self.rx_bytes_read += len(data)
                 room -= len(data)
             self._write_due(port, now)
@@ -414,6 +439,7 @@ class EmulatorServer:
             port.drop_client()
             engine.fresh_link()
             self._lockstep.forget_host()
+        return read
 
     def _write_due(self, port: Port, now: float) -> None:
         out = self._engine.out

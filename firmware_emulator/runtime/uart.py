@@ -35,6 +35,8 @@ FIFO_DEPTH: int = 16
 """Receive FIFO of the LPC2294's UARTs."""
 LINE_QUEUE_LIMIT: int = 4096
 """Host bytes read from the port but not yet on the wire (the host adapter's buffer)."""
+_END_OF_TIME: int = 1 << 80
+"""Later than any byte on the line (line units: about 10^10 years at 3 Mbaud)."""
 
 
 class LineTiming:
@@ -139,6 +141,28 @@ class UartRx:
         self._line.clear()
         self._in_flight.clear()
         self._fifo.clear()
+
+    def drain(self, at_u: int, through: int | None = None) -> RxResult:
+        """What is on its way arrives now, at ``at_u``: for a device whose clock is held (SPEC
+        section 7's hold at t = 0), whose UART and ISR still work. With ``through``, only the
+        queued bytes up to the first of that value (a frame delimiter) join the wire; the rest
+        stays queued.
+
+        The bytes keep their byte times from ``at_u`` on, so the faults and the FIFO (overruns)
+        act as on a running line; then the line's clock goes back to ``at_u``: held time does
+        not pass, and what is still queued, or fed next, starts from the held instant.
+        """
+        rest = b""
+        if through is not None:
+            end = self._line.find(through)
+            if end >= 0:
+                rest = bytes(self._line[end + 1:])
+                del self._line[end + 1:]
+        res = self.run(at_u, _END_OF_TIME)
+        self._line += rest
+        self._wire_free_u = at_u
+        self._fifo_slot = -1
+        return res
 
     def run(self, t0_u: int, t1_u: int) -> RxResult:
         """Simulate the line over [t0, t1): what the ISR handed over, and the overruns."""

@@ -102,12 +102,6 @@ def test_host_to_device_is_paced_at_the_baud(make_server, make_host) -> None:
     assert rate == pytest.approx(960, rel=0.02)
 
 
-# Known regression, found at integration: with protocol 1.1's hold at t = 0 (an accelerated
-# device waits for its first valid host frame) and host bytes put on the line in the period that
-# ran last, the HELLO sent in 8-byte pieces is not delivered while the device holds. Each branch
-# passed this test alone; the merge does not. Not strict: it is to be fixed, not pinned.
-@pytest.mark.xfail(reason="t = 0 hold x line ordering: the held device does not take the HELLO "
-                          "pieces (integration regression, see the session note)", strict=False)
 @pytest.mark.parametrize(("baud", "isr_us", "overruns"), [
     (115200, 100.0, False),  # the default: the ISR keeps up
     (115200, 10_000.0, True),  # a slow ISR: 115 bytes arrive per ISR run
@@ -131,8 +125,11 @@ def test_rx_fifo_overruns_are_counted(make_server, make_host, baud: int, isr_us:
     burst = 2000
     host.write(bytes(burst))
     total = burst + len(hello)
-    assert server.wait_for(lambda: server.engine.stats.rx_wire_bytes >= total, timeout=10)
-    lost = server.engine.stats.rx_overruns
+    # Every byte handed over or lost: the UART model counts both at the end of a line run, so
+    # (unlike the wire count, which it updates first) their sum is never read half-way.
+    assert server.wait_for(lambda: stats.rx_delivered + stats.rx_overruns >= total,
+                           timeout=10)
+    lost = stats.rx_overruns
     assert (lost > 0) is overruns
     mark = host.mark()
     status = host.wait_msg(DeviceStatus, lambda m: m.uart_overruns == lost

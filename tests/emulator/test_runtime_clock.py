@@ -108,9 +108,12 @@ def test_lockstep_without_any_host_or_echo() -> None:
     lock = Lockstep(enabled=True)
     # 1.1 (issue 14.6): before the first valid host frame the device is held at t = 0 ...
     assert lock.blocks(wall(), 0, None, False)
-    assert not lock.blocks(wall(), 0, None, True)  # ... except to parse bytes in flight
+    assert lock.holding
+    # ... even with bytes in flight: the server takes them in at the held instant instead
+    assert lock.blocks(wall(), 0, None, True)
     assert lock.stats.stalls == 0 and lock.stats.escapes == 0
     _alive(lock, wall, device_ms=2000)  # HELLO arrived at 2000 ms, no HEARTBEAT yet
+    assert not lock.holding
     assert not lock.blocks(wall(), 2100, None, False)
     assert lock.blocks(wall(), 2110, None, False)
 

@@ -113,6 +113,27 @@ def test_rx_feed_joins_the_line_at_the_frontier() -> None:
     assert rx.run(0, 1).delivered == b""
 
 
+def test_rx_drain_delivers_at_the_held_instant_with_the_fifo_acting() -> None:
+    """A held device (SPEC section 7) takes in what arrives; its line's clock stays put."""
+    rx = _rx(115200, isr_us=10_000)  # 115 bytes arrive per ISR run
+    for piece in (b"\x01" * 8, b"\x02" * 8):  # pieces a slow ISR's FIFO holds: all arrive
+        rx.feed(piece, 0)
+        res = rx.drain(0)
+        assert (res.delivered, res.overruns) == (piece, 0) and not rx.pending
+    res = rx.drain(0)
+    assert (res.delivered, res.overruns) == (b"", 0)
+    rx.feed(b"\x03" * 40, 0)  # all at once: the FIFO keeps 16, the rest overruns
+    res = rx.drain(0)
+    assert (res.delivered, res.overruns) == (b"\x03" * FIFO_DEPTH, 40 - FIFO_DEPTH)
+    rx.feed(b"\x05\x00\x06\x07", 0)  # through a delimiter: the rest stays queued
+    res = rx.drain(0, through=0)
+    assert (res.delivered, res.overruns) == (b"\x05\x00", 0) and rx.pending
+    assert rx.drain(0, through=0).delivered == b"\x06\x07" and not rx.pending
+    rx.feed(b"\x04", 0)  # the held time did not pass: the next byte is on the line at once
+    assert rx.run(0, U_PER_BYTE + 1).delivered == b""  # (the slow ISR has not run yet)
+    assert rx.run(U_PER_BYTE + 1, LineTiming(115200).u_per_period + 1).delivered == b"\x04"
+
+
 def test_rx_no_overrun_at_115200_with_the_default_isr() -> None:
     rx = _rx(115200)
     rx.feed(b"\xAA" * 4000, 0)
