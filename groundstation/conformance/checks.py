@@ -83,6 +83,7 @@ class Check:
     doc: str
     run: Callable[[Context], str | None]
     moves: bool = False  # drives the robot, so it needs a calibrated gyro first
+    fresh: bool = False  # judges the device as opened: nothing may be sent to it before
 
 
 CHECKS: list[Check] = []
@@ -91,11 +92,12 @@ CHECKS: list[Check] = []
 CheckFn = Callable[[Context], str | None]
 
 
-def check(name: str, spec: str, *, moves: bool = False) -> Callable[[CheckFn], CheckFn]:
+def check(name: str, spec: str, *, moves: bool = False,
+          fresh: bool = False) -> Callable[[CheckFn], CheckFn]:
     """Register a check under ``name``, citing the SPEC.md sections it tests."""
 
     def wrap(fn: Callable[[Context], str | None]) -> Callable[[Context], str | None]:
-        CHECKS.append(Check(name, spec, (fn.__doc__ or "").strip(), fn, moves))
+        CHECKS.append(Check(name, spec, (fn.__doc__ or "").strip(), fn, moves, fresh))
         return fn
 
     return wrap
@@ -161,12 +163,10 @@ def _status_after(ctx: Context, start: int) -> DeviceStatus:
 # --- the checks ------------------------------------------------------------------------------
 
 
-@check("handshake", "§6")
-def handshake(ctx: Context) -> str:
-    """HELLO is answered by DEVICE_INFO of major version 1 with our schema hash."""
+def _device_info(ctx: Context) -> DeviceInfo:
+    """HELLO, again every 250 ms until answered, as a host does (SPEC §6): one lost HELLO must
+    not fail a check, and an accelerated device holds at t = 0 until a host frame arrives."""
     start = ctx.dut.count
-    # As a host does (SPEC §6): HELLO again every 250 ms until answered. One lost HELLO must
-    # not fail the check, and an accelerated device holds at t = 0 until a host frame arrives.
     deadline = time.monotonic() + ctx.timeout
     info = None
     while not isinstance(info, DeviceInfo) and (left := deadline - time.monotonic()) > 0:
@@ -174,7 +174,63 @@ def handshake(ctx: Context) -> str:
         info = ctx.dut.wait_msg(DeviceInfo, min(HELLO_INTERVAL_S, left), start)
     if not isinstance(info, DeviceInfo):
         raise CheckFailed(f"no DEVICE_INFO answered HELLO within {ctx.timeout:g} s")
-    ctx.info = info
+    return info
+
+
+HOLD_LISTEN_S = 1.0
+"""How long the first check listens, sending nothing, before its HELLO."""
+HOLD_RATE = 2.0
+HOLD_SLACK_MS = 500
+"""Before any host frame the device clock may advance at most ``HOLD_RATE`` times our own
+clock plus ``HOLD_SLACK_MS`` (frames buffered before we opened the port, scheduling jitter): a
+device at 1x is well inside it even on a loaded host; a free-running accelerated one (10 s in
+our 1 s at 10x, hundreds at max) is far outside."""
+
+
+@check("hold-at-start", "§7", fresh=True)
+def hold_at_start(ctx: Context) -> str:
+    """Before any host frame an accelerated device (LOCKSTEP) is held at t = 0: its clock does
+    not outrun ours while we send nothing. Runs first, on the port as opened."""
+    dut = ctx.dut
+    opened = time.monotonic()
+    base: list[int] = []  # the first device time seen
+    worst = [0, 0.0]  # the largest advance seen, and our time it took
+
+    def outruns(r: Received) -> bool:
+        t = None if r.msg is None else clock_ms(r.msg)
+        if t is None:
+            return False
+        if not base or (t - base[0]) & 0xFFFFFFFF >= 0x80000000:
+            base[:] = [t]  # the first, or the clock went back (a reboot): from here on
+            return False
+        advance = (t - base[0]) & 0xFFFFFFFF
+        ours = max(0.0, r.host_time - opened)
+        if advance > worst[0]:
+            worst[:] = [advance, ours]
+        return advance > HOLD_RATE * ours * 1000 + HOLD_SLACK_MS
+
+    fast = dut.wait_for(outruns, HOLD_LISTEN_S, start=0)
+    listened = time.monotonic() - opened
+    frames = sum(1 for r in dut.since(0) if r.msg is not None)
+    info = ctx.info = _device_info(ctx)
+    seen = (f"{frames} frames, the device clock +{worst[0]} ms in {listened:.1f} s of ours"
+            if frames else f"nothing sent in {listened:.1f} s")
+    if not info.capabilities & Capability.LOCKSTEP:
+        return f"no LOCKSTEP: not accelerated, so not held (a board at 1x passes); {seen}"
+    _need_1_1(ctx, "the hold at t = 0")
+    if fast is not None:
+        raise CheckFailed(
+            f"LOCKSTEP advertised, but before any host frame the device clock ran "
+            f"+{worst[0]} ms in {worst[1]:.2f} s of ours (more than {HOLD_RATE:g}x + "
+            f"{HOLD_SLACK_MS} ms): an accelerated device must hold at t = 0 until the first "
+            "valid host frame (it holds only after boot: restart a device a host has used)")
+    return f"held: {seen}"
+
+
+@check("handshake", "§6")
+def handshake(ctx: Context) -> str:
+    """HELLO is answered by DEVICE_INFO of major version 1 with our schema hash."""
+    info = ctx.info = _device_info(ctx)
     if info.proto_major != 1:
         raise CheckFailed(f"device reports protocol major {info.proto_major}")
     if info.schema_hash != SCHEMA_HASH and not (

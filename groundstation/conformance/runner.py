@@ -58,7 +58,7 @@ def run_suite(transport: Transport, *, only: Iterable[str] | None = None,
 def _run_one(chk: Check, ctx: Context) -> CheckResult:
     t0 = time.monotonic()
     try:
-        if chk.name not in PREREQUISITES:
+        if chk.name not in PREREQUISITES and not chk.fresh:
             settle(ctx)
         detail = chk.run(ctx) or ""
         status = "pass"

@@ -58,6 +58,17 @@ def _subset(factory: object, checks: set[str], **options: object) -> list:
         server.stop()
 
 
+@pytest.mark.parametrize(("speedup", "detail"), [
+    ("max", "held: nothing sent"),  # accelerated: held at t = 0, the check judges it
+    (1.0, "no LOCKSTEP"),  # real time, like a board: not held, and passes trivially
+])
+def test_hold_at_start_passes_on_the_emulator(speedup: object, detail: str) -> None:
+    results = _subset(None, {"hold-at-start"}, speedup=speedup)
+    hold = next(r for r in results if r.name == "hold-at-start")
+    assert results[0] is hold  # first: nothing was sent to the device before it
+    assert hold.status == "pass" and hold.detail.startswith(detail), render_table(results)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(BROKEN))
 def test_broken_device_fails_its_check(name: str) -> None:

@@ -209,7 +209,15 @@ def ignores_foreign_hello(config: Any) -> Device:
     return dev
 
 
+def runs_free_at_start(config: Any) -> Device:
+    """Accelerated, advertising LOCKSTEP, but not held at t = 0: served at 10x with the
+    runtime's lockstep off, it runs free before any host frame (issue 14's item 6: stale frames
+    flood the line for the host that opens the port)."""
+    return always_lockstep(config)
+
+
 BROKEN.update({
+    "runs-free-at-start": (runs_free_at_start, {"hold-at-start"}),
     "unknown-ids-are-losses": (unknown_ids_are_losses, {"unknown-id-sequence"}),
     "late-acks": (late_acks, {"ack-deadline"}),
     "unpaced-param-list": (unpaced_param_list, {"param-list-accepted"}),
@@ -222,4 +230,5 @@ BROKEN.update({
 #: server options a broken device needs to show its fault (default: speedup max)
 SERVER_OPTIONS: dict[str, dict[str, Any]] = {
     "always-lockstep": {"speedup": 1.0},  # at 1x the rule is off, so LOCKSTEP is a lie
+    "runs-free-at-start": {"speedup": 10.0, "lockstep": False},  # no hold, but LOCKSTEP
 }
