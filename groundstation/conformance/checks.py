@@ -271,7 +271,17 @@ def heartbeat(ctx: Context) -> str:
         raise CheckFailed(f"heartbeat period {median} ms (device time), expected 100")
     if beats[-1].echo_time_ms == 0:
         raise CheckFailed("echo_time_ms stays 0 although we send heartbeats")
-    return f"period {median:.0f} ms"
+    # §7 (1.1, issue 14's item 7): the device echoes the latest HEARTBEAT.time_ms it got from
+    # us. Over 700 ms of its time we sent several (every 100 ms of ours, and every 50 ms of
+    # its time we see), so the echo moves on, to a time we sent (the first beats may still
+    # echo a host before us).
+    echoes = [b.echo_time_ms for b in beats]
+    if echoes[-1] not in set(ctx.dut.heartbeat_times):
+        raise CheckFailed(f"echo_time_ms {echoes[-1]} is no HEARTBEAT.time_ms we sent")
+    if len(set(echoes)) == 1:
+        raise CheckFailed(f"echo_time_ms stays {echoes[0]} over 8 heartbeats although we sent "
+                          "newer ones: it must echo the latest host HEARTBEAT.time_ms")
+    return f"period {median:.0f} ms, echo follows our heartbeats"
 
 
 @check("param-list", "§13")

@@ -23,6 +23,7 @@ from protocol import (
     Ack,
     Frame,
     FrameError,
+    Heartbeat,
     Hello,
     Message,
     ResultCode,
@@ -63,6 +64,8 @@ class DeviceUnderTest:
         self._reader: threading.Thread | None = None
         self._beater: threading.Thread | None = None
         self.device_time_ms = 0
+        # HEARTBEAT.time_ms values we sent, newest last: what the device may echo (SPEC §7)
+        self.heartbeat_times: collections.deque[int] = collections.deque(maxlen=HISTORY)
         self.write_lock = threading.RLock()
         # the ground station's own scheduler (SPEC §7): per 100 ms of wall time and per step
         # of device time seen; disabled until a check turns it on, off while testing silence
@@ -115,6 +118,8 @@ class DeviceUnderTest:
                 seq = self._seq
                 self._seq = (self._seq + 1) & 0xFF
             self.transport.write(encode_frame(msg, seq, flags))
+            if isinstance(msg, Heartbeat):
+                self.heartbeat_times.append(msg.time_ms)
 
     def beating(self, on: bool) -> None:
         """Send heartbeats, or go silent; under the write lock, so none is mid-write after."""

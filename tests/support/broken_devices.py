@@ -19,6 +19,7 @@ from firmware_emulator.firmware.txqueue import TxQueue
 from protocol import (
     Capability,
     CrcError,
+    Frame,
     FramingError,
     ParamGet,
     ParamList,
@@ -209,6 +210,42 @@ def ignores_foreign_hello(config: Any) -> Device:
     return dev
 
 
+class _SmallBuffer(StreamDecoder):
+    """A receiver whose buffer holds 200 bytes: a longer frame, legal up to 255 encoded
+    bytes (SPEC section 3), is dropped as oversized."""
+
+    def feed(self, data: bytes) -> list[Any]:
+        out = []
+        for item in super().feed(data):
+            if isinstance(item, Frame) and len(item.encoded) > 200:
+                self.stats.length_errors += 1
+                continue
+            out.append(item)
+        return out
+
+
+def small_rx_buffer(config: Any) -> Device:
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    dev.firmware.decoder = _SmallBuffer()
+    return dev
+
+
+def stale_echo(config: Any) -> Device:
+    """Echoes the first host HEARTBEAT.time_ms for ever, not the latest."""
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    fw = dev.firmware
+    handle = fw._host_frame
+
+    def keep_first(msg: Any, seq: int | None, flags: int) -> None:
+        first = fw.host_time_ms
+        handle(msg, seq, flags)
+        if first:
+            fw.host_time_ms = first
+
+    fw._host_frame = keep_first
+    return dev
+
+
 def runs_free_at_start(config: Any) -> Device:
     """Accelerated, advertising LOCKSTEP, but not held at t = 0: served at 10x with the
     runtime's lockstep off, it runs free before any host frame (issue 14's item 6: stale frames
@@ -218,6 +255,8 @@ def runs_free_at_start(config: Any) -> Device:
 
 BROKEN.update({
     "runs-free-at-start": (runs_free_at_start, {"hold-at-start"}),
+    "small-rx-buffer": (small_rx_buffer, {"frame-size"}),
+    "stale-echo": (stale_echo, {"heartbeat"}),
     "unknown-ids-are-losses": (unknown_ids_are_losses, {"unknown-id-sequence"}),
     "late-acks": (late_acks, {"ack-deadline"}),
     "unpaced-param-list": (unpaced_param_list, {"param-list-accepted"}),
