@@ -841,6 +841,53 @@ def result_recovery(ctx: Context) -> str:
     return "MOVE_RESULT and final ACK re-sent, flagged RETRANSMIT"
 
 
+def _memory_answer(ctx: Context, rid: int, start: int, what: str) -> Ack:
+    """The ACK flagged RETRANSMIT that answers a retransmission of ``rid`` (sent at ``start``)."""
+    r = ctx.dut.wait_for(lambda r: isinstance(r.msg, Ack) and r.msg.request_id == rid
+                         and bool(r.item.flags & FrameFlags.RETRANSMIT), ctx.timeout, start)
+    if r is None or not isinstance(r.msg, Ack):
+        raise CheckFailed(f"{what}: no ACK flagged RETRANSMIT answered it from memory")
+    return r.msg
+
+
+@check("running-retransmission", "§8", moves=True)
+def running_retransmission(ctx: Context) -> str:
+    """A retransmitted running move is answered from memory: its latest ACK (ACCEPTED, then
+    IN_PROGRESS), flagged RETRANSMIT, and not started again."""
+    _need_1_1(ctx, "the answer to a retransmitted running move")
+    rid = ctx.dut.request_id()
+    start = ctx.dut.count
+    msg = CmdStraight(request_id=rid, distance_mm=2_000, speed_mm_s=200)
+    ctx.dut.send(msg)
+    _expect(ctx.dut.wait_ack(rid, ctx.timeout, start), R.ACCEPTED, "move")
+    again = ctx.dut.count
+    ctx.dut.send(msg, flags=FrameFlags.RETRANSMIT)
+    first = _memory_answer(ctx, rid, again, "a retransmission just after ACCEPTED")
+    if first.result not in (R.ACCEPTED, R.IN_PROGRESS):
+        raise CheckFailed(f"a retransmission of a running move got {_name(first.result)}, "
+                          "expected its latest ACK (ACCEPTED or IN_PROGRESS)")
+    live = ctx.dut.wait_msg(Ack, ctx.timeout + 1.5, again, lambda m: (
+        isinstance(m, Ack) and m.request_id == rid and m.result == R.IN_PROGRESS))
+    if not isinstance(live, Ack):
+        raise CheckFailed("no IN_PROGRESS within a second of device time (§8)")
+    again = ctx.dut.count
+    ctx.dut.send(msg, flags=FrameFlags.RETRANSMIT)
+    later = _memory_answer(ctx, rid, again, "a retransmission after IN_PROGRESS")
+    if later.result != R.IN_PROGRESS or later.progress < live.progress:
+        raise CheckFailed(f"after IN_PROGRESS {live.progress} %, a retransmission got "
+                          f"{_name(later.result)} {later.progress} %: expected the latest "
+                          "IN_PROGRESS")
+    busy = [r for r in ctx.dut.since(start) if isinstance(r.msg, Ack)
+            and r.msg.request_id == rid and r.msg.result == R.REJECTED_BUSY]
+    _, _, stop = command(ctx, CmdStop)
+    _expect(stop, R.COMPLETED, "CMD_STOP")
+    _expect(final_ack(ctx, rid, start), R.ABORTED_STOP, "the move, stopped")
+    if busy:
+        raise CheckFailed("a retransmission was executed again (REJECTED_BUSY)")
+    return (f"{_name(first.result)}, then IN_PROGRESS {later.progress} %, both flagged "
+            "RETRANSMIT")
+
+
 @check("zero-ids", "§8, §13")
 def zero_ids(ctx: Context) -> str:
     """request_id 0 and param_id 0 are refused INVALID_ARGUMENT naming the field (detail 1)."""

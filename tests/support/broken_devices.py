@@ -246,6 +246,14 @@ def stale_echo(config: Any) -> Device:
     return dev
 
 
+def unflagged_memory(config: Any) -> Device:
+    """1.0's answers from the duplicate memory: without flag RETRANSMIT."""
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    fw = dev.firmware
+    fw.resend_from_memory = fw._send
+    return dev
+
+
 def runs_free_at_start(config: Any) -> Device:
     """Accelerated, advertising LOCKSTEP, but not held at t = 0: served at 10x with the
     runtime's lockstep off, it runs free before any host frame (issue 14's item 6: stale frames
@@ -257,6 +265,7 @@ BROKEN.update({
     "runs-free-at-start": (runs_free_at_start, {"hold-at-start"}),
     "small-rx-buffer": (small_rx_buffer, {"frame-size"}),
     "stale-echo": (stale_echo, {"heartbeat"}),
+    "unflagged-memory": (unflagged_memory, {"running-retransmission", "result-recovery"}),
     "unknown-ids-are-losses": (unknown_ids_are_losses, {"unknown-id-sequence"}),
     "late-acks": (late_acks, {"ack-deadline"}),
     "unpaced-param-list": (unpaced_param_list, {"param-list-accepted"}),
