@@ -340,6 +340,64 @@ def param_get_set(ctx: Context) -> str:
     return "get, set, range, read-only and unknown id"
 
 
+def _round(n: int, d: int) -> int:
+    """n / d rounded half away from zero (SPEC §13's ⌊x⌉), in integers."""
+    q, r = divmod(abs(n), abs(d))
+    q += 2 * r >= abs(d)
+    return -q if (n < 0) != (d < 0) else q
+
+
+def derived_gains(kp: int, ti: int, td: int) -> dict[str, int]:
+    """pid_a, pid_b, pid_c as §13 derives them from raw kp, ti, td (T = 10 ms)."""
+    period_ms = 10
+    q16 = kp << 16
+    p = _round(q16, 1000)
+    i = _round(q16 * period_ms, 1000 * ti) if ti else 0
+    d = _round(q16 * td, 1000 * period_ms)
+
+    def raw(gain: int) -> int:
+        return max(-(1 << 31), min((1 << 31) - 1, _round(gain * 1000, 1 << 16)))
+
+    return {"pid_a": raw(p + i + d), "pid_b": raw(p + 2 * d), "pid_c": raw(d)}
+
+
+def _param_value(ctx: Context, name: str) -> int:
+    rid, start, ack = command(ctx, ParamGet, param_id=ctx.params[name].param_id)
+    _expect(ack, R.COMPLETED, f"PARAM_GET {name}")
+    value = next((r.msg for r in ctx.dut.since(start)
+                  if isinstance(r.msg, ParamValue) and r.msg.request_id == rid), None)
+    if value is None:
+        raise CheckFailed(f"PARAM_GET {name}: no PARAM_VALUE")
+    return value.value
+
+
+@check("derived-params", "§13")
+def derived_params(ctx: Context) -> str:
+    """pid_a, pid_b, pid_c are derived from kp, ti, td exactly as §13 says, also after a
+    change of kp."""
+    names = ("kp", "ti", "td", "pid_a", "pid_b", "pid_c")
+    if any(n not in ctx.params for n in names):
+        raise CheckSkipped("the device lacks kp, ti, td or pid_a/b/c")
+
+    def compare(values: dict[str, int], when: str) -> None:
+        want = derived_gains(values["kp"], values["ti"], values["td"])
+        got = {n: values[n] for n in want}
+        if got != want:
+            raise CheckFailed(f"{when}: {got}, but kp {values['kp']}, ti {values['ti']}, td "
+                              f"{values['td']} give {want}")
+
+    compare({n: ctx.params[n].value for n in names}, "listed")
+    kp = ctx.params["kp"]
+    new = kp.value + 1000 if kp.value + 1000 <= kp.max else kp.value - 1000
+    _, _, ack = command(ctx, ParamSet, param_id=kp.param_id, value=new)
+    _expect(ack, R.COMPLETED, f"PARAM_SET kp {new}")
+    try:
+        compare({n: _param_value(ctx, n) for n in names}, f"after kp = {new}")
+    finally:
+        command(ctx, ParamSet, param_id=kp.param_id, value=kp.value)
+    return "as listed, and after a change of kp"
+
+
 @check("short-commands", "§8")
 def short_commands(ctx: Context) -> str:
     """Stop while idle, pose reset and telemetry rate complete at once."""

@@ -12,7 +12,7 @@ import pytest
 
 from firmware_emulator.arm import DEFAULT_ELF
 
-CHECKS = ("handshake", "heartbeat", "param-get-set", "short-commands", "not-calibrated",
+CHECKS = ("hold-at-start", "handshake", "heartbeat", "param-get-set", "derived-params", "short-commands", "not-calibrated",
           "estop", "invalid-arguments", "duplicates", "unknown-ids", "corruption",
           "version-mismatch")
 

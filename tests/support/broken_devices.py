@@ -15,12 +15,14 @@ from cobs import cobs
 from firmware_emulator.device import Device
 from firmware_emulator.firmware.dedup import DuplicateTable
 from firmware_emulator.firmware.link import LinkCounters
+from firmware_emulator.firmware.parameters import ParamStore
 from firmware_emulator.firmware.txqueue import TxQueue
 from protocol import (
     Capability,
     CrcError,
     Frame,
     FramingError,
+    ParamDef,
     ParamGet,
     ParamList,
     ResultCode,
@@ -254,6 +256,29 @@ def unflagged_memory(config: Any) -> Device:
     return dev
 
 
+class _BootGains(ParamStore):
+    """pid_a/b/c computed once, from the values at boot: a change of kp is not followed."""
+
+    boot: dict[str, int]
+
+    def read(self, pdef: ParamDef) -> int:
+        if not pdef.read_only:
+            return super().read(pdef)
+        values, self.values = self.values, self.boot
+        try:
+            return super().read(pdef)
+        finally:
+            self.values = values
+
+
+def derived_at_boot(config: Any) -> Device:
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    params = dev.firmware.params
+    params.__class__ = _BootGains
+    params.boot = dict(params.values)
+    return dev
+
+
 def runs_free_at_start(config: Any) -> Device:
     """Accelerated, advertising LOCKSTEP, but not held at t = 0: served at 10x with the
     runtime's lockstep off, it runs free before any host frame (issue 14's item 6: stale frames
@@ -265,6 +290,7 @@ BROKEN.update({
     "runs-free-at-start": (runs_free_at_start, {"hold-at-start"}),
     "small-rx-buffer": (small_rx_buffer, {"frame-size"}),
     "stale-echo": (stale_echo, {"heartbeat"}),
+    "derived-at-boot": (derived_at_boot, {"derived-params"}),
     "unflagged-memory": (unflagged_memory, {"running-retransmission", "result-recovery"}),
     "unknown-ids-are-losses": (unknown_ids_are_losses, {"unknown-id-sequence"}),
     "late-acks": (late_acks, {"ack-deadline"}),
