@@ -12,9 +12,9 @@ import pytest
 
 from firmware_emulator.arm import DEFAULT_ELF
 
-CHECKS = ("hold-at-start", "handshake", "heartbeat", "param-get-set", "derived-params", "short-commands", "not-calibrated",
-          "estop", "invalid-arguments", "duplicates", "unknown-ids", "corruption",
-          "version-mismatch")
+CHECKS = ("hold-at-start", "handshake", "heartbeat", "param-get-set", "derived-params",
+          "short-commands", "not-calibrated", "estop", "invalid-arguments", "duplicates",
+          "unknown-ids", "corruption", "version-mismatch")
 
 pytestmark = pytest.mark.skipif(not DEFAULT_ELF.exists(),
                                 reason="no ARM image: `make firmware` builds it")
