@@ -83,6 +83,7 @@ class Check:
     doc: str
     run: Callable[[Context], str | None]
     moves: bool = False  # drives the robot, so it needs a calibrated gyro first
+    fresh: bool = False  # judges the device as opened: nothing may be sent to it before
 
 
 CHECKS: list[Check] = []
@@ -91,11 +92,12 @@ CHECKS: list[Check] = []
 CheckFn = Callable[[Context], str | None]
 
 
-def check(name: str, spec: str, *, moves: bool = False) -> Callable[[CheckFn], CheckFn]:
+def check(name: str, spec: str, *, moves: bool = False,
+          fresh: bool = False) -> Callable[[CheckFn], CheckFn]:
     """Register a check under ``name``, citing the SPEC.md sections it tests."""
 
     def wrap(fn: Callable[[Context], str | None]) -> Callable[[Context], str | None]:
-        CHECKS.append(Check(name, spec, (fn.__doc__ or "").strip(), fn, moves))
+        CHECKS.append(Check(name, spec, (fn.__doc__ or "").strip(), fn, moves, fresh))
         return fn
 
     return wrap
@@ -161,12 +163,10 @@ def _status_after(ctx: Context, start: int) -> DeviceStatus:
 # --- the checks ------------------------------------------------------------------------------
 
 
-@check("handshake", "§6")
-def handshake(ctx: Context) -> str:
-    """HELLO is answered by DEVICE_INFO of major version 1 with our schema hash."""
+def _device_info(ctx: Context) -> DeviceInfo:
+    """HELLO, again every 250 ms until answered, as a host does (SPEC §6): one lost HELLO must
+    not fail a check, and an accelerated device holds at t = 0 until a host frame arrives."""
     start = ctx.dut.count
-    # As a host does (SPEC §6): HELLO again every 250 ms until answered. One lost HELLO must
-    # not fail the check, and an accelerated device holds at t = 0 until a host frame arrives.
     deadline = time.monotonic() + ctx.timeout
     info = None
     while not isinstance(info, DeviceInfo) and (left := deadline - time.monotonic()) > 0:
@@ -174,7 +174,63 @@ def handshake(ctx: Context) -> str:
         info = ctx.dut.wait_msg(DeviceInfo, min(HELLO_INTERVAL_S, left), start)
     if not isinstance(info, DeviceInfo):
         raise CheckFailed(f"no DEVICE_INFO answered HELLO within {ctx.timeout:g} s")
-    ctx.info = info
+    return info
+
+
+HOLD_LISTEN_S = 1.0
+"""How long the first check listens, sending nothing, before its HELLO."""
+HOLD_RATE = 2.0
+HOLD_SLACK_MS = 500
+"""Before any host frame the device clock may advance at most ``HOLD_RATE`` times our own
+clock plus ``HOLD_SLACK_MS`` (frames buffered before we opened the port, scheduling jitter): a
+device at 1x is well inside it even on a loaded host; a free-running accelerated one (10 s in
+our 1 s at 10x, hundreds at max) is far outside."""
+
+
+@check("hold-at-start", "§7", fresh=True)
+def hold_at_start(ctx: Context) -> str:
+    """Before any host frame an accelerated device (LOCKSTEP) is held at t = 0: its clock does
+    not outrun ours while we send nothing. Runs first, on the port as opened."""
+    dut = ctx.dut
+    opened = time.monotonic()
+    base: list[int] = []  # the first device time seen
+    worst = [0, 0.0]  # the largest advance seen, and our time it took
+
+    def outruns(r: Received) -> bool:
+        t = None if r.msg is None else clock_ms(r.msg)
+        if t is None:
+            return False
+        if not base or (t - base[0]) & 0xFFFFFFFF >= 0x80000000:
+            base[:] = [t]  # the first, or the clock went back (a reboot): from here on
+            return False
+        advance = (t - base[0]) & 0xFFFFFFFF
+        ours = max(0.0, r.host_time - opened)
+        if advance > worst[0]:
+            worst[:] = [advance, ours]
+        return advance > HOLD_RATE * ours * 1000 + HOLD_SLACK_MS
+
+    fast = dut.wait_for(outruns, HOLD_LISTEN_S, start=0)
+    listened = time.monotonic() - opened
+    frames = sum(1 for r in dut.since(0) if r.msg is not None)
+    info = ctx.info = _device_info(ctx)
+    seen = (f"{frames} frames, the device clock +{worst[0]} ms in {listened:.1f} s of ours"
+            if frames else f"nothing sent in {listened:.1f} s")
+    if not info.capabilities & Capability.LOCKSTEP:
+        return f"no LOCKSTEP: not accelerated, so not held (a board at 1x passes); {seen}"
+    _need_1_1(ctx, "the hold at t = 0")
+    if fast is not None:
+        raise CheckFailed(
+            f"LOCKSTEP advertised, but before any host frame the device clock ran "
+            f"+{worst[0]} ms in {worst[1]:.2f} s of ours (more than {HOLD_RATE:g}x + "
+            f"{HOLD_SLACK_MS} ms): an accelerated device must hold at t = 0 until the first "
+            "valid host frame (it holds only after boot: restart a device a host has used)")
+    return f"held: {seen}"
+
+
+@check("handshake", "§6")
+def handshake(ctx: Context) -> str:
+    """HELLO is answered by DEVICE_INFO of major version 1 with our schema hash."""
+    info = ctx.info = _device_info(ctx)
     if info.proto_major != 1:
         raise CheckFailed(f"device reports protocol major {info.proto_major}")
     if info.schema_hash != SCHEMA_HASH and not (
@@ -215,7 +271,17 @@ def heartbeat(ctx: Context) -> str:
         raise CheckFailed(f"heartbeat period {median} ms (device time), expected 100")
     if beats[-1].echo_time_ms == 0:
         raise CheckFailed("echo_time_ms stays 0 although we send heartbeats")
-    return f"period {median:.0f} ms"
+    # §7 (1.1, issue 14's item 7): the device echoes the latest HEARTBEAT.time_ms it got from
+    # us. Over 700 ms of its time we sent several (every 100 ms of ours, and every 50 ms of
+    # its time we see), so the echo moves on, to a time we sent (the first beats may still
+    # echo a host before us).
+    echoes = [b.echo_time_ms for b in beats]
+    if echoes[-1] not in set(ctx.dut.heartbeat_times):
+        raise CheckFailed(f"echo_time_ms {echoes[-1]} is no HEARTBEAT.time_ms we sent")
+    if len(set(echoes)) == 1:
+        raise CheckFailed(f"echo_time_ms stays {echoes[0]} over 8 heartbeats although we sent "
+                          "newer ones: it must echo the latest host HEARTBEAT.time_ms")
+    return f"period {median:.0f} ms, echo follows our heartbeats"
 
 
 @check("param-list", "§13")
@@ -272,6 +338,64 @@ def param_get_set(ctx: Context) -> str:
     _, _, ack = command(ctx, ParamGet, param_id=unused)
     _expect(ack, R.UNKNOWN_PARAM, f"PARAM_GET {unused}")
     return "get, set, range, read-only and unknown id"
+
+
+def _round(n: int, d: int) -> int:
+    """n / d rounded half away from zero (SPEC §13's ⌊x⌉), in integers."""
+    q, r = divmod(abs(n), abs(d))
+    q += 2 * r >= abs(d)
+    return -q if (n < 0) != (d < 0) else q
+
+
+def derived_gains(kp: int, ti: int, td: int) -> dict[str, int]:
+    """pid_a, pid_b, pid_c as §13 derives them from raw kp, ti, td (T = 10 ms)."""
+    period_ms = 10
+    q16 = kp << 16
+    p = _round(q16, 1000)
+    i = _round(q16 * period_ms, 1000 * ti) if ti else 0
+    d = _round(q16 * td, 1000 * period_ms)
+
+    def raw(gain: int) -> int:
+        return max(-(1 << 31), min((1 << 31) - 1, _round(gain * 1000, 1 << 16)))
+
+    return {"pid_a": raw(p + i + d), "pid_b": raw(p + 2 * d), "pid_c": raw(d)}
+
+
+def _param_value(ctx: Context, name: str) -> int:
+    rid, start, ack = command(ctx, ParamGet, param_id=ctx.params[name].param_id)
+    _expect(ack, R.COMPLETED, f"PARAM_GET {name}")
+    value = next((r.msg for r in ctx.dut.since(start)
+                  if isinstance(r.msg, ParamValue) and r.msg.request_id == rid), None)
+    if value is None:
+        raise CheckFailed(f"PARAM_GET {name}: no PARAM_VALUE")
+    return value.value
+
+
+@check("derived-params", "§13")
+def derived_params(ctx: Context) -> str:
+    """pid_a, pid_b, pid_c are derived from kp, ti, td exactly as §13 says, also after a
+    change of kp."""
+    names = ("kp", "ti", "td", "pid_a", "pid_b", "pid_c")
+    if any(n not in ctx.params for n in names):
+        raise CheckSkipped("the device lacks kp, ti, td or pid_a/b/c")
+
+    def compare(values: dict[str, int], when: str) -> None:
+        want = derived_gains(values["kp"], values["ti"], values["td"])
+        got = {n: values[n] for n in want}
+        if got != want:
+            raise CheckFailed(f"{when}: {got}, but kp {values['kp']}, ti {values['ti']}, td "
+                              f"{values['td']} give {want}")
+
+    compare({n: ctx.params[n].value for n in names}, "listed")
+    kp = ctx.params["kp"]
+    new = kp.value + 1000 if kp.value + 1000 <= kp.max else kp.value - 1000
+    _, _, ack = command(ctx, ParamSet, param_id=kp.param_id, value=new)
+    _expect(ack, R.COMPLETED, f"PARAM_SET kp {new}")
+    try:
+        compare({n: _param_value(ctx, n) for n in names}, f"after kp = {new}")
+    finally:
+        command(ctx, ParamSet, param_id=kp.param_id, value=kp.value)
+    return "as listed, and after a change of kp"
 
 
 @check("short-commands", "§8")
@@ -773,6 +897,53 @@ def result_recovery(ctx: Context) -> str:
         raise CheckFailed("the answer from memory lacks flag RETRANSMIT")
     del ack
     return "MOVE_RESULT and final ACK re-sent, flagged RETRANSMIT"
+
+
+def _memory_answer(ctx: Context, rid: int, start: int, what: str) -> Ack:
+    """The ACK flagged RETRANSMIT that answers a retransmission of ``rid`` (sent at ``start``)."""
+    r = ctx.dut.wait_for(lambda r: isinstance(r.msg, Ack) and r.msg.request_id == rid
+                         and bool(r.item.flags & FrameFlags.RETRANSMIT), ctx.timeout, start)
+    if r is None or not isinstance(r.msg, Ack):
+        raise CheckFailed(f"{what}: no ACK flagged RETRANSMIT answered it from memory")
+    return r.msg
+
+
+@check("running-retransmission", "§8", moves=True)
+def running_retransmission(ctx: Context) -> str:
+    """A retransmitted running move is answered from memory: its latest ACK (ACCEPTED, then
+    IN_PROGRESS), flagged RETRANSMIT, and not started again."""
+    _need_1_1(ctx, "the answer to a retransmitted running move")
+    rid = ctx.dut.request_id()
+    start = ctx.dut.count
+    msg = CmdStraight(request_id=rid, distance_mm=2_000, speed_mm_s=200)
+    ctx.dut.send(msg)
+    _expect(ctx.dut.wait_ack(rid, ctx.timeout, start), R.ACCEPTED, "move")
+    again = ctx.dut.count
+    ctx.dut.send(msg, flags=FrameFlags.RETRANSMIT)
+    first = _memory_answer(ctx, rid, again, "a retransmission just after ACCEPTED")
+    if first.result not in (R.ACCEPTED, R.IN_PROGRESS):
+        raise CheckFailed(f"a retransmission of a running move got {_name(first.result)}, "
+                          "expected its latest ACK (ACCEPTED or IN_PROGRESS)")
+    live = ctx.dut.wait_msg(Ack, ctx.timeout + 1.5, again, lambda m: (
+        isinstance(m, Ack) and m.request_id == rid and m.result == R.IN_PROGRESS))
+    if not isinstance(live, Ack):
+        raise CheckFailed("no IN_PROGRESS within a second of device time (§8)")
+    again = ctx.dut.count
+    ctx.dut.send(msg, flags=FrameFlags.RETRANSMIT)
+    later = _memory_answer(ctx, rid, again, "a retransmission after IN_PROGRESS")
+    if later.result != R.IN_PROGRESS or later.progress < live.progress:
+        raise CheckFailed(f"after IN_PROGRESS {live.progress} %, a retransmission got "
+                          f"{_name(later.result)} {later.progress} %: expected the latest "
+                          "IN_PROGRESS")
+    busy = [r for r in ctx.dut.since(start) if isinstance(r.msg, Ack)
+            and r.msg.request_id == rid and r.msg.result == R.REJECTED_BUSY]
+    _, _, stop = command(ctx, CmdStop)
+    _expect(stop, R.COMPLETED, "CMD_STOP")
+    _expect(final_ack(ctx, rid, start), R.ABORTED_STOP, "the move, stopped")
+    if busy:
+        raise CheckFailed("a retransmission was executed again (REJECTED_BUSY)")
+    return (f"{_name(first.result)}, then IN_PROGRESS {later.progress} %, both flagged "
+            "RETRANSMIT")
 
 
 @check("zero-ids", "§8, §13")

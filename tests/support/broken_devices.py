@@ -15,11 +15,14 @@ from cobs import cobs
 from firmware_emulator.device import Device
 from firmware_emulator.firmware.dedup import DuplicateTable
 from firmware_emulator.firmware.link import LinkCounters
+from firmware_emulator.firmware.parameters import ParamStore
 from firmware_emulator.firmware.txqueue import TxQueue
 from protocol import (
     Capability,
     CrcError,
+    Frame,
     FramingError,
+    ParamDef,
     ParamGet,
     ParamList,
     ResultCode,
@@ -209,7 +212,86 @@ def ignores_foreign_hello(config: Any) -> Device:
     return dev
 
 
+class _SmallBuffer(StreamDecoder):
+    """A receiver whose buffer holds 200 bytes: a longer frame, legal up to 255 encoded
+    bytes (SPEC section 3), is dropped as oversized."""
+
+    def feed(self, data: bytes) -> list[Any]:
+        out = []
+        for item in super().feed(data):
+            if isinstance(item, Frame) and len(item.encoded) > 200:
+                self.stats.length_errors += 1
+                continue
+            out.append(item)
+        return out
+
+
+def small_rx_buffer(config: Any) -> Device:
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    dev.firmware.decoder = _SmallBuffer()
+    return dev
+
+
+def stale_echo(config: Any) -> Device:
+    """Echoes the first host HEARTBEAT.time_ms for ever, not the latest."""
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    fw = dev.firmware
+    handle = fw._host_frame
+
+    def keep_first(msg: Any, seq: int | None, flags: int) -> None:
+        first = fw.host_time_ms
+        handle(msg, seq, flags)
+        if first:
+            fw.host_time_ms = first
+
+    fw._host_frame = keep_first
+    return dev
+
+
+def unflagged_memory(config: Any) -> Device:
+    """1.0's answers from the duplicate memory: without flag RETRANSMIT."""
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    fw = dev.firmware
+    fw.resend_from_memory = fw._send
+    return dev
+
+
+class _BootGains(ParamStore):
+    """pid_a/b/c computed once, from the values at boot: a change of kp is not followed."""
+
+    boot: dict[str, int]
+
+    def read(self, pdef: ParamDef) -> int:
+        if not pdef.read_only:
+            return super().read(pdef)
+        values, self.values = self.values, self.boot
+        try:
+            return super().read(pdef)
+        finally:
+            self.values = values
+
+
+def derived_at_boot(config: Any) -> Device:
+    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    params = dev.firmware.params
+    params.__class__ = _BootGains
+    params.boot = dict(params.values)
+    return dev
+
+
+def runs_free_at_start(config: Any) -> Device:
+    """Accelerated, advertising LOCKSTEP, but not held at t = 0: served at 10x with the
+    runtime's lockstep off, it runs free before any host frame (issue 14's item 6: stale frames
+    flood the line for the host that opens the port)."""
+    return always_lockstep(config)
+
+
 BROKEN.update({
+    "runs-free-at-start": (runs_free_at_start, {"hold-at-start"}),
+    "small-rx-buffer": (small_rx_buffer, {"frame-size"}),
+    "stale-echo": (stale_echo, {"heartbeat"}),
+    "derived-at-boot": (derived_at_boot, {"derived-params"}),
+    "unflagged-memory": (unflagged_memory, {"running-retransmission", "result-recovery"}),
     "unknown-ids-are-losses": (unknown_ids_are_losses, {"unknown-id-sequence"}),
     "late-acks": (late_acks, {"ack-deadline"}),
     "unpaced-param-list": (unpaced_param_list, {"param-list-accepted"}),
@@ -222,4 +304,5 @@ BROKEN.update({
 #: server options a broken device needs to show its fault (default: speedup max)
 SERVER_OPTIONS: dict[str, dict[str, Any]] = {
     "always-lockstep": {"speedup": 1.0},  # at 1x the rule is off, so LOCKSTEP is a lie
+    "runs-free-at-start": {"speedup": 10.0, "lockstep": False},  # no hold, but LOCKSTEP
 }
