@@ -82,17 +82,67 @@ class _MotorLink:
         self._device.plant.emergency_cut()
 
 
-class Device:
-    """The emulated control module and robot (see the module docstring for the contract)."""
+class PlantSide:
+    """The plant's side of an emulated device, shared by :class:`Device` and the LPC2294
+    emulator's ``ArmDevice``: the plant, the odom frame of the last pose reset, the ground
+    truth in it and the epoch rule (see the module docstring). One copy, so that both devices
+    give a seed the same plant whatever runs the firmware."""
 
-    def __init__(self, config: EmulatorConfig | None = None) -> None:
-        cfg = config if config is not None else EmulatorConfig()
-        self.config = cfg
+    seed: int
+    plant: Plant
+    epoch: int
+
+    def _init_plant_side(self, cfg: EmulatorConfig) -> None:
         self.seed = cfg.seed
         self.plant = Plant(_with_seed(cfg))
         self.epoch = 0
         self._cal_drift_dps: float | None = None
         self._anchor = (0.0, 0.0, 0.0, 1.0, 0.0)  # x, y, theta, cos, sin of the odom frame
+
+    @property
+    def truth(self) -> DeviceTruth:
+        t: PlantTruth = self.plant.truth
+        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
+        return DeviceTruth(t.x_m, t.y_m, t.theta_rad, ox, oy, oth, t.yaw_rate_rad_s,
+                           t.gyro_bias_rad_s, t.ground_left_m_s, t.ground_right_m_s, t.tick)
+
+    def _to_odom(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
+        ax, ay, ath, c, s = self._anchor
+        dx, dy = x - ax, y - ay
+        return c * dx + s * dy, -s * dx + c * dy, theta - ath
+
+    def _anchor_odom_frame(self) -> None:
+        x, y, theta = self.plant.robot.pose
+        self._anchor = (x, y, theta, math.cos(theta), math.sin(theta))
+
+    def _sim_truth_fields(self, t: PlantTruth) -> tuple[int, int, int, int, int, int, int]:
+        """SIM_TRUTH's fields after its time_ms, in wire units, from the plant's truth ``t``."""
+        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
+        return (_i32(ox * 1e6), _i32(oy * 1e6), _i32(oth * _MDEG_PER_RAD),
+                _i32(t.yaw_rate_rad_s * _MDEG_PER_RAD), _i32(t.gyro_bias_rad_s * _MDEG_PER_RAD),
+                _i16(t.ground_left_m_s * 1e3), _i16(t.ground_right_m_s * 1e3))
+
+    def _epoch_now(self, kind: int, epoch: int) -> None:
+        """Restart the plant's process noise from (seed, ``epoch``) for a move or calibration
+        of ``kind`` (see the module docstring)."""
+        rng = epoch_rng(self.seed, epoch)
+        gyro = self.plant.gyro
+        if kind == MoveKind.CALIBRATION or self._cal_drift_dps is None:
+            self.plant.new_epoch(rng, redraw_drift=True)
+            if kind == MoveKind.CALIBRATION:
+                self._cal_drift_dps = gyro.drift_dps
+        else:
+            self.plant.new_epoch(rng, redraw_drift=False)
+            _set_gyro_drift(gyro, self._cal_drift_dps)
+
+
+class Device(PlantSide):
+    """The emulated control module and robot (see the module docstring for the contract)."""
+
+    def __init__(self, config: EmulatorConfig | None = None) -> None:
+        cfg = config if config is not None else EmulatorConfig()
+        self.config = cfg
+        self._init_plant_side(cfg)
         self.tick = 0
         self._block: PlantBlock | None = None
         self._wire_decoder: StreamDecoder | None = None
@@ -181,46 +231,15 @@ class Device:
         if self.firmware.transport != "wire":
             raise DeviceError(f"{what} needs the wire transport (config.transport='wire')")
 
-    # ---- ground truth ----------------------------------------------------------------------
-
-    @property
-    def truth(self) -> DeviceTruth:
-        t: PlantTruth = self.plant.truth
-        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
-        return DeviceTruth(t.x_m, t.y_m, t.theta_rad, ox, oy, oth, t.yaw_rate_rad_s,
-                           t.gyro_bias_rad_s, t.ground_left_m_s, t.ground_right_m_s, t.tick)
-
-    def _to_odom(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
-        ax, ay, ath, c, s = self._anchor
-        dx, dy = x - ax, y - ay
-        return c * dx + s * dy, -s * dx + c * dy, theta - ath
-
-    def _anchor_odom_frame(self) -> None:
-        x, y, theta = self.plant.robot.pose
-        self._anchor = (x, y, theta, math.cos(theta), math.sin(theta))
+    # ---- ground truth and epochs --------------------------------------------------------
 
     def _sim_truth(self, time_ms: int) -> SimTruth:
-        t = self.plant.truth  # after the period that just ended (what the firmware sensed last)
-        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
-        return SimTruth(time_ms, _i32(ox * 1e6), _i32(oy * 1e6), _i32(oth * _MDEG_PER_RAD),
-                        _i32(t.yaw_rate_rad_s * _MDEG_PER_RAD),
-                        _i32(t.gyro_bias_rad_s * _MDEG_PER_RAD),
-                        _i16(t.ground_left_m_s * 1e3), _i16(t.ground_right_m_s * 1e3))
-
-    # ---- epochs ----------------------------------------------------------------------------
+        # after the period that just ended (what the firmware sensed last)
+        return SimTruth(time_ms, *self._sim_truth_fields(self.plant.truth))
 
     def _new_epoch(self, kind: MoveKind) -> None:
-        """Restart the plant's process noise from (seed, epoch) (see the module docstring)."""
         self.epoch += 1
-        rng = epoch_rng(self.seed, self.epoch)
-        gyro = self.plant.gyro
-        if kind == MoveKind.CALIBRATION or self._cal_drift_dps is None:
-            self.plant.new_epoch(rng, redraw_drift=True)
-            if kind == MoveKind.CALIBRATION:
-                self._cal_drift_dps = gyro.drift_dps
-        else:
-            self.plant.new_epoch(rng, redraw_drift=False)
-            _set_gyro_drift(gyro, self._cal_drift_dps)
+        self._epoch_now(kind, self.epoch)
 
 
 def _with_seed(cfg: EmulatorConfig) -> PlantParams:

@@ -31,7 +31,6 @@ samples read before it, which is what the chip's timing means here.
 from __future__ import annotations
 
 import copy
-import math
 import struct
 from collections.abc import Callable
 from pathlib import Path
@@ -40,12 +39,12 @@ from typing import IO, Any
 from unicorn import UC_HOOK_CODE
 
 from protocol import Frame as ProtoFrame
-from protocol import Heartbeat, Message, MoveKind, StreamDecoder
+from protocol import Heartbeat, Message, StreamDecoder
 
 from ..config import EmulatorConfig
-from ..device import DeviceTruth, _i16, _i32, _set_gyro_drift, _with_seed
+from ..device import PlantSide
 from ..errors import DeviceError
-from ..hardware import Plant, PlantBlock, PlantTruth, epoch_rng
+from ..hardware import Plant, PlantBlock, PlantTruth
 from .ads1256 import Ads1256
 from .clock import UNITS_PER_S, UNITS_PER_TICK, instructions_in, units_per_instruction
 from .cpu import Cpu
@@ -78,13 +77,13 @@ PIN_ADS_CS, PIN_MOTOR_CUT, PIN_ADS_DRDY = 7, 10, 16
 BOOT_LIMIT_S = 2.0
 """Reset to Timer0 start: longer is reported as a hang."""
 DEFAULT_HANG_MS = 500
-_MDEG_PER_RAD = 180e3 / math.pi
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_ELF = REPO / "firmware" / "build" / "lpc2294" / "gyrobot.elf"
 
 
-class ArmDevice:
-    """The LPC2294 running ``elf`` (default: what ``make firmware`` built)."""
+class ArmDevice(PlantSide):
+    """The LPC2294 running ``elf`` (default: what ``make firmware`` built). The plant, its
+    truth and the epoch rule are :class:`~firmware_emulator.device.PlantSide`'s, as Device's."""
 
     def __init__(self, config: EmulatorConfig | None = None, *, elf: str | Path | None = None,
                  host_baud: int = 115200, trace_mmio: IO[str] | None = None,
@@ -93,16 +92,12 @@ class ArmDevice:
         if cfg.transport != "wire":
             raise DeviceError("the ARM firmware speaks bytes: config.transport must be 'wire'")
         self.config = cfg
-        self.seed = cfg.seed
         path = Path(elf) if elf is not None else DEFAULT_ELF
         if elf is None and not path.exists():
             raise ImageError(f"no firmware image at {path}: run `make firmware` first, or "
                              f"give --elf PATH")
         self.image: Image = load_image(path)
-        self.plant = Plant(_with_seed(cfg))
-        self.epoch = 0
-        self._cal_drift_dps: float | None = None
-        self._anchor = (0.0, 0.0, 0.0, 1.0, 0.0)
+        self._init_plant_side(cfg)
         self._blocks: dict[int, PlantBlock] = {}
         self._boundary_truth: PlantTruth | None = None
         self._period_busy = False  # in the servo period's work (fw_period entered, no idle)
@@ -345,7 +340,7 @@ class ArmDevice:
             else:
                 plant.emergency_cut()
         elif event[0] == "epoch":
-            self._epoch_now(event[1], replay)
+            self._epoch_now(event[1], event[2])
 
     def _trim_blocks(self) -> None:
         for start in [s for s in self._blocks if s < self.tick - 2 * TICKS_PER_PERIOD]:
@@ -438,48 +433,18 @@ class ArmDevice:
         # the truth after the period that just ended, as Device's: the plant may already be
         # a block further if the period's work outlasted its first tick
         t = self._boundary_truth if self._boundary_truth is not None else self.plant.truth
-        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
-        return struct.pack("<Iiiiiiii", 1, _i32(ox * 1e6), _i32(oy * 1e6),
-                           _i32(oth * _MDEG_PER_RAD), _i32(t.yaw_rate_rad_s * _MDEG_PER_RAD),
-                           _i32(t.gyro_bias_rad_s * _MDEG_PER_RAD),
-                           _i16(t.ground_left_m_s * 1e3), _i16(t.ground_right_m_s * 1e3))
-
-    @property
-    def truth(self) -> DeviceTruth:
-        t = self.plant.truth
-        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
-        return DeviceTruth(t.x_m, t.y_m, t.theta_rad, ox, oy, oth, t.yaw_rate_rad_s,
-                           t.gyro_bias_rad_s, t.ground_left_m_s, t.ground_right_m_s, t.tick)
-
-    def _to_odom(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
-        ax, ay, ath, c, s = self._anchor
-        dx, dy = x - ax, y - ay
-        return c * dx + s * dy, -s * dx + c * dy, theta - ath
-
-    def _anchor_odom_frame(self) -> None:
-        x, y, theta = self.plant.robot.pose
-        self._anchor = (x, y, theta, math.cos(theta), math.sin(theta))
+        return struct.pack("<Iiiiiiii", 1, *self._sim_truth_fields(t))
 
     def _on_epoch(self, kind: int) -> None:
-        """As Device._new_epoch: the plant's process noise restarts from (seed, epoch), at
-        the start of the period in which the firmware accepted the move (rewinding the
-        period's block if it was already stepped)."""
+        """As Device._new_epoch, at the start of the period in which the firmware accepted
+        the move (rewinding the period's block if it was already stepped)."""
         self.epoch += 1
         if self.plant.tick > self.tick and self._late(("epoch", kind, self.epoch)):
             return
-        self._epoch_now((kind, self.epoch), replay=False)
+        self._epoch_now(kind, self.epoch)
 
-    def _epoch_now(self, kind_epoch: Any, replay: bool) -> None:
-        kind, epoch = kind_epoch if isinstance(kind_epoch, tuple) else (kind_epoch, self.epoch)
-        rng = epoch_rng(self.seed, epoch)
-        gyro = self.plant.gyro
-        if kind == MoveKind.CALIBRATION or self._cal_drift_dps is None:
-            self.plant.new_epoch(rng, redraw_drift=True)
-            if kind == MoveKind.CALIBRATION:
-                self._cal_drift_dps = gyro.drift_dps
-        else:
-            self.plant.new_epoch(rng, redraw_drift=False)
-            _set_gyro_drift(gyro, self._cal_drift_dps)
+    def _epoch_now(self, kind: int, epoch: int) -> None:
+        super()._epoch_now(kind, epoch)
         if self.plant.tick == self.tick:  # the truth at the boundary, with the new drift
             self._boundary_truth = self.plant.truth
 
