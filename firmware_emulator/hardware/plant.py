@@ -3,7 +3,7 @@
 Data flow of :meth:`Plant.step` for a block of n ticks::
 
     MotorController.step(n)   wheel angular speeds (rad/s)       [deterministic]
-    Robot.step(...)           true pose, true yaw rate per tick  [floor-disturbance stream]
+    Robot.step(...)           true pose, true yaw rate per tick  [floor map, fixed in space]
     Gyro.step(yaw rate, T)    RATEOUT volts per tick             [gyro process stream]
     Adc.convert(volts)        int32 codes per tick               [ADC noise stream]
 

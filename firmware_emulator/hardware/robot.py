@@ -25,9 +25,10 @@ Error sources (Borenstein & Feng's systematic / non-systematic split, paper sect
 - unequal wheel diameters ``E_d = D_R / D_L`` with the mean diameter kept (UMBmark
   convention), a mean-diameter scale error, wheelbase error ``E_b = b_true / b_nominal``;
 - load asymmetry: extra compression of one tyre's rolling radius under load;
-- floor irregularities: a small Gauss-Markov disturbance of the path curvature (1/m), so the
-  yaw rate it causes is ``kappa_d * v``: proportional to speed and exactly zero at rest (updated
-  every servo period and held between, see :class:`~.streams.HeldGaussMarkov`);
+- floor irregularities: a seeded map fixed in space (:class:`FloorMap`), a small relative
+  change of each wheel's ground speed where its contact patch rolls (undulation, grain, joints),
+  so the yaw it causes depends on where the wheels are, not on how fast they get there; in a
+  turn on the spot both wheels roll over their own patch of floor (scrub), so turns err too;
 - slip at a hard start: each wheel's ground speed can change by at most its traction limit
   (``mu * g``, the right wheel a little less) per second; the wheel surface keeps the speed the
   controller imposes (so the encoder over-counts) and unequal slip gives a yaw kick.
@@ -43,11 +44,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .blockfilter import MAX_CHUNK
-from .streams import HeldGaussMarkov
 from .timebase import TICK_S, TICKS_PER_SERVO
 
 STANDARD_GRAVITY_M_S2: float = 9.80665
-_RAD_PER_DEG = math.pi / 180.0
 
 
 @dataclass(frozen=True)
@@ -61,28 +60,31 @@ class RobotParams:
     - ``wheel_diameter_ratio`` E_d = D_R / D_L = 1.003: "a few tenths of a percent are
       typical" (Borenstein & Feng, UMBmark, 1996). The heading curvature is about (E_d - 1) / b
       per metre.
-    - ``wheelbase_ratio`` E_b = b_effective / b_nominal = 1.01: the *effective* wheelbase, the
-      one that turns a wheel-travel difference into a heading change, is 1 % larger than the
-      nominal centre-to-centre 0.40 m. Borenstein & Feng ("Measurement and correction of
-      systematic odometry errors in mobile robots", IEEE T-RA 12(6), 1996) name the uncertainty
-      about the effective wheelbase one of the two dominant systematic errors of differential
-      drives, because rubber tyres touch the floor over a contact area, not at a point. Its
-      magnitude here is physical: a 20-40 mm wide tyre patch on a 0.40 m track spans
-      +-2.5-5 % of it, and in on-the-spot turns the patches and the two rear castors scrub,
-      resisting the rotation, so the body turns less than the encoders say (E_b > 1); 1 % is a
-      moderate value inside that span (and the order commonly quoted for rubber-tyred robots).
-      On straight runs the heading loop makes it irrelevant; in turns it is the encoder-only
-      error (about -1 % of the angle) to set against the gyro's scale-factor error (0.3 %,
-      :class:`~.gyro.GyroParams`). It was 1.002 (a wheel-diameter figure) before issue 7.
+    - ``wheelbase_ratio`` E_b = b_effective / b_nominal = 1.01: ASSUMPTION, range 1.00-1.03.
+      No source gives Voyager II's effective wheelbase. Borenstein & Feng ("Measurement and
+      correction of systematic odometry errors in mobile robots", IEEE T-RA 12(6), 1996) name
+      the uncertainty about the effective wheelbase one of the two dominant systematic errors
+      of differential drives (tyres touch the floor over a contact patch, not at a point); the
+      range is geometry: a 20-40 mm wide patch on a 0.40 m track spans +-2.5-5 % of it, and
+      scrub of the patches and castors in turns on the spot makes the body turn less than the
+      encoders say (E_b >= 1). 1.01 is the middle of the lower half of that range, not a
+      measured value (it was raised from 1.002 in issue 7 because 1.002 made encoder turns
+      beat the gyro's; the report shows the turn verdicts across the whole range).
     - ``mean_diameter_ratio`` 1.0: true mean diameter / nominal (distance scale error).
     - ``load_compression_left`` 2e-4, ``load_compression_right`` 0: relative loss of rolling
       radius under the static load; the paper: "the loads upon two wheels are not the same, so
       the distortion is different". Assumed small; adds to the effective E_d.
-    - ``disturbance_sigma_dps`` 0.2 deg/s at ``disturbance_ref_speed_m_s`` 0.4 m/s,
-      ``disturbance_tau_s`` 0.5 s: floor-irregularity disturbance (paper: friction "leads to
-      slight fluctuation"; values assumed and kept modest). It is a path-curvature process of
-      std sigma / v_ref (0.0087 1/m), so its yaw rate scales with speed and vanishes at rest;
-      updated every ``disturbance_update_ticks`` 100 (10 ms, 2 % of tau).
+    - ``floor_sigma`` 0.0025, ``floor_length_m`` 0.20 m, ``floor_modes`` 64,
+      ``floor_update_ticks`` 100: the floor map (:class:`FloorMap`). ASSUMPTION (no source gives
+      a figure for the paper's floor; range 0-0.01 for ``floor_sigma``, 0.05-1 m for the
+      length): each wheel's ground speed is scaled by ``1 + f(x, y)`` where ``f`` is a
+      stationary Gaussian field of std ``floor_sigma`` and Gaussian correlation length
+      ``floor_length_m`` over the floor, drawn once per seed as a sum of ``floor_modes`` random
+      Fourier modes. On a straight run the two wheels 0.4 m apart see nearly independent
+      values, so the path curvature ``(f_R - f_L) / b`` has std ``sqrt(2) * 0.0025 / 0.404`` =
+      0.0088 1/m, the magnitude the earlier time-correlated model used (0.2 deg/s at 0.4 m/s),
+      now fixed in space. Sampled where the wheels are at every ``floor_update_ticks`` (10 ms:
+      4.8 mm of travel at 0.48 m/s, 2 % of the correlation length) and held in between.
     - ``slip_enabled`` True, ``friction_coefficient`` 0.6 (rubber on ceramic tile, assumed),
       ``right_grip_ratio`` 0.95 (right wheel's traction relative to the left, assumed): the
       paper's "noticeable slippage" at a fast start. It only acts when the imposed wheel
@@ -96,10 +98,10 @@ class RobotParams:
     wheelbase_ratio: float = 1.01
     load_compression_left: float = 2e-4
     load_compression_right: float = 0.0
-    disturbance_sigma_dps: float = 0.2
-    disturbance_tau_s: float = 0.5
-    disturbance_ref_speed_m_s: float = 0.4
-    disturbance_update_ticks: int = TICKS_PER_SERVO
+    floor_sigma: float = 0.0025
+    floor_length_m: float = 0.20
+    floor_modes: int = 64
+    floor_update_ticks: int = TICKS_PER_SERVO
     slip_enabled: bool = True
     friction_coefficient: float = 0.6
     right_grip_ratio: float = 0.95
@@ -110,8 +112,10 @@ class RobotParams:
             raise ValueError("wheel diameter and wheelbase must be positive")
         if min(self.wheel_diameter_ratio, self.mean_diameter_ratio, self.wheelbase_ratio) <= 0:
             raise ValueError("ratios must be positive")
-        if self.disturbance_tau_s <= 0.0 or self.disturbance_ref_speed_m_s <= 0.0:
-            raise ValueError("disturbance tau and reference speed must be positive")
+        if self.floor_sigma < 0.0 or self.floor_length_m <= 0.0 or self.floor_modes < 1:
+            raise ValueError("floor sigma must be >= 0, its length and modes positive")
+        if self.floor_update_ticks < 1:
+            raise ValueError("floor update interval must be at least one tick")
         if self.friction_coefficient <= 0.0 or self.right_grip_ratio <= 0.0:
             raise ValueError("traction parameters must be positive")
 
@@ -123,7 +127,7 @@ class RobotParams:
             wheelbase_ratio=1.0,
             load_compression_left=0.0,
             load_compression_right=0.0,
-            disturbance_sigma_dps=0.0,
+            floor_sigma=0.0,
             slip_enabled=False,
         )
         return replace(base, **overrides)
@@ -203,12 +207,14 @@ def _rate_limit(target: NDArray[np.float64], y0: float, step: float) -> NDArray[
 class Robot:
     """The body: wheel angular speeds in, true pose and yaw rate out.
 
-    ``rng`` drives the floor disturbance only (one normal per disturbance update).
-    ``start_tick`` is the absolute tick of the first step (it places the disturbance knots).
+    ``rng`` draws the floor map once, at construction (the floor is fixed for the robot's
+    life; :meth:`reseed` leaves it). ``start_tick`` is the absolute tick of the first step (it
+    places the 10 ms knots at which the floor is sampled under the wheels).
     """
 
     __slots__ = (
-        "_dist",
+        "_floor",
+        "_floor_f",
         "_grip_bound",
         "_ground",
         "_inv_b",
@@ -232,13 +238,8 @@ class Robot:
         self._radii = np.array([[r_left], [r_right]])
         self._inv_b = 1.0 / p.true_wheelbase_m
         self._mid_mats: dict[int, NDArray[np.float64]] = {}
-        # path-curvature disturbance (1/m): yaw rate kappa * v
-        self._dist = HeldGaussMarkov(
-            p.disturbance_sigma_dps * _RAD_PER_DEG / p.disturbance_ref_speed_m_s,
-            p.disturbance_tau_s,
-            p.disturbance_update_ticks,
-            p.tick_s,
-        )
+        self._floor = FloorMap(p.floor_sigma, p.floor_length_m, p.floor_modes, rng)
+        self._floor_f: NDArray[np.float64] | None = None  # (fL, fR) held since the last knot
         # imposed accelerations below this can never break traction (see _apply_traction)
         r_max = max(r_left, r_right) * 2.0 / p.wheel_diameter_m
         self._grip_bound = min(p.traction_limits_m_s2) / r_max
@@ -252,10 +253,9 @@ class Robot:
         self.reseed(rng)
 
     def reseed(self, rng: np.random.Generator) -> None:
-        """Restart the disturbance stream from ``rng`` and redraw its state from the
-        stationary distribution (one normal), so later motion does not depend on the past."""
+        """An epoch boundary: the body has no process noise left (the floor is a map, fixed in
+        space), so this only keeps ``rng`` for models that may draw from it."""
         self._rng = rng
-        self._dist.redraw(rng, self._tick)
 
     def reset_pose(self, x_m: float = 0.0, y_m: float = 0.0, theta_rad: float = 0.0) -> None:
         """Put the robot at a pose (the start line of a run). Speeds are untouched."""
@@ -280,7 +280,6 @@ class Robot:
     ) -> RobotBlock:
         """:meth:`step` with the wheel speeds as one (2, n) array (left row, right row)."""
         p = self.params
-        dt = p.tick_s
         n = omega.shape[1]
         ground = omega * self._radii  # surface speeds at the true rolling radii
         if p.slip_enabled:
@@ -288,17 +287,43 @@ class Robot:
             self._apply_traction(ground, max_surface_accel_m_s2)
             self._surface = surface_end
         self._ground = [float(ground[0, -1]), float(ground[1, -1])]
+        if self._floor.sigma == 0.0:
+            return self._kinematics(ground)
+        # the floor is sampled under the wheels at the knots (absolute multiples of
+        # floor_update_ticks): cut the block there so the pose at each knot is known
+        h = p.floor_update_ticks
+        cuts = list(range((self._tick // h + 1) * h - self._tick, n, h))
+        if not cuts:
+            return self._kinematics(self._on_floor(ground))
+        parts = [self._kinematics(self._on_floor(g)) for g in np.split(ground, cuts, axis=1)]
+        return RobotBlock(self._x, self._y, self._theta,
+                          np.concatenate([b.yaw_rate_rad_s for b in parts]),
+                          np.concatenate([b.speed_m_s for b in parts]),
+                          np.concatenate([b.ground_m_s for b in parts], axis=1))
 
-        # v = (uL + uR) / 2 and w = (uR - uL) / b + kappa * v, i.e.
-        # w = uR (1/b + kappa/2) - uL (1/b - kappa/2). Elementwise, not a 2x2 matrix product:
+    def _on_floor(self, ground: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Ground speeds (2, n) of a chunk inside one floor interval, scaled by 1 + f."""
+        h = self.params.floor_update_ticks
+        if self._floor_f is None or self._tick % h == 0:
+            half = 0.5 * self.params.true_wheelbase_m
+            c, s_ = math.cos(self._theta), math.sin(self._theta)
+            pts = np.array([[self._x - half * s_, self._x + half * s_],
+                            [self._y + half * c, self._y - half * c]])
+            self._floor_f = 1.0 + self._floor.at(pts)
+        return ground * self._floor_f[:, None]
+
+    def _kinematics(self, ground: NDArray[np.float64]) -> RobotBlock:
+        """Advance the pose along the exact arcs of one chunk of ground speeds (2, n)."""
+        dt = self.params.tick_s
+        n = ground.shape[1]
+        self._tick += n
+        # v = (uL + uR) / 2 and w = (uR - uL) / b. Elementwise, not a 2x2 matrix product:
         # BLAS fuses multiply-adds, which would leave a 1e-17 rad/s yaw rate on perfectly
         # equal wheels instead of exactly zero.
-        kappa = self._dist.block(self._tick, n, self._rng)
-        self._tick += n
         v = ground[0] + ground[1]
         v *= 0.5
-        w = ground[1] * (self._inv_b + 0.5 * kappa)
-        w -= ground[0] * (self._inv_b - 0.5 * kappa)
+        w = ground[1] - ground[0]
+        w *= self._inv_b
 
         # Mid-tick headings relative to the block start, phi_k = dt (sum_{j<k} w_j + w_k / 2):
         # one triangular matrix-vector product instead of cumsum, scale and subtract.
@@ -386,6 +411,45 @@ class Robot:
         return self._ground[0], self._ground[1]
 
     @property
-    def disturbance_curvature_1_m(self) -> float:
-        """Floor-disturbance path curvature now (1/m); its yaw rate is this times v."""
-        return self._dist.value
+    def floor_factors(self) -> tuple[float, float]:
+        """(1 + f) under the (left, right) wheel at the last floor sample (1, 1 before)."""
+        f = self._floor_f
+        return (1.0, 1.0) if f is None else (float(f[0]), float(f[1]))
+
+    @property
+    def floor(self) -> FloorMap:
+        """The floor map (ground truth)."""
+        return self._floor
+
+
+class FloorMap:
+    """A seeded floor: the relative ground-speed change ``f(x, y)`` of a wheel rolling there.
+
+    A stationary Gaussian field of std ``sigma`` with the squared-exponential covariance
+    ``sigma^2 exp(-d^2 / (2 length^2))``, built from ``modes`` random Fourier modes (wave
+    vectors drawn from the covariance's spectrum, N(0, I / length^2), and uniform phases):
+    ``f(p) = sigma sqrt(2 / modes) sum_m cos(k_m . p + phase_m)``. Drawn once from ``rng``
+    (two normals and one uniform per mode), nothing drawn when ``sigma`` is 0.
+    """
+
+    __slots__ = ("_amp", "_k", "_phase", "sigma")
+
+    def __init__(self, sigma: float, length_m: float, modes: int,
+                 rng: np.random.Generator) -> None:
+        self.sigma = float(sigma)
+        if self.sigma == 0.0:
+            self._k = np.zeros((0, 2))
+            self._phase = np.zeros(0)
+            self._amp = 0.0
+            return
+        self._k = rng.standard_normal((modes, 2)) / length_m
+        self._phase = rng.uniform(0.0, 2.0 * math.pi, modes)
+        self._amp = self.sigma * math.sqrt(2.0 / modes)
+
+    def at(self, points: NDArray[np.float64]) -> NDArray[np.float64]:
+        """``f`` at points given as a (2, m) array of (x, y) in metres; shape (m,)."""
+        if self.sigma == 0.0:
+            return np.zeros(points.shape[1])
+        arg = self._k @ points
+        arg += self._phase[:, None]
+        return self._amp * np.cos(arg).sum(axis=0)

@@ -115,7 +115,7 @@ def test_robot_at_rest_stays_exactly_at_rest() -> None:
         blk = robot.step(zero, zero, 1.0)
     assert robot.pose == (0.0, 0.0, 0.0)
     assert np.all(blk.yaw_rate_rad_s == 0.0)
-    assert robot.disturbance_curvature_1_m != 0.0  # the process runs, it just does not act
+    assert robot.floor_factors != (1.0, 1.0)  # the floor is sampled, it just does not act
 
 
 def test_block_split_invariance_with_disturbance() -> None:
@@ -180,3 +180,53 @@ def test_rate_limiter_matches_recursion_in_both_directions() -> None:
             y += min(max(t - y, -0.03), 0.03)
             ref[k] = y
         np.testing.assert_allclose(_rate_limit(target, 0.1, 0.03), ref, rtol=0, atol=1e-12)
+
+
+def test_floor_map_has_the_configured_spread_and_correlation_length() -> None:
+    p = RobotParams()
+    floor = body(p, seed=11).floor
+    rng = np.random.default_rng(0)
+    pts = rng.uniform(-50.0, 50.0, (2, 4000))
+    f = floor.at(pts)
+    # 64 random Fourier modes: the spread over the floor is sigma to within the modes' own
+    # sampling error (a few / sqrt(64) of it), and the field is centred
+    assert np.std(f) == pytest.approx(p.floor_sigma, rel=0.25)
+    assert abs(np.mean(f)) < 0.2 * p.floor_sigma
+    # correlation at one length: exp(-1/2) = 0.61 for the squared-exponential covariance
+    shifted = floor.at(pts + np.array([[p.floor_length_m], [0.0]]))
+    corr = np.corrcoef(f, shifted)[0, 1]
+    assert 0.4 < corr < 0.8
+    far = floor.at(pts + np.array([[10 * p.floor_length_m], [0.0]]))
+    assert abs(np.corrcoef(f, far)[0, 1]) < 0.15
+
+
+def test_floor_is_fixed_in_space_so_its_deviation_does_not_grow_with_speed() -> None:
+    """The same straight path at two speeds meets the same floor: the same lateral offset
+    after the same distance (a time-correlated disturbance would not give that)."""
+    ends = []
+    for v in (0.16, 0.48):
+        n = round(2.0 / v / DT / 100) * 100  # 2 m
+        left, right = omegas(np.full(n, v), np.zeros(n))
+        robot = body(RobotParams.ideal(floor_sigma=0.0025), seed=4)
+        run(robot, left, right, [100] * (n // 100))
+        ends.append(robot.pose)
+    assert ends[0][1] != 0.0
+    # held over 10 ms, the floor is sampled every 1.6 mm at 0.16 m/s and every 4.8 mm at
+    # 0.48 m/s, 1-2 % of its 0.2 m correlation length: the offsets agree to a few per cent
+    assert ends[1][1] == pytest.approx(ends[0][1], rel=0.05)
+    assert ends[1][2] == pytest.approx(ends[0][2], rel=0.05)
+
+
+def test_floor_disturbs_a_turn_on_the_spot() -> None:
+    n = 20000  # 2 s at 0.32 m/s per wheel: about 1.5 turns
+    w = np.full(n, 0.32 / 0.2)
+    left, right = omegas(np.zeros(n), w)
+    ideal = body(RobotParams.ideal(), seed=2)
+    rough = body(RobotParams.ideal(floor_sigma=0.0025), seed=2)
+    run(ideal, left, right, [100] * 200)
+    run(rough, left, right, [100] * 200)
+    err = rough.pose[2] - ideal.pose[2]
+    assert err != 0.0
+    # |error| is of order sigma * turned angle (each wheel's factor averaged over a few
+    # correlation lengths); far below 1 % of the angle
+    assert abs(err) < 0.01 * ideal.pose[2]
