@@ -17,15 +17,26 @@ This is the API the serial runtime drives (and that tests and ``simulate`` use i
     dev.drain_messages()         # the messages the firmware emitted since the last call
 
 Determinism. Everything random comes from ``config.seed``. At each accepted move or
-calibration the plant's process noise (gyro noise, ADC noise, floor disturbance) restarts from
+calibration the plant's process noise (gyro noise, ADC noise) restarts from
 ``numpy.random.SeedSequence([seed, epoch])`` (:func:`~firmware_emulator.hardware.epoch_rng`),
 ``epoch`` counting accepted moves and calibrations since boot. The firmware's move references
 are taken relative to the 64-bit yaw accumulator and the total encoder counts at the move's
 start. Hence a run depends only on the seed and the sequence of commands, not on the wall
-clock's speed nor on how long the device idled before a command. The gyro's bias drift is
-redrawn at a calibration epoch and restored to that value at each later move epoch: a move sees
-the drift its calibration measured (plus what drifts during the move), however long the device
-waited in between.
+clock's speed.
+
+Slow states between activities. The gyro's bias drift and the board's warm-up evolve in time,
+also while the robot waits between a calibration and a move (so a stale calibration costs what
+it costs, issue 15). But the exact tick a host's command arrives at depends on the host's
+timing (under lockstep by up to about 0.1 s of device time), and a run must not. So the rest
+between the end of one activity (move or calibration) and the start of the next counts in
+whole multiples of :data:`REST_QUANTUM_S` (10 s): at the epoch the drift continues from its
+value at the end of the last activity by one exact Gauss-Markov step over the counted rest
+(one normal from the epoch's generator) and the thermal clock from its value then plus the
+counted rest. During an activity both evolve with the ticks. A rest shorter than 10 s (every
+wait of the ground station's own sequences) thus counts as none, and 65 s counts as 60 s:
+physically a small error (at most 10 s of a 600 s warm-up and of a 2000 s drift), chosen so
+that host latency can never change a run unless a rest ends within that latency of a multiple
+of 10 s.
 """
 
 from __future__ import annotations
@@ -44,6 +55,9 @@ from .firmware.parameters import ParamStore
 from .hardware import Plant, PlantBlock, PlantParams, PlantTruth, epoch_rng
 
 _MDEG_PER_RAD = 180e3 / math.pi
+REST_QUANTUM_S = 10
+"""Rest between activities counts for the slow states in whole multiples of this (seconds)."""
+_REST_QUANTUM_TICKS = REST_QUANTUM_S * 10_000
 
 
 class DeviceTruth(NamedTuple):
@@ -88,7 +102,9 @@ class Device:
         self.seed = cfg.seed
         self.plant = Plant(_with_seed(cfg))
         self.epoch = 0
-        self._cal_drift_dps: float | None = None
+        # (tick, drift deg/s, thermal tick) where the last activity ended (boot counts as one)
+        self._rest_from = (0, self.plant.gyro.drift_dps, 0)
+        self._was_moving = False
         self._anchor = (0.0, 0.0, 0.0, 1.0, 0.0)  # x, y, theta, cos, sin of the odom frame
         self.tick = 0
         self._block: PlantBlock | None = None
@@ -112,6 +128,10 @@ class Device:
         plant = self.plant
         for _ in range(periods):
             fw.period(self.tick, self._block)
+            moving = fw.moving
+            if self._was_moving and not moving:  # an activity ended: the rest starts here
+                self._rest_from = (self.tick, plant.gyro.drift_dps, plant.thermal_tick)
+            self._was_moving = moving
             self._block = plant.step(TICKS_PER_PERIOD)
             self.tick += TICKS_PER_PERIOD
 
@@ -193,34 +213,24 @@ class Device:
     # ---- epochs ----------------------------------------------------------------------------
 
     def _new_epoch(self, kind: MoveKind) -> None:
-        """Restart the plant's process noise from (seed, epoch) (see the module docstring)."""
+        """Restart the plant's process noise from (seed, epoch) and carry the slow states
+        over the counted rest (see the module docstring)."""
         self.epoch += 1
         rng = epoch_rng(self.seed, self.epoch)
-        gyro = self.plant.gyro
-        if kind == MoveKind.CALIBRATION or self._cal_drift_dps is None:
-            self.plant.new_epoch(rng, redraw_drift=True)
-            if kind == MoveKind.CALIBRATION:
-                self._cal_drift_dps = gyro.drift_dps
-        else:
-            self.plant.new_epoch(rng, redraw_drift=False)
-            _set_gyro_drift(gyro, self._cal_drift_dps)
+        plant = self.plant
+        plant.new_epoch(rng, redraw_drift=False)
+        tick0, drift0, thermal0 = self._rest_from
+        rest = (self.tick - tick0) // _REST_QUANTUM_TICKS * _REST_QUANTUM_TICKS
+        gp = plant.gyro.params
+        phi = math.exp(-rest * gp.tick_s / gp.drift_tau_s)
+        z = float(rng.standard_normal())
+        plant.gyro.set_drift_dps(phi * drift0 + gp.drift_sigma_dps * math.sqrt(1 - phi * phi) * z)
+        plant.set_thermal_tick(thermal0 + rest)
+        self._was_moving = True  # the activity starts now (ends when the firmware is idle)
 
 
 def _with_seed(cfg: EmulatorConfig) -> PlantParams:
     return replace(cfg.plant, seed=cfg.seed)
-
-
-def _set_gyro_drift(gyro: object, drift_dps: float) -> None:
-    """Put the gyro's drift state back to ``drift_dps`` (no public setter in the model yet)."""
-    setter = getattr(gyro, "set_drift_dps", None)
-    if setter is not None:
-        setter(drift_dps)
-        return
-    held = getattr(gyro, "_drift", None)  # HeldGaussMarkov: its value is the drift state
-    if held is not None and hasattr(held, "value"):
-        held.value = float(drift_dps)
-    else:
-        gyro._drift_dps = float(drift_dps)  # type: ignore[attr-defined]
 
 
 def _i32(v: float) -> int:

@@ -51,6 +51,7 @@ def _models() -> tuple[tuple[str, type], ...]:
         MotorParams,
         RobotParams,
         TemperatureParams,
+        TemperatureSensorParams,
     )
 
     return (
@@ -59,6 +60,7 @@ def _models() -> tuple[tuple[str, type], ...]:
         ("motor controller and encoders", MotorParams),
         ("body and floor", RobotParams),
         ("board temperature", TemperatureParams),
+        ("gyro temperature output", TemperatureSensorParams),
     )
 
 

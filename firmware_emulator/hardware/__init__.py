@@ -21,7 +21,7 @@ from .motor import MotorController, MotorParams
 from .plant import Plant, PlantBlock, PlantParams, PlantTruth, epoch_rng
 from .robot import Robot, RobotBlock, RobotParams
 from .streams import HeldGaussMarkov, split_rng
-from .temperature import BoardTemperature, TemperatureParams
+from .temperature import BoardTemperature, TemperatureParams, TemperatureSensorParams
 from .timebase import TICK_RATE_HZ, TICK_S, TICKS_PER_SERVO
 
 __all__ = [
@@ -45,6 +45,7 @@ __all__ = [
     "RobotBlock",
     "RobotParams",
     "TemperatureParams",
+    "TemperatureSensorParams",
     "codes_to_volts",
     "epoch_rng",
     "split_rng",

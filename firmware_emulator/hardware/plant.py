@@ -6,6 +6,7 @@ Data flow of :meth:`Plant.step` for a block of n ticks::
     Robot.step(...)           true pose, true yaw rate per tick  [floor map, fixed in space]
     Gyro.step(yaw rate, T)    RATEOUT volts per tick             [gyro process stream]
     Adc.convert(volts)        int32 codes per tick               [ADC noise stream]
+    TEMP pin -> ADS1256 AIN2  one code per block                 [its own noise stream]
 
 What the firmware may see: :attr:`PlantBlock.adc_counts`, :attr:`PlantBlock.encoder_counts`,
 :attr:`PlantBlock.measured_speed_mm_s` (and what it asked for via :meth:`Plant.command_wheels`).
@@ -31,7 +32,7 @@ from .gyro import Gyro, GyroParams
 from .motor import MotorController, MotorParams
 from .robot import Robot, RobotBlock, RobotParams
 from .streams import split_rng
-from .temperature import BoardTemperature, TemperatureParams
+from .temperature import BoardTemperature, TemperatureParams, TemperatureSensorParams
 from .timebase import TICKS_PER_SERVO
 
 
@@ -48,6 +49,7 @@ class PlantParams:
     motor: MotorParams = field(default_factory=MotorParams)
     robot: RobotParams = field(default_factory=RobotParams)
     temperature: TemperatureParams = field(default_factory=TemperatureParams)
+    temp_sensor: TemperatureSensorParams = field(default_factory=TemperatureSensorParams)
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -95,6 +97,9 @@ class PlantBlock(NamedTuple):
     """True pose after the block; true yaw rate, speed and wheel ground speeds per tick."""
     gyro_bias_rad_s: float
     """True total gyro bias at the end of the block (rate units)."""
+    temp_counts: int = 0
+    """ADS1256 code of the gyro's TEMP pin (second input), one conversion per block, taken
+    at the block's last tick."""
 
     @property
     def n(self) -> int:
@@ -125,9 +130,12 @@ class Plant:
         p = params if params is not None else PlantParams()
         self.params = p
         root = rng if rng is not None else np.random.default_rng(p.seed)
-        unit, gyro_rng, adc_rng, floor_rng = split_rng(root, 4)
+        # the 5th stream was added later: spawned children keep their index, so the first four
+        # are the same as before
+        unit, gyro_rng, adc_rng, floor_rng, temp_rng = split_rng(root, 5)
         self.gyro = Gyro(p.gyro, unit_rng=unit, process_rng=gyro_rng)
         self.adc = Adc(p.adc, rng=adc_rng)
+        self.temp_adc = Adc(p.adc, rng=temp_rng)
         self.motor = MotorController(p.motor, nominal_wheel_diameter_m=p.robot.wheel_diameter_m)
         self.robot = Robot(p.robot, rng=floor_rng)
         self.temperature = BoardTemperature(p.temperature)
@@ -137,6 +145,8 @@ class Plant:
         self._last_yaw_rate = 0.0
         self._last_speed = 0.0
         self._last_temp = self.temperature.at(0.0)
+        self._thermal_offset = 0  # slow clock - tick (see set_thermal_tick)
+        self._last_speed_tick = 0.0  # forward speed at the last tick (acceleration)
 
     # ---- inputs -------------------------------------------------------------------------
 
@@ -163,10 +173,22 @@ class Plant:
         Call it *before* the firmware calibrates the gyro for a move: a drift redrawn after
         the calibration would be a bias the calibration never saw.
         """
-        gyro_rng, adc_rng, floor_rng = split_rng(rng, 3)
+        gyro_rng, adc_rng, floor_rng, temp_rng = split_rng(rng, 4)
         self.gyro.reseed(gyro_rng, redraw_drift=redraw_drift)
         self.adc.reseed(adc_rng)
         self.robot.reseed(floor_rng)
+        self.temp_adc.reseed(temp_rng)
+
+    def set_thermal_tick(self, thermal_tick: int) -> None:
+        """Let the board temperature continue from its value at ``thermal_tick`` (ticks of
+        the thermal clock) now; it advances with the ticks from here. The device uses this to
+        make a move's temperature independent of the exact tick its command arrived at."""
+        self._thermal_offset = int(thermal_tick) - self._tick
+
+    @property
+    def thermal_tick(self) -> int:
+        """The thermal clock now (the tick unless :meth:`set_thermal_tick` moved it)."""
+        return self._tick + self._thermal_offset
 
     def reset_pose(self, x_m: float = 0.0, y_m: float = 0.0, theta_rad: float = 0.0) -> None:
         """Place the true robot at a pose (e.g. the start line)."""
@@ -179,9 +201,20 @@ class Plant:
         start = self._tick
         omega = self.motor.step_stacked(n)
         body = self.robot.step_stacked(omega, self._max_accel)
-        temp = self.temperature.block(start, n)
-        volts = self.gyro.step(body.yaw_rate_rad_s, temp)
+        temp = self.temperature.block(start + self._thermal_offset, n)
+        v = body.speed_m_s
+        if v[0] == v[-1] == self._last_speed_tick and not v.any():
+            accel = None  # at rest: no acceleration (the usual case, and exact)
+        else:
+            accel = np.empty((2, n))
+            np.subtract(v, np.concatenate(([self._last_speed_tick], v[:-1])), out=accel[0])
+            accel[0] /= self._tick_s
+            np.multiply(v, body.yaw_rate_rad_s, out=accel[1])  # centripetal, v * w
+        self._last_speed_tick = float(v[-1])
+        volts = self.gyro.step(body.yaw_rate_rad_s, temp, accel)
         counts = self.adc.convert(volts)
+        t_end = float(temp[-1]) if isinstance(temp, np.ndarray) else float(temp)
+        temp_code = int(self.temp_adc.convert(np.array([self.params.temp_sensor.volts(t_end)]))[0])
         self._tick = start + n
         self._last_yaw_rate = float(body.yaw_rate_rad_s[-1])
         self._last_speed = float(body.speed_m_s[-1])
@@ -194,6 +227,7 @@ class Plant:
             volts,
             body,
             self.gyro.true_bias_rad_s,
+            temp_code,
         )
 
     # ---- state --------------------------------------------------------------------------

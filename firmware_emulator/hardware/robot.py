@@ -215,6 +215,7 @@ class Robot:
     __slots__ = (
         "_floor",
         "_floor_f",
+        "_floor_origin",
         "_grip_bound",
         "_ground",
         "_inv_b",
@@ -240,6 +241,7 @@ class Robot:
         self._mid_mats: dict[int, NDArray[np.float64]] = {}
         self._floor = FloorMap(p.floor_sigma, p.floor_length_m, p.floor_modes, rng)
         self._floor_f: NDArray[np.float64] | None = None  # (fL, fR) held since the last knot
+        self._floor_origin = int(start_tick)  # knots at origin + k * floor_update_ticks
         # imposed accelerations below this can never break traction (see _apply_traction)
         r_max = max(r_left, r_right) * 2.0 / p.wheel_diameter_m
         self._grip_bound = min(p.traction_limits_m_s2) / r_max
@@ -254,8 +256,11 @@ class Robot:
 
     def reseed(self, rng: np.random.Generator) -> None:
         """An epoch boundary: the body has no process noise left (the floor is a map, fixed in
-        space), so this only keeps ``rng`` for models that may draw from it."""
+        space); the floor's sampling grid restarts here (so what follows does not depend on
+        the tick the epoch fell on) and ``rng`` is kept for models that may draw from it."""
         self._rng = rng
+        self._floor_origin = self._tick
+        self._floor_f = None
 
     def reset_pose(self, x_m: float = 0.0, y_m: float = 0.0, theta_rad: float = 0.0) -> None:
         """Put the robot at a pose (the start line of a run). Speeds are untouched."""
@@ -292,7 +297,8 @@ class Robot:
         # the floor is sampled under the wheels at the knots (absolute multiples of
         # floor_update_ticks): cut the block there so the pose at each knot is known
         h = p.floor_update_ticks
-        cuts = list(range((self._tick // h + 1) * h - self._tick, n, h))
+        into = (self._tick - self._floor_origin) % h
+        cuts = list(range(h - into, n, h))
         if not cuts:
             return self._kinematics(self._on_floor(ground))
         parts = [self._kinematics(self._on_floor(g)) for g in np.split(ground, cuts, axis=1)]
@@ -304,7 +310,7 @@ class Robot:
     def _on_floor(self, ground: NDArray[np.float64]) -> NDArray[np.float64]:
         """Ground speeds (2, n) of a chunk inside one floor interval, scaled by 1 + f."""
         h = self.params.floor_update_ticks
-        if self._floor_f is None or self._tick % h == 0:
+        if self._floor_f is None or (self._tick - self._floor_origin) % h == 0:
             half = 0.5 * self.params.true_wheelbase_m
             c, s_ = math.cos(self._theta), math.sin(self._theta)
             pts = np.array([[self._x - half * s_, self._x + half * s_],

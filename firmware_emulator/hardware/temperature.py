@@ -1,7 +1,11 @@
-"""Board temperature seen by the gyro: constant by default, optionally a linear ramp.
+"""Board temperature seen by the gyro: a warm-up after power-on, optionally plus a ramp.
 
-The paper names the gyro's temperature drift as future work; a ramp (e.g. the board warming up
-after power-on) lets a researcher exercise :attr:`GyroParams.temp_slope_dps_per_c`.
+The paper names the gyro's temperature drift as future work. After power-on the module's own
+dissipation (the ADXRS150 alone draws some 6 mA at 5 V, the LPC2294 and regulators more) warms
+the board towards a settled temperature: a first-order rise ``warmup_c * (1 - exp(-t / tau))``.
+Together with :attr:`GyroParams.temp_slope_dps_per_c` it moves the gyro's null while the robot
+runs; the firmware can compensate it from the gyro's own temperature output
+(:class:`TemperatureSensorParams`), read on a second input of the ADS1256.
 """
 
 from __future__ import annotations
@@ -16,11 +20,22 @@ from .timebase import TICK_S
 
 @dataclass(frozen=True)
 class TemperatureParams:
-    """Board temperature model. ``initial_c`` 25 C: room temperature, the datasheets' reference
-    condition. ``ramp_c_per_s`` 0: no warm-up. The ramp is held inside ``min_c``..``max_c``
-    (-40..+85 C, the ADXRS150's specified operating range), i.e. the board settles."""
+    """Board temperature model. Units in the field names.
+
+    Sources of the defaults:
+
+    - ``initial_c`` 25 C: room temperature at power-on, the datasheets' reference condition.
+    - ``warmup_c`` 8 C, ``warmup_tau_s`` 600 s: ASSUMPTION (no source gives Voyager II's
+      board; range 2-15 C and 120-1800 s, the order of a small powered board in still air).
+      First-order self-heating after power-on.
+    - ``ramp_c_per_s`` 0: an extra linear ramp (e.g. a warming room), off.
+    - ``min_c`` / ``max_c`` -40 / +85 C: the ADXRS150's specified operating range; the
+      temperature is held inside it.
+    """
 
     initial_c: float = 25.0
+    warmup_c: float = 8.0
+    warmup_tau_s: float = 600.0
     ramp_c_per_s: float = 0.0
     min_c: float = -40.0
     max_c: float = 85.0
@@ -29,6 +44,8 @@ class TemperatureParams:
     def __post_init__(self) -> None:
         if not self.min_c <= self.initial_c <= self.max_c:
             raise ValueError("initial temperature outside min_c..max_c")
+        if self.warmup_tau_s <= 0.0:
+            raise ValueError("warm-up time constant must be positive")
 
 
 class BoardTemperature:
@@ -42,20 +59,52 @@ class BoardTemperature:
     @property
     def constant(self) -> bool:
         """True when the temperature never changes."""
-        return self.params.ramp_c_per_s == 0.0
+        p = self.params
+        return p.ramp_c_per_s == 0.0 and p.warmup_c == 0.0
 
     def at(self, t_s: float) -> float:
         """Temperature in deg C at simulated time ``t_s`` seconds."""
-        p = self.params
-        if p.ramp_c_per_s == 0.0:
-            return p.initial_c
-        return min(max(p.initial_c + p.ramp_c_per_s * t_s, p.min_c), p.max_c)
+        if self.constant:
+            return self.params.initial_c
+        return float(self._profile(np.array([float(t_s)]))[0])
 
     def block(self, start_tick: int, n: int) -> float | NDArray[np.float64]:
         """Temperature for ticks ``start_tick .. start_tick + n - 1``: a float when constant,
         else one value per tick (so splitting a block does not change the result)."""
+        if self.constant:
+            return self.params.initial_c
+        t = (start_tick + np.arange(n, dtype=np.float64)) * self.params.tick_s
+        return self._profile(t)
+
+    def _profile(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
         p = self.params
-        if p.ramp_c_per_s == 0.0:
-            return p.initial_c
-        t = (start_tick + np.arange(n, dtype=np.float64)) * p.tick_s
-        return np.clip(p.initial_c + p.ramp_c_per_s * t, p.min_c, p.max_c)
+        temp = p.initial_c + p.ramp_c_per_s * t
+        if p.warmup_c != 0.0:
+            temp += p.warmup_c * -np.expm1(-t / p.warmup_tau_s)
+        return np.clip(temp, p.min_c, p.max_c)
+
+
+@dataclass(frozen=True)
+class TemperatureSensorParams:
+    """The ADXRS150's temperature output (TEMP pin), read on a second ADS1256 input.
+
+    Sources of the defaults:
+
+    - ``v_at_298k`` 2.50 V, ``v_per_k`` 8.4 mV/K: the ADXRS150 datasheet's temperature sensor
+      ("Vout at 298 K" 2.50 V typical, scale factor 8.4 mV/K, proportional to absolute
+      temperature).
+    - ``mux`` "AIN2-AINCOM": the ADS1256's input multiplexer (TI SBAS288, MUX register 01h:
+      PSEL / NSEL choose any of AIN0-AIN7 or AINCOM as the positive and negative input), so the
+      module reads the TEMP pin on a second input with the same converter. One conversion per
+      servo period; SIMPLIFICATION: the multiplexer switch and the converter's settling after
+      it (a few conversion periods at 30 kSPS, SBAS288) are not taken out of the gyro's 100
+      samples.
+    """
+
+    v_at_298k: float = 2.50
+    v_per_k: float = 0.0084
+    mux: str = "AIN2-AINCOM"
+
+    def volts(self, temp_c: float) -> float:
+        """TEMP pin voltage at ``temp_c`` deg C."""
+        return self.v_at_298k + self.v_per_k * (temp_c + 273.15 - 298.0)

@@ -1,4 +1,5 @@
-"""Determinism: one seed, one result, whatever the idle time before a command or the transport."""
+"""Determinism: one seed, one result, whatever the transport or the host latency before a
+command (a rest shorter than the 10 s rest quantum)."""
 
 from __future__ import annotations
 
@@ -55,10 +56,22 @@ def test_same_seed_same_result_different_seed_different_result() -> None:
     assert _run(12) != a
 
 
-def test_idle_time_before_a_command_does_not_change_the_result() -> None:
+def test_idle_time_under_the_rest_quantum_does_not_change_the_result() -> None:
+    """Host latency (well under 10 s of device time) never changes a run (REST_QUANTUM_S)."""
     base = _run(21)
     assert _run(21, idle_before_move=437) == base  # 4.37 s at rest after calibrating
-    assert _run(21, idle_before_cal=1234, idle_before_move=55) == base
+    assert _run(21, idle_before_cal=834, idle_before_move=55) == base
+    # rests of 11 s and 19 s both count as one quantum (10 s)
+    assert _run(21, idle_before_move=1100) == _run(21, idle_before_move=1900)
+
+
+def test_a_long_wait_after_calibrating_costs_drift_and_warm_up() -> None:
+    """The slow states evolve between moves (issue 15 item 6; they were put back to the
+    calibration's values before): a move 60 s after its calibration differs."""
+    base = _run(21)
+    late = _run(21, idle_before_move=6000)
+    assert late != base
+    assert late[0].distance_mm == base[0].distance_mm  # the encoders do not care
 
 
 def test_the_wire_transport_gives_the_same_physics() -> None:

@@ -194,3 +194,29 @@ def test_first_order_block_long_blocks_are_chunked() -> None:
         ref[k] = s
     np.testing.assert_allclose(y, ref, rtol=0, atol=1e-12)
     assert f.final(x, 0.3) == pytest.approx(ref[-1], abs=1e-12)
+
+
+def _settled_dps(g: Gyro, rate_dps: float, accel: np.ndarray | None = None) -> float:
+    """Output (deg/s at the typical sensitivity) after the filter settled at a steady input."""
+    r = np.full(100, rate_dps * DEG)
+    for _ in range(20):
+        v = g.step(r, 25.0, accel)
+    return float((v[-1] - 2.5) / 0.0125)
+
+
+def test_nonlinearity_is_the_datasheet_fraction_of_full_scale() -> None:
+    g = make(GyroParams.ideal(nonlinearity_fs=0.001))
+    rates = np.linspace(-150.0, 150.0, 151)
+    out = np.array([_settled_dps(g, r) for r in rates])
+    slope, icpt = np.polyfit(rates, out, 1)
+    # 0.1 % of 150 deg/s from the (least-squares) best-fit line, at most, and reached (the
+    # cubic is scaled on the continuous fit; a sampled fit differs by about 1 %)
+    assert np.max(np.abs(out - (slope * rates + icpt))) == pytest.approx(0.15, rel=0.02)
+
+
+def test_linear_acceleration_sensitivity_is_0_2_dps_per_g() -> None:
+    g = make(GyroParams.ideal(g_sensitivity_dps_per_g=0.2))
+    one_g = 9.80665
+    fwd = _settled_dps(g, 0.0, np.array([[one_g] * 100, [0.0] * 100]))
+    lat = _settled_dps(g, 0.0, np.array([[0.0] * 100, [one_g] * 100]))
+    assert math.hypot(fwd, lat) == pytest.approx(0.2, rel=1e-6)  # any horizontal direction

@@ -58,6 +58,9 @@ def test_epoch_results_do_not_depend_on_idle_time() -> None:
         b.step()
     for plant in (a, b):
         plant.new_epoch(epoch_rng(7, 1))
+        # the board warms up in absolute time: an epoch is idle-independent once the thermal
+        # clock is put where the device's rule puts it (the same for both here)
+        plant.set_thermal_tick(20_000)
     runs = []
     for plant in (a, b):
         start = plant.tick
@@ -138,7 +141,8 @@ def test_emergency_cut_through_the_plant() -> None:
 
 def test_temperature_ramp_moves_the_bias() -> None:
     gyro = dataclasses.replace(GyroParams(), temp_slope_dps_per_c=0.05)
-    plant = Plant(PlantParams(gyro=gyro, temperature=TemperatureParams(ramp_c_per_s=0.5)))
+    temperature = TemperatureParams(ramp_c_per_s=0.5, warmup_c=0.0)
+    plant = Plant(PlantParams(gyro=gyro, temperature=temperature))
     b0 = plant.truth.gyro_bias_rad_s
     for _ in range(1000):  # 10 s: +5 C
         plant.step()
@@ -153,3 +157,22 @@ def test_reset_pose_and_mismatched_ticks() -> None:
     assert plant.truth[:3] == (0.0, 0.0, 0.0)
     with pytest.raises(ValueError):
         PlantParams(gyro=GyroParams(tick_s=50e-6))
+
+
+def test_warm_up_follows_its_time_constant_and_the_temp_pin_reads_it() -> None:
+    p = PlantParams(seed=3)
+    plant = Plant(p)
+    plant.set_thermal_tick(int(p.temperature.warmup_tau_s / 1e-4))  # one time constant in
+    blk = plant.step()
+    rise = p.temperature.warmup_c * (1.0 - math.exp(-1.0))
+    assert plant.truth.temperature_c == pytest.approx(p.temperature.initial_c + rise, abs=1e-3)
+    # TEMP pin: 2.50 V at 298 K, 8.4 mV/K, through the ADS1256 (1677721.6 codes/V at PGA 1)
+    volts = 2.50 + 0.0084 * (plant.truth.temperature_c + 273.15 - 298.0)
+    assert blk.temp_counts == pytest.approx(volts * 1677721.6, abs=60)  # 10 uV noise: 17 codes
+
+
+def test_unit_sensitivity_is_drawn_inside_the_datasheet_limits() -> None:
+    ratios = [Plant(PlantParams(seed=s)).gyro.true_scale_factor for s in range(200)]
+    assert all(0.9 <= r <= 1.1 for r in ratios)  # 11.25 .. 13.75 mV/(deg/s)
+    # limits as +-3 sigma: the spread of 200 units is 3.3 % to within its sampling error
+    assert float(np.std(ratios)) == pytest.approx(0.1 / 3, rel=0.2)
