@@ -41,6 +41,7 @@ from protocol import (
     MoveResult,
     ResultCode,
 )
+from protocol.scalecal import new_gyro_scale_ppm
 
 from .config import EmulatorConfig, add_error_model_args, config_from_args
 from .device import Device
@@ -255,6 +256,27 @@ def run_turn(angle_deg: float, speed_m_s: float = 0.32, *, gyro: bool = True, se
         "position_drift_mm": math.hypot(x, y) * 1000,
     })
     return out
+
+
+def run_scale_calibration(turns: int = 2, speed_m_s: float = 0.32, *, seed: int = 0,
+                          config: EmulatorConfig | None = None,
+                          calibrate_ms: int = DEFAULT_CALIBRATE_MS) -> dict[str, Any]:
+    """The gyro scale calibration with the emulator's truth answering: calibrate the null,
+    turn ``turns`` full turns, and compute ``gyro_scale`` from the true end heading error
+    (:func:`protocol.scalecal.new_gyro_scale_ppm`). Returns the old and new scale (ppm)."""
+    cfg = _prepare(config, seed, True)
+    dev, host = _boot(cfg, True, calibrate_ms)
+    old = dev.firmware.params["gyro_scale"]
+    budget = abs(turns) * 2 * math.pi * 0.2 / max(speed_m_s, 1e-3) * 2 + 30
+    _, result, track, _ = _run_move(dev, host, CmdTurn, budget, angle_mdeg=turns * 360_000,
+                                    speed_mm_s=round(speed_m_s * 1000))
+    true_deg = track.final[2] * _RAD2DEG
+    error = (true_deg - 360.0 * turns + 180.0) % 360.0 - 180.0
+    new = new_gyro_scale_ppm(old, turns, result.yaw_mdeg / 1000, error)
+    return {"kind": "scale_calibration", "seed": seed, "turns": turns,
+            "estimated_deg": result.yaw_mdeg / 1000, "true_deg": true_deg,
+            "end_error_deg": error, "old_ppm": old, "gyro_scale_ppm": new,
+            "unit_scale_truth": dev.plant.gyro.true_scale_factor}
 
 
 def run_polygon(sides: int, side_m: float, speed_m_s: float = 0.32, closure: bool = True,

@@ -76,6 +76,16 @@ PARAMS: tuple[ParamDef, ...] = (
              "Clamp on the PID's differential speed |du|."),
     ParamDef(18, "turn_tolerance", P.INT, "mdeg", 0, 10, 10_000, 250,
              "A turn ends when |target - yaw| is within this and the robot has slowed."),
+    # The three below were added by issue 15; their defaults leave the firmware's arithmetic
+    # exactly as it was (a scale of exactly 1, no compensation, the old 64 ms constant).
+    ParamDef(19, "gyro_scale", P.INT, "ppm", 0, 800_000, 1_250_000, 1_000_000,
+             "Gyro scale: true rate per rate the nominal 12.5 mV/(deg/s) gives, in ppm "
+             "(1000000 = 1); set by the scale calibration (N full turns)."),
+    ParamDef(20, "gyro_tc", P.INT, "udps/K", 0, -200_000, 200_000, 0,
+             "Gyro null temperature coefficient in micro-deg/s per kelvin, subtracted using "
+             "the gyro's TEMP output (ADS1256 second input) relative to the calibration; 0: off."),
+    ParamDef(21, "turn_lead", P.INT, "ms", 0, 0, 1_000, 64,
+             "Lead of the turn's feed-forward: the lag of the wheel speeds behind commands."),
 )
 
 PARAMS_BY_ID: dict[int, ParamDef] = {p.param_id: p for p in PARAMS}

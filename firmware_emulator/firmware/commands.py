@@ -110,7 +110,7 @@ class CommandHandlers:
 
     def _move_settings(self: Firmware) -> MoveSettings:
         p = self.params
-        return MoveSettings(self.geometry, p["max_accel"], p["turn_tolerance"])
+        return MoveSettings(self.geometry, p["max_accel"], p["turn_tolerance"], p["turn_lead"])
 
     def _start_move(self: Firmware, msg: Any, kind: MoveKind, **kw: Any) -> None:
         move = Move(kind, msg.request_id, msg.MSG_ID, self.time_ms, self.period_index, self.pid,

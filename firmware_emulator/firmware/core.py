@@ -114,6 +114,11 @@ class SensorBlock(Protocol):
     @property
     def measured_speed_mm_s(self) -> tuple[int, int]: ...
 
+    @property
+    def temp_counts(self) -> int:
+        """The gyro TEMP pin's code on the ADS1256's second input (one per period)."""
+        ...
+
 
 class Firmware(CommandHandlers, Reporting):
     """The board's logic. The device wrapper supplies time, sensors, the motor port and hooks.
@@ -146,6 +151,8 @@ class Firmware(CommandHandlers, Reporting):
         self.period_index = 0
         # estimation
         self.gyro = GyroProcessor()
+        self.gyro.set_scale_ppm(params["gyro_scale"])
+        self.gyro.tc_udps_k = params["gyro_tc"]
         self.geometry = self._make_geometry()
         self.odometry = Odometry(self.geometry)
         self.pose = PoseIntegrator()
@@ -217,6 +224,10 @@ class Firmware(CommandHandlers, Reporting):
                                     * self.geometry.um_per_count_q16, 17)
         elif name == "telemetry_rate":
             self.telemetry_k = telemetry_divisor(self.params["telemetry_rate"])
+        elif name == "gyro_scale":
+            self.gyro.set_scale_ppm(self.params["gyro_scale"])
+        elif name == "gyro_tc":
+            self.gyro.tc_udps_k = self.params["gyro_tc"]
 
     # ---- inputs ----------------------------------------------------------------------------
 
@@ -251,11 +262,12 @@ class Firmware(CommandHandlers, Reporting):
 
     def _sense(self, block: SensorBlock) -> None:
         total = int(block.adc_counts.sum())  # 100 samples: int32-safe (100 * 2**23 < 2**31)
+        temp_code = int(block.temp_counts)
         gyro = self.gyro
-        gyro.integrate(total)
+        gyro.integrate(total, temp_code)
         cal = self.calibration
         if cal is not None:
-            cal.sums.add(total)
+            cal.sums.add(total, temp_code)
         self.gyro_saturated = not (SAMPLES_PER_PERIOD * SAT_LOW_CODE < total
                                    < SAMPLES_PER_PERIOD * SAT_HIGH_CODE)
         odo = self.odometry
@@ -454,6 +466,7 @@ class Firmware(CommandHandlers, Reporting):
             self.finish_calibration(ResultCode.FAILED)
             return
         self.gyro.null_q8 = sums.null_q8()
+        self.gyro.temp_cal = sums.temp_mean()
         self.reset_pose()
         self._event(EventCode.CALIBRATED, Severity.INFO, self.gyro.null_counts,
                     "gyro null measured")

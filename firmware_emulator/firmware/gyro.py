@@ -10,6 +10,20 @@ period the firmware sums the 100 samples (an int32: 100 * 2**23 < 2**31) and for
 ``d = 256 * sum - 100 * null_q8`` (Q8 counts summed over 100 ticks, an int64). The yaw
 accumulator ``acc`` is the running sum of ``d`` (int64: ``acc`` in units of 1/256 count x 100 us).
 The paper's "sum of rotational speed" (section III-A) is exactly this accumulator.
+
+Two optional corrections (issue 15), both off by default so that the arithmetic is then exactly
+the uncorrected one:
+
+- temperature compensation (``gyro_tc``, micro-deg/s per K): the gyro's TEMP pin is read on the
+  ADS1256's second input once per period (``temp_code``, 14092.86 codes per K at 8.4 mV/K);
+  the null moves by ``tc * (temp_code - temp_cal) / 2625`` Q8 counts, ``temp_cal`` the mean
+  TEMP code of the calibration (256 * 1e-6 * (2**23 / 400) * 5 / (0.0084 * 2**23) = 1/2625
+  exactly). The division is a multiply by ``TC_MUL = round(2**32 / 2625)`` and a shift
+  (int64: |tc| <= 2**18, |dT| clamped to 2**20 codes (74 K), TC_MUL < 2**21: < 2**59).
+- scale (``gyro_scale``, ppm): ``d`` is multiplied by ``scale_q20 = round(ppm * 2**20 / 1e6)``
+  (computed when the parameter is set, not per period) and shifted back by 20 (int64:
+  |d| <= 100 * 256 * 2**22 < 2**37, scale_q20 < 2**21: < 2**58). With 1000000 ppm
+  ``scale_q20`` is exactly 2**20 and the product is skipped.
 """
 
 from __future__ import annotations
@@ -30,6 +44,11 @@ RATE_MUL, RATE_SHIFT = 125, 26
 CAL_VAR_LIMIT = (1 << 46) // 160_000
 # std [mdeg/s] = std_counts / (2**23/400) * 1000 = std_counts * 3125 / 2**16
 STD_MUL, STD_SHIFT = 3125, 16
+SCALE_SHIFT = 20
+SCALE_ONE = 1 << SCALE_SHIFT
+TC_MUL = 1_636_178  # round(2**32 / 2625)
+TC_SHIFT = 32
+TC_DT_LIMIT = 1 << 20
 # Codes near the 0 V / 5 V rails (0.1 V from each, about +-192 deg/s): the gyro saturates.
 SAT_LOW_CODE = 167_772
 SAT_HIGH_CODE = 8_220_835
@@ -48,12 +67,19 @@ def mdeg_to_acc(mdeg: int) -> int:
 class GyroProcessor:
     """Null, rate and integrated yaw. Yaw integrates only once a null exists (calibrated)."""
 
-    __slots__ = ("acc", "null_q8", "rate_mdeg_s")
+    __slots__ = ("acc", "null_q8", "rate_mdeg_s", "scale_q20", "tc_udps_k", "temp_cal")
 
     def __init__(self) -> None:
         self.null_q8: int | None = None
         self.acc = 0
         self.rate_mdeg_s = 0
+        self.scale_q20 = SCALE_ONE
+        self.tc_udps_k = 0
+        self.temp_cal = 0  # mean TEMP code of the last calibration
+
+    def set_scale_ppm(self, ppm: int) -> None:
+        """``gyro_scale``: one rounding division here, none per period."""
+        self.scale_q20 = (ppm * SCALE_ONE * 2 + 1_000_000) // 2_000_000
 
     @property
     def calibrated(self) -> bool:
@@ -68,11 +94,18 @@ class GyroProcessor:
     def yaw_mdeg(self) -> int:
         return acc_to_mdeg(self.acc)
 
-    def integrate(self, period_sum: int) -> None:
-        """Add one servo period: ``period_sum`` is the sum of its 100 ADC samples."""
+    def integrate(self, period_sum: int, temp_code: int = 0) -> None:
+        """Add one servo period: ``period_sum`` is the sum of its 100 ADC samples,
+        ``temp_code`` the period's TEMP conversion (used only when ``gyro_tc`` is set)."""
         if self.null_q8 is None:
             return
-        d = (period_sum << NULL_FRAC_BITS) - SAMPLES_PER_PERIOD * self.null_q8
+        null = self.null_q8
+        if self.tc_udps_k:
+            dt = max(-TC_DT_LIMIT, min(TC_DT_LIMIT, temp_code - self.temp_cal))
+            null += rshift_round(self.tc_udps_k * dt * TC_MUL, TC_SHIFT)
+        d = (period_sum << NULL_FRAC_BITS) - SAMPLES_PER_PERIOD * null
+        if self.scale_q20 != SCALE_ONE:
+            d = rshift_round(d * self.scale_q20, SCALE_SHIFT)
         self.acc += d
         self.rate_mdeg_s = rshift_round(d * RATE_MUL, RATE_SHIFT)
 
@@ -88,7 +121,7 @@ class GyroCalibration:
     +-2**24, squares summed in int64), which keeps the variance computation exact and small.
     """
 
-    __slots__ = ("_first", "_n", "_sum_m", "_sum_m2", "_total", "periods")
+    __slots__ = ("_first", "_n", "_sum_m", "_sum_m2", "_temp_total", "_total", "periods")
 
     def __init__(self, periods: int) -> None:
         self.periods = max(1, periods)
@@ -97,6 +130,7 @@ class GyroCalibration:
         self._first = 0
         self._sum_m = 0
         self._sum_m2 = 0
+        self._temp_total = 0
 
     @property
     def done(self) -> bool:
@@ -106,7 +140,8 @@ class GyroCalibration:
     def progress_percent(self) -> int:
         return min(100, self._n * 100 // self.periods)
 
-    def add(self, period_sum: int) -> None:
+    def add(self, period_sum: int, temp_code: int = 0) -> None:
+        self._temp_total += temp_code  # int64: 6000 periods x 2**23
         if self._n == 0:
             self._first = period_sum
         m = (period_sum - self._first) // SAMPLES_PER_PERIOD  # mean deviation, counts
@@ -127,6 +162,11 @@ class GyroCalibration:
     def moved(self) -> bool:
         """True if the std of the 10 ms means exceeds 1 deg/s: the robot was not at rest."""
         return self._variance() > CAL_VAR_LIMIT
+
+    def temp_mean(self) -> int:
+        """Mean TEMP code over the calibration, rounded."""
+        n = max(1, self._n)
+        return (2 * self._temp_total + n) // (2 * n)
 
     def null_q8(self) -> int:
         """Mean sample in Q8 counts, rounded: 256 * total / (100 * n)."""

@@ -25,12 +25,14 @@ FULL_TURN_MDEG = 360_000
 class MoveSettings:
     """Parameters a move captures at its start (they cannot change while it runs)."""
 
-    __slots__ = ("geometry", "max_accel_mm_s2", "turn_tolerance_mdeg")
+    __slots__ = ("geometry", "max_accel_mm_s2", "turn_lead_ms", "turn_tolerance_mdeg")
 
-    def __init__(self, geometry: Geometry, max_accel_mm_s2: int, turn_tolerance_mdeg: int) -> None:
+    def __init__(self, geometry: Geometry, max_accel_mm_s2: int, turn_tolerance_mdeg: int,
+                 turn_lead_ms: int = 64) -> None:
         self.geometry = geometry
         self.max_accel_mm_s2 = max_accel_mm_s2
         self.turn_tolerance_mdeg = turn_tolerance_mdeg
+        self.turn_lead_ms = turn_lead_ms
 
 
 class Move:
@@ -100,7 +102,7 @@ class Move:
     def _turn(self, start_mdeg: int, target_mdeg: int) -> TurnSegment:
         st = self._settings
         return TurnSegment(self._pid, st.max_accel_mm_s2, st.geometry, start_mdeg, target_mdeg,
-                           self.speed_um_s, st.turn_tolerance_mdeg)
+                           self.speed_um_s, st.turn_tolerance_mdeg, st.turn_lead_ms)
 
     def _make_segment(self, index: int, psi_mdeg: int, s_um: int) -> Segment:
         if self.kind == MoveKind.STRAIGHT:

@@ -31,9 +31,12 @@ SLOWED_PERIODS periods (0.05 deg in 100 ms = 0.5 deg/s at the default tolerance)
 wheels then lets it coast by a small fraction of the tolerance (the motor's lag carries it on
 for about its time constant)."""
 MOTOR_LAG_MS = 64
-"""Lag of the wheel speeds behind the commands: the motor controller's speed-loop time constant
-(60 ms) plus the 8-byte command frame at 19200 baud (4.2 ms). The turn's feed-forward leads it
-(acceleration feed-forward) so the wheels follow the speed profile the reference assumes."""
+"""Default of the ``turn_lead`` parameter: the lag of the wheel speeds behind the commands that
+the turn's feed-forward leads (acceleration feed-forward) so the wheels follow the speed
+profile the reference assumes. 64 ms is the emulated motor controller's speed-loop time
+constant (60 ms, an assumption of the plant) plus its 8-byte command frame at 19200 baud
+(4.2 ms): on a real robot it is a figure to identify (e.g. from a step of the wheel speed)
+and set, not something the firmware knows."""
 
 
 class Segment:
@@ -131,13 +134,14 @@ class TurnSegment(Segment):
     the PID alone brings the heading within ``tolerance``; then the wheels stop.
     """
 
-    __slots__ = ("_history", "_k", "direction", "geometry", "halting", "ref_udeg", "settle_periods",
-                 "speed_um_s", "start_mdeg", "target_mdeg", "tolerance_mdeg")
+    __slots__ = ("_history", "_k", "direction", "geometry", "halting", "lead_ms", "ref_udeg",
+                 "settle_periods", "speed_um_s", "start_mdeg", "target_mdeg", "tolerance_mdeg")
 
     def __init__(self, pid: IncrementalPid, max_accel_mm_s2: int, geometry: Geometry,
                  start_mdeg: int, target_mdeg: int, speed_um_s: int,
-                 tolerance_mdeg: int) -> None:
+                 tolerance_mdeg: int, lead_ms: int = MOTOR_LAG_MS) -> None:
         super().__init__(pid, max_accel_mm_s2)
+        self.lead_ms = lead_ms
         self.geometry = geometry
         self.start_mdeg = start_mdeg
         self.target_mdeg = target_mdeg
@@ -186,7 +190,7 @@ class TurnSegment(Segment):
                 # feed-forward du = omega b / 2 = v, plus its change led by the motor's lag
                 # (v + tau dv/dt): without the lead the heading trails the reference by
                 # omega * tau, the integral winds up and the turn overshoots
-                ff = self.direction * (v + div_round(dv * MOTOR_LAG_MS, SERVO_PERIOD_MS))
+                ff = self.direction * (v + div_round(dv * self.lead_ms, SERVO_PERIOD_MS))
         else:
             self.settle_periods += 1
         e = (self.ref_udeg + 500) // 1000 - psi_mdeg  # eq. 13 with the moving reference

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from firmware_emulator.hardware import Plant, PlantParams
 from protocol import (
     Ack,
     CmdCalibrate,
@@ -82,7 +83,11 @@ def test_turn(robot) -> None:
     assert res.kind == MoveKind.TURN
     assert abs(res.heading_error_mdeg) <= 250  # turn_tolerance
     truth = _truth_after(host, host.mark())
-    assert truth.theta_mdeg == pytest.approx(90_000, abs=3000)
+    # an uncalibrated ADXRS150 (gyro_scale 1) is off by its unit's sensitivity, up to +-10 %
+    # (datasheet limits): the body turns 90 deg / that ratio, within the turn tolerance plus
+    # the floor's scrub (a small fraction of a degree)
+    unit = Plant(PlantParams(seed=SEED)).gyro.true_scale_factor
+    assert truth.theta_mdeg == pytest.approx(90_000 / unit, abs=700)
 
 
 def test_polygon_closes(robot) -> None:

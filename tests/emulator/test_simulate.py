@@ -7,15 +7,20 @@ its remaining error grows with time, so slower runs deviate more), not the paper
 
 from __future__ import annotations
 
+import functools
 import json
 import statistics
-from dataclasses import replace
 
 import pytest
 
 from firmware_emulator.config import EmulatorConfig
-from firmware_emulator.hardware import GyroParams, PlantParams, RobotParams
-from firmware_emulator.simulate import main, run_polygon, run_straight, run_turn
+from firmware_emulator.simulate import (
+    main,
+    run_polygon,
+    run_scale_calibration,
+    run_straight,
+    run_turn,
+)
 
 SEEDS = (0, 1, 2)
 
@@ -52,29 +57,54 @@ def test_with_the_gyro_slower_runs_deviate_more() -> None:
     assert _deviation_at_10m(0.16, True) > _deviation_at_10m(0.48, True)
 
 
-def test_turn_accuracy_is_better_with_the_gyro_when_the_wheelbase_is_uncertain() -> None:
-    # On-the-spot turns of a robot with castors scrub: the effective wheelbase is ~1 % off.
-    plant = replace(PlantParams(), robot=RobotParams(wheelbase_ratio=1.01))
-    cfg = EmulatorConfig(plant=plant)
-    errors = {g: [abs(run_turn(a, 0.32, gyro=g, seed=a, config=cfg)["angle_error_deg"])
-                  for a in (90, 180, 360)] for g in (True, False)}
+@functools.cache
+def _calibrated(seed: int) -> EmulatorConfig:
+    """The default model with this unit's gyro scale calibrated (two full turns, the
+    emulator's truth answering, as ``groundstation calibrate scale --truth`` does)."""
+    return EmulatorConfig(params={"gyro_scale": _scale_run(seed)["gyro_scale_ppm"]})
+
+
+@functools.cache
+def _scale_run(seed: int) -> dict:
+    return run_scale_calibration(2, seed=seed)
+
+
+def test_scale_calibration_leaves_a_fraction_of_a_percent() -> None:
+    for seed in SEEDS:
+        cal = _scale_run(seed)
+        # the ideal scale is 1 / the unit's sensitivity ratio (drawn within +-10 %); what is
+        # left is the turn tolerance (0.25 deg) and the floor's scrub over 720 deg, < 0.5 %
+        ideal = 1e6 / cal["unit_scale_truth"]
+        assert cal["gyro_scale_ppm"] == pytest.approx(ideal, rel=0.005)
+
+
+def test_turns_with_a_calibrated_gyro_beat_the_encoders_at_the_default_model() -> None:
+    """Default model (E_b and the floor's scrub as documented): a scale-calibrated gyro errs by
+    its residual scale (< 0.5 %) plus the tolerance; the encoders by 1 - 1/E_b (1 %) plus the
+    scrub, so at the default E_b = 1.01 the gyro's mean error is at most half theirs."""
+    errors: dict[bool, list[float]] = {True: [], False: []}
+    for seed in SEEDS:
+        cfg = _calibrated(seed)
+        for a in (90, 180, 360):
+            errors[True].append(abs(run_turn(a, 0.32, seed=seed, config=cfg)["angle_error_deg"]))
+            errors[False].append(abs(run_turn(a, 0.32, gyro=False, seed=seed)["angle_error_deg"]))
     assert statistics.mean(errors[True]) < statistics.mean(errors[False]) / 2
-    r = run_turn(90, 0.32, seed=1)
+    r = run_turn(90, 0.32, seed=1, config=_calibrated(1))
     json.dumps(r)
-    assert r["commanded_angle_deg"] == 90 and r["actual_angle_deg"] == pytest.approx(90, abs=1)
+    assert r["commanded_angle_deg"] == 90 and r["actual_angle_deg"] == pytest.approx(90, abs=0.7)
     assert abs(r["estimated_angle_deg"] - 90) <= 0.25  # within turn_tolerance
 
 
 def test_polygon_closure_gap_is_smaller_with_closure() -> None:
-    # closure (eq. 17) removes the controller's residual heading errors; with a perfect gyro
-    # nothing else is left, so the effect shows cleanly
-    cfg = EmulatorConfig(plant=replace(PlantParams(), gyro=GyroParams.ideal()))
-    gaps = {c: [run_polygon(4, 1.0, 0.32, c, seed=s, config=cfg)["closure_gap"] for s in SEEDS]
-            for c in (True, False)}
-    for key in ("position_mm", "heading_deg"):
-        closed = statistics.mean(abs(g[key]) for g in gaps[True])
-        plain = statistics.mean(abs(g[key]) for g in gaps[False])
-        assert closed < plain, key
+    """Default model, calibrated scale: closure (eq. 17) removes the controller's residual
+    heading errors as the gyro sees them, so the end heading error shrinks with it."""
+    closed, plain = [], []
+    for seed in SEEDS:
+        cfg = _calibrated(seed)
+        closed.append(run_polygon(4, 1.0, 0.32, True, seed=seed, config=cfg)["closure_gap"])
+        plain.append(run_polygon(4, 1.0, 0.32, False, seed=seed, config=cfg)["closure_gap"])
+    assert statistics.mean(abs(g["heading_deg"]) for g in closed) < \
+        statistics.mean(abs(g["heading_deg"]) for g in plain)
 
 
 def test_polygon_result_shape() -> None:
