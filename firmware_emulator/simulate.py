@@ -41,14 +41,16 @@ from protocol import (
     MoveResult,
     ResultCode,
 )
+from protocol.procedures import DEFAULT_CALIBRATION_S
 from protocol.scalecal import new_gyro_scale_ppm
 
 from .config import EmulatorConfig, add_error_model_args, config_from_args
 from .device import Device
 from .errors import SimulationError
 
-DEFAULT_CALIBRATE_MS = 2000
-"""Calibration at rest before each run (an operator's short wait; the paper gives no figure)."""
+DEFAULT_CALIBRATE_MS = round(DEFAULT_CALIBRATION_S * 1000)
+"""Calibration at rest before each run: the one default of every client
+(:data:`protocol.procedures.DEFAULT_CALIBRATION_S`, justified there)."""
 TRACK_POINTS = 400
 """Polygon tracks are downsampled to about this many points."""
 _HEARTBEAT_PERIODS = 10
@@ -369,15 +371,21 @@ def _summary_line(r: dict[str, Any]) -> str:
     if r["kind"] == "straight":
         dev = r["lateral_deviation_mm"]
         last = f"{dev[-1]:+.1f} mm at {r['marks_m'][-1]} m" if dev else "no metre mark"
-        return (f"straight seed={r['seed']} gyro={r['gyro']}: lateral {last}, true heading "
-                f"error {r['heading_error_deg']['true']:+.3f} deg, {r['duration_s']:.2f} s")
+        return (f"straight seed={r['seed']} gyro={r['gyro']}{_cal_note(r)}: lateral {last}, "
+                f"true heading error {r['heading_error_deg']['true']:+.3f} deg, "
+                f"{r['duration_s']:.2f} s")
     if r["kind"] == "turn":
-        return (f"turn seed={r['seed']} gyro={r['gyro']}: commanded "
+        return (f"turn seed={r['seed']} gyro={r['gyro']}{_cal_note(r)}: commanded "
                 f"{r['commanded_angle_deg']:.1f} deg, actual {r['actual_angle_deg']:.3f} deg "
                 f"(error {r['angle_error_deg']:+.3f} deg)")
     gap = r["closure_gap"]
-    return (f"polygon seed={r['seed']} gyro={r['gyro']} closure={r['closure']}: gap "
+    return (f"polygon seed={r['seed']} gyro={r['gyro']}{_cal_note(r)} closure={r['closure']}: gap "
             f"{gap['position_mm']:.1f} mm, heading {gap['heading_deg']:+.3f} deg")
+
+
+def _cal_note(r: dict[str, Any]) -> str:
+    """The calibration the run began with (it decides the result: issue 15)."""
+    return f" (calibrated {r['calibrate_ms'] / 1000:g} s)" if r["gyro"] else ""
 
 
 def simulate_main(args: argparse.Namespace) -> int:

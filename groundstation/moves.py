@@ -15,10 +15,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from groundstation import analysis
-from groundstation.errors import CommandRefused, GroundStationError
+from groundstation.errors import CommandRefused, GroundStationError, ParamError
 from groundstation.link import CommandHandle as Handle
 from groundstation.link import Link
 from protocol import Capability, ParamValue, ResultCode, StatusFlags
+from protocol.procedures import DEFAULT_CALIBRATION_S
 
 ProgressFn = Callable[[float, str], None]
 
@@ -114,7 +115,8 @@ def _send(link: Link, spec: MoveSpec) -> Handle:
     raise ValueError(f"unknown move kind {spec.kind!r}")
 
 
-def run_move(link: Link, spec: MoveSpec, *, gyro: bool = True, calibrate_s: float = 1.0,
+def run_move(link: Link, spec: MoveSpec, *, gyro: bool = True,
+             calibrate_s: float = DEFAULT_CALIBRATION_S,
              progress: ProgressFn | None = None) -> dict[str, Any]:
     """Drive ``spec`` and return the report (see module doc). Stops the robot on Ctrl-C."""
     wait_status(link)
@@ -180,6 +182,7 @@ def _run(link: Link, spec: MoveSpec, gyro: bool, calibrate_s: float,
     else:
         body = analysis.polygon_report(spec.sides, spec.side_m, spec.clockwise, rows, start, mr)
     return {"move": spec.describe(), "gyro": gyro, "calibrated_first": calibrated_now,
+            "calibrated_s": calibrate_s if calibrated_now else None,
             "result": result.result.name, "request_id": result.request_id,
             "sends": result.sends, "wall_time_s": result.duration_s, **body}
 
@@ -187,3 +190,49 @@ def _run(link: Link, spec: MoveSpec, gyro: bool, calibrate_s: float,
 def _truth_after(store: Any, time_ms: int) -> bool:
     last = store.truth.last()
     return last is not None and ((int(last["time_ms"]) - time_ms) & 0xFFFFFFFF) < 0x80000000
+
+
+EndErrorFn = Callable[[dict[str, Any]], float]
+"""Asked after the calibration turn with its report: the end heading error in degrees
+(counter-clockwise positive, -180..180), e.g. the operator's reading of a floor mark."""
+
+
+def truth_end_error(report: dict[str, Any]) -> float:
+    """The end heading error from SIM_TRUTH (emulators): the true turn less whole turns."""
+    truth = report.get("truth")
+    if truth is None:
+        raise GroundStationError("this device sends no SIM_TRUTH: give the end heading "
+                                 "error yourself")
+    actual = float(truth["actual_turn_deg"])
+    turns = round(float(report["commanded_deg"]) / 360.0)
+    return (actual - 360.0 * turns + 180.0) % 360.0 - 180.0
+
+
+def calibrate_scale(link: Link, turns: int, speed_m_s: float, end_error: EndErrorFn, *,
+                    calibrate_s: float, write: bool = True,
+                    progress: ProgressFn | None = None) -> dict[str, Any]:
+    """The gyro scale calibration: null at rest, ``turns`` full turns on the spot by the
+    gyro, the end heading error from ``end_error``, and ``gyro_scale`` = old x true turn /
+    the gyro's estimate (:func:`protocol.scalecal.new_gyro_scale_ppm`), written with
+    PARAM_SET unless ``write`` is False. Raises ScaleCalibrationError (a ValueError) on inputs
+    that give no usable scale; nothing is written then."""
+    from protocol.scalecal import MAX_TURNS, new_gyro_scale_ppm
+
+    if turns == 0 or abs(turns) > MAX_TURNS:
+        raise ValueError(f"turns must be 1..{MAX_TURNS} full turns either way, got {turns}")
+    wait_status(link)
+    old = read_param(link, "gyro_scale")
+    calibrate(link, calibrate_s, progress)
+    report = run_move(link, MoveSpec("turn", angle_deg=360.0 * turns, speed_m_s=speed_m_s),
+                      gyro=True, calibrate_s=calibrate_s, progress=progress)
+    if report.get("result") != "COMPLETED" or "odometry_turn_deg" not in report:
+        raise GroundStationError(f"the calibration turn ended {report.get('result')}")
+    estimated = float(report["odometry_turn_deg"])
+    error = float(end_error(report))
+    new = new_gyro_scale_ppm(old, turns, estimated, error)
+    if write:
+        result = link.param_set_raw("gyro_scale", new).wait(10)
+        if not result.ok:
+            raise ParamError(f"PARAM_SET gyro_scale={new}: {result.result.name}")
+    return {"turns": turns, "estimated_turn_deg": estimated, "end_error_deg": error,
+            "old_gyro_scale_ppm": old, "gyro_scale_ppm": new, "written": write}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from groundstation.cli.common import (
@@ -14,8 +15,16 @@ from groundstation.cli.common import (
 )
 from groundstation.errors import CommandRefused, ParamError
 from groundstation.link import Link
-from groundstation.moves import calibrate, get_param, wait_status
+from groundstation.moves import (
+    calibrate,
+    calibrate_scale,
+    get_param,
+    truth_end_error,
+    wait_status,
+)
 from protocol import MoveState, ParamValue, ResultCode
+from protocol.procedures import DEFAULT_CALIBRATION_S
+from protocol.scalecal import MAX_TURNS, ScaleCalibrationError
 
 
 def _common(p: argparse.ArgumentParser) -> None:
@@ -40,10 +49,29 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     _common(p)
     p.set_defaults(func=cmd_params_set)
 
-    p = sub.add_parser("calibrate", help="measure the gyro null at rest",
-                       description="Run CMD_CALIBRATE; the robot must not move.")
-    p.add_argument("--duration", type=positive_float, default=2.0, metavar="S",
-                   help="averaging time in seconds (default 2)")
+    p = sub.add_parser(
+        "calibrate", help="measure the gyro null at rest, or its scale over full turns",
+        description="calibrate [null]: run CMD_CALIBRATE at rest (the robot must not move). "
+        "calibrate scale: null, then TURNS full turns on the spot by the gyro; you say how far "
+        "the robot's heading ended from its start heading (--error, or asked after the turn; "
+        "--truth takes it from an emulator's SIM_TRUTH) and the station writes gyro_scale "
+        "= old x true turn / the gyro's estimate.")
+    p.add_argument("what", nargs="?", choices=("null", "scale"), default="null",
+                   help="null (default) or scale")
+    p.add_argument("--duration", type=positive_float, default=DEFAULT_CALIBRATION_S,
+                   metavar="S", help="null averaging time in seconds "
+                   f"(default {DEFAULT_CALIBRATION_S:g})")
+    p.add_argument("--turns", type=int, default=2, metavar="N",
+                   help="scale: full turns, negative clockwise (default 2, at most 4)")
+    p.add_argument("--speed", type=positive_float, default=0.32, metavar="M/S",
+                   help="scale: wheel speed of the turns (default 0.32)")
+    how = p.add_mutually_exclusive_group()
+    how.add_argument("--error", type=float, default=None, metavar="DEG",
+                     help="scale: end heading error in degrees, counter-clockwise positive")
+    how.add_argument("--truth", action="store_true",
+                     help="scale: take the end heading error from SIM_TRUTH (emulators)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="scale: compute the new gyro_scale but do not write it")
     _common(p)
     p.set_defaults(func=cmd_calibrate)
     for name, helptext in (("stop", "stop the running move (decelerate to rest)"),
@@ -136,6 +164,8 @@ def cmd_params_set(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
+    if args.what == "scale":
+        return _calibrate_scale(args)
     with session(args) as s:
         link = s.link
         wait_status(link)
@@ -148,6 +178,42 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                 "gyro_null_counts": status.gyro_null_counts if status else None}
     emit(args, data, f"calibrated over {args.duration:g} s, gyro null "
          f"{data['gyro_null_counts']} counts")
+    return 0
+
+
+def _calibrate_scale(args: argparse.Namespace) -> int:
+    if not 1 <= abs(args.turns) <= MAX_TURNS:
+        print(f"groundstation calibrate scale: --turns must be 1..{MAX_TURNS} full turns "
+              f"(negative: clockwise), got {args.turns}", file=sys.stderr)
+        return 2
+    if args.error is None and not args.truth and not sys.stdin.isatty():
+        print("groundstation calibrate scale: give --error DEG (or --truth on an emulator); "
+              "stdin is not a terminal to ask on", file=sys.stderr)
+        return 2
+
+    def end_error(report: dict[str, Any]) -> float:
+        if args.truth:
+            return truth_end_error(report)
+        if args.error is not None:
+            return float(args.error)
+        text = input(f"the gyro says {report.get('odometry_turn_deg', 0.0):.2f} deg; how far "
+                     "did the heading end from the start heading (deg, CCW positive)? ")
+        try:
+            return float(text)
+        except ValueError:
+            raise ScaleCalibrationError(f"{text!r} is not a number of degrees") from None
+
+    try:
+        with session(args) as s:
+            data = calibrate_scale(s.link, args.turns, args.speed, end_error,
+                                   calibrate_s=args.duration, write=not args.dry_run)
+    except ScaleCalibrationError as exc:
+        print(f"groundstation calibrate scale: {exc}; gyro_scale not changed", file=sys.stderr)
+        return 1
+    verb = "would set" if args.dry_run else "set"
+    emit(args, data, f"{args.turns} turn(s): the gyro said {data['estimated_turn_deg']:.2f} "
+         f"deg, the heading ended {data['end_error_deg']:+.2f} deg off; {verb} gyro_scale "
+         f"{data['old_gyro_scale_ppm'] / 1e6:.6f} -> {data['gyro_scale_ppm'] / 1e6:.6f}")
     return 0
 
 

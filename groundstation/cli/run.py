@@ -16,6 +16,7 @@ from groundstation.cli.common import (
     session,
 )
 from groundstation.moves import MoveSpec, run_move
+from protocol.procedures import DEFAULT_CALIBRATION_S
 
 
 def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
@@ -31,8 +32,10 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                        help="encoders only: set gyro_enabled 0 for the move, restore after")
         p.add_argument("--record", nargs="?", const="", default=None, metavar="FILE",
                        help="record the session to FILE (default logs/<time>_<move>.mcap)")
-        p.add_argument("--calibrate-duration", type=positive_float, default=1.0, metavar="S",
-                       help="calibration time when one is needed (default 1 s)")
+        p.add_argument("--calibrate-duration", type=positive_float,
+                       default=DEFAULT_CALIBRATION_S, metavar="S",
+                       help="calibration time when one is needed (default "
+                       f"{DEFAULT_CALIBRATION_S:g} s, the same as firmware-emulator simulate)")
         add_connection_options(p, suppress=True)
         add_output_options(p, suppress=True)
         p.set_defaults(func=cmd_run)
@@ -76,7 +79,9 @@ def render(report: dict[str, Any]) -> str:
     lines = []
     move = report["move"]
     desc = ", ".join(f"{k}={v}" for k, v in move.items() if k != "kind")
-    lines.append(f"{move['kind']} ({desc}), gyro {'on' if report['gyro'] else 'off'}: "
+    cal = report.get("calibrated_s")
+    note = f" (calibrated {cal:g} s first)" if cal else ""
+    lines.append(f"{move['kind']} ({desc}), gyro {'on' if report['gyro'] else 'off'}{note}: "
                  f"{report['result']} in {report['wall_time_s']:.1f} s wall")
     odo = report.get("odometry")
     if odo:

@@ -13,11 +13,12 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from groundstation.moves import MoveSpec
+from protocol.procedures import DEFAULT_CALIBRATION_S
 
-CALIBRATE_S = 2.0
+CALIBRATE_S = DEFAULT_CALIBRATION_S
 """Calibration at rest before every gyro move, as the paper's operator did ("after
-initialization such as calibration, the robot walks"); the paper gives no duration. The same 2 s
-as ``firmware-emulator simulate``."""
+initialization such as calibration, the robot walks"); the paper gives no duration. The one
+default of every client (:mod:`protocol.procedures`, which justifies it)."""
 
 
 @dataclass(frozen=True)
