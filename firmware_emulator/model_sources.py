@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from firmware_emulator.hardware import GyroParams, RobotParams
+    from firmware_emulator.hardware import GyroParams, RobotParams, TemperatureParams
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,13 @@ def gyro_defaults() -> GyroParams:
     from firmware_emulator.hardware import GyroParams
 
     return GyroParams()
+
+
+def temperature_defaults() -> TemperatureParams:
+    """The board temperature model with its defaults."""
+    from firmware_emulator.hardware import TemperatureParams
+
+    return TemperatureParams()
 
 
 def _models() -> tuple[tuple[str, type], ...]:

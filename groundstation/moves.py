@@ -235,4 +235,5 @@ def calibrate_scale(link: Link, turns: int, speed_m_s: float, end_error: EndErro
         if not result.ok:
             raise ParamError(f"PARAM_SET gyro_scale={new}: {result.result.name}")
     return {"turns": turns, "estimated_turn_deg": estimated, "end_error_deg": error,
-            "old_gyro_scale_ppm": old, "gyro_scale_ppm": new, "written": write}
+            "old_gyro_scale_ppm": old, "gyro_scale_ppm": new, "written": write,
+            "odometry": report.get("odometry")}

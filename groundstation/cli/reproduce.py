@@ -33,8 +33,9 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
         "protocol, N seeded runs each, and write paper.md, PNG figures and runs.csv.")
     p.add_argument("--out", type=Path, required=True, metavar="DIR",
                    help="output directory (created if missing)")
-    p.add_argument("--runs", type=_positive_int, default=5, metavar="N",
-                   help="seeded repetitions of every setting (default 5)")
+    p.add_argument("--runs", type=_positive_int, default=20, metavar="N",
+                   help="seeded repetitions of every setting (default 20, as Options.runs: "
+                   "the verdicts are 95 %% confidence intervals over the seeds)")
     p.add_argument("--quick", action="store_true",
                    help="a reduced smoke test: one seed, shorter distances, fewer angles")
     p.add_argument("--seed", type=int, default=0, metavar="S",

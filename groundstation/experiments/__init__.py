@@ -4,6 +4,7 @@ One module per experiment, each with ``NAME``, ``TITLE``, ``plan(options) -> [Jo
 ``summarise(records, options) -> Summary``:
 
 - :mod:`.straight` - 10 m straight runs at three speeds (Fig. 7, Fig. 8)
+- :mod:`.caltime` - the 0.48 m/s run against the calibration time
 - :mod:`.turns` - fixed-angle turns 30 .. 360 deg
 - :mod:`.polygons` - triangle and square with and without eq. 17 closure
 - :mod:`.sweep` - dead zone and gain sweeps (chatter against deviation)
@@ -16,9 +17,9 @@ job (two emulators at once by default) and summarises.
 
 from __future__ import annotations
 
-from groundstation.experiments import polygons, straight, sweep, turns, umbmark
+from groundstation.experiments import caltime, polygons, straight, sweep, turns, umbmark
 
-EXPERIMENTS = (straight, turns, polygons, sweep, umbmark)
+EXPERIMENTS = (straight, caltime, turns, polygons, sweep, umbmark)
 """In report order."""
 
 __all__ = ["EXPERIMENTS"]

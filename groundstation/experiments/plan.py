@@ -21,11 +21,27 @@ initialization such as calibration, the robot walks"); the paper gives no durati
 default of every client (:mod:`protocol.procedures`, which justifies it)."""
 
 
+SCALE_TURNS = 2
+"""Full turns of the gyro scale calibration (720 deg: a +-10 % unit ends within +-72 deg)."""
+
+
+def scale_calibration_task(speed_m_s: float) -> MoveTask:
+    """The operator's gyro scale calibration as a job's task (``groundstation calibrate scale
+    --truth``): the session writes ``gyro_scale`` for the job's later moves."""
+    return MoveTask(f"scale calibration, {SCALE_TURNS} turns",
+                    MoveSpec("turn", angle_deg=360.0 * SCALE_TURNS, speed_m_s=speed_m_s),
+                    tags={"scale_calibration": SCALE_TURNS})
+
+
 @dataclass(frozen=True)
 class Options:
-    """The command line's choices: repetitions, reduced sizes, base seed, parallel jobs."""
+    """The command line's choices: repetitions, reduced sizes, base seed, parallel jobs.
 
-    runs: int = 5
+    ``runs`` 20: the verdicts are confidence intervals over the seeds (issue 15 asks for at
+    least 20); ``quick`` (the test suite's reduced version) runs one seed, where no interval
+    exists and the verdicts say n/a."""
+
+    runs: int = 20
     quick: bool = False
     seed: int = 0
     jobs: int = 2

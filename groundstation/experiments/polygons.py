@@ -14,7 +14,13 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
-from groundstation.experiments.plan import Job, MoveTask, Options, RunRecord
+from groundstation.experiments.plan import (
+    Job,
+    MoveTask,
+    Options,
+    RunRecord,
+    scale_calibration_task,
+)
 from groundstation.experiments.stats import Spread
 from groundstation.moves import MoveSpec
 
@@ -32,13 +38,16 @@ def side(opts: Options) -> float:
 
 def plan(opts: Options) -> list[Job]:
     """One fresh emulator session per run: for a seed, closure and plain turns meet the same
-    sensor errors and noise (common random numbers), so their difference is the method's."""
+    sensor errors and noise (common random numbers), so their difference is the method's.
+    A gyro session first calibrates the unit's scale (as an operator would before polygons)."""
     s = side(opts)
+    cal = (scale_calibration_task(SPEED_M_S),)
     return [Job(NAME, f"{SHAPES[n]}-{'closure' if c else 'plain'}-{_dir(cw)}", seed, gyro,
-                (MoveTask(f"{SHAPES[n]} {s:g} m {'closure' if c else 'plain'} {_dir(cw)}",
+                (*(cal if gyro else ()),
+                 MoveTask(f"{SHAPES[n]} {s:g} m {'closure' if c else 'plain'} {_dir(cw)}",
                           MoveSpec("polygon", sides=n, side_m=s, speed_m_s=SPEED_M_S,
                                    closure=c, clockwise=cw),
-                          tags={"shape": SHAPES[n], "closure": c, "direction": _dir(cw)}),))
+                          tags={"shape": SHAPES[n], "closure": c, "direction": _dir(cw)})))
             for n in SHAPES for c in (True, False) for cw in (False, True)
             for seed in opts.seeds for gyro in (True, False)]
 

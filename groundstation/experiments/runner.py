@@ -14,13 +14,13 @@ import sys
 import time
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import ModuleType
 from typing import Any, TextIO
 
-from groundstation.experiments import EXPERIMENTS, determinism
+from groundstation.experiments import EXPERIMENTS, caltime, determinism
 from groundstation.experiments.errors import ExperimentError
-from groundstation.experiments.plan import Job, Options, RunRecord
+from groundstation.experiments.plan import CALIBRATE_S, Job, Options, RunRecord
 from groundstation.experiments.session import execute_job
 
 ProgressFn = Callable[[str], None]
@@ -47,8 +47,18 @@ class Reproduction:
         return sum(float(r.odometry.get("duration_s", 0.0)) for r in self.records)
 
 
+QUICK_CALIBRATE_S = 1.0
+"""The reduced version (``--quick``, the test suite's) calibrates 1 s instead of the default:
+it checks that everything runs, not the numbers (the calibration-time experiment keeps its
+own times)."""
+
+
 def plan_all(opts: Options, experiments: Iterable[ModuleType] = EXPERIMENTS) -> list[Job]:
     jobs = [job for exp in experiments for job in exp.plan(opts)]
+    if opts.quick:
+        jobs = [replace(j, calibrate_s=QUICK_CALIBRATE_S)
+                if j.calibrate_s == CALIBRATE_S and j.experiment != caltime.NAME else j
+                for j in jobs]
     return sorted(jobs, key=lambda j: -j.expected_device_s())  # longest first
 
 

@@ -21,7 +21,14 @@ from groundstation.experiments.control import control_stats
 from groundstation.experiments.errors import JobFailed
 from groundstation.experiments.plan import Job, MoveTask, RunRecord
 from groundstation.link import Link, open_link
-from groundstation.moves import calibrate, read_param, run_move, wait_status
+from groundstation.moves import (
+    calibrate,
+    calibrate_scale,
+    read_param,
+    run_move,
+    truth_end_error,
+    wait_status,
+)
 from protocol import MoveState
 
 SPEEDUP = "max"
@@ -110,8 +117,25 @@ def _settle(link: Link) -> None:
         raise JobFailed(link.port, "the device clock stopped")
 
 
+def _scale_task(link: Link, job: Job, index: int, task: MoveTask) -> RunRecord:
+    """The gyro scale calibration (``groundstation calibrate scale --truth``): its turns, the
+    true end heading error from SIM_TRUTH, gyro_scale written for the job's later moves."""
+    t0 = time.monotonic()
+    data = calibrate_scale(link, int(task.tags["scale_calibration"]), task.spec.speed_m_s,
+                           truth_end_error, calibrate_s=job.calibrate_s)
+    wall = time.monotonic() - t0
+    _settle(link)
+    return RunRecord(
+        experiment=job.experiment, job=job.key, index=index, seed=job.seed, gyro=job.gyro,
+        label=task.label, spec=task.spec, params={**job.params, **task.params},
+        tags=dict(task.tags), report={"result": "COMPLETED", **data}, control=None,
+        track=None, wall_s=wall, link={"lost": 0})
+
+
 def _run_task(link: Link, job: Job, index: int, task: MoveTask) -> RunRecord:
     _set_params(link, {**job.params, **task.params})
+    if "scale_calibration" in task.tags:
+        return _scale_task(link, job, index, task)
     if job.gyro:
         calibrate(link, job.calibrate_s)  # every run starts from a fresh null, as in the paper
     store = link.store

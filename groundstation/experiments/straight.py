@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from groundstation.experiments.plan import Job, MoveTask, Options, RunRecord
-from groundstation.experiments.stats import Spread
+from groundstation.experiments.stats import Spread, welch
 from groundstation.moves import MoveSpec
 
 NAME = "straight"
@@ -62,6 +62,14 @@ class Summary:
     paired_slower_worse: tuple[int, int]
     """(seeds whose gyro runs deviated more the slower they went, at every speed step; seeds
     with all three gyro runs). Same seed, same calibration noise: a paired comparison."""
+    paired_ratio: Spread
+    """Per seed, |y| at 10 m at the slowest speed over |y| at the fastest (gyro; paired)."""
+    unpaired: tuple[Spread, Spread, tuple[float, float]]
+    """Independent draws: |y| at the slowest speed over the first half of the seeds, at the
+    fastest over the second half (disjoint seeds, so no shared calibration noise), and the 95 %
+    CI of the difference of their means (Welch)."""
+    encoders_minus_gyro: Spread
+    """Per seed at 0.48 m/s: |y| encoders - |y| gyro at the last mark (paired)."""
 
     def curve(self, gyro: bool, speed: float) -> Curve:
         return next(c for c in self.curves if c.gyro == gyro and c.speed_m_s == speed)
@@ -83,7 +91,35 @@ def summarise(records: Sequence[RunRecord], opts: Options) -> Summary:
                 [Spread.of(x[k] for x in lat) for k in range(n_marks)],
                 Spread.of(r.truth.get("heading_change_deg", float("nan")) for r in runs),
                 math.sqrt(sum(x * x for x in rates) / len(rates)) if rates else math.nan))
-    return Summary(distance(opts), curves, _paired(records))
+    return Summary(distance(opts), curves, _paired(records), _paired_ratio(records),
+                   _unpaired(records), _enc_minus_gyro(records))
+
+
+def _final_by_seed(records: Sequence[RunRecord], gyro: bool, v: float) -> dict[int, float]:
+    return {r.seed: abs(r.lateral_mm()[-1]) for r in records
+            if r.gyro == gyro and r.ok and r.lateral_mm() and r.tags.get("speed_m_s") == v}
+
+
+def _paired_ratio(records: Sequence[RunRecord]) -> Spread:
+    slow = _final_by_seed(records, True, SPEEDS_M_S[0])
+    fast = _final_by_seed(records, True, SPEEDS_M_S[-1])
+    return Spread.of(slow[k] / fast[k] for k in slow if k in fast and fast[k] > 0)
+
+
+def _unpaired(records: Sequence[RunRecord]) -> tuple[Spread, Spread, tuple[float, float]]:
+    slow = _final_by_seed(records, True, SPEEDS_M_S[0])
+    fast = _final_by_seed(records, True, SPEEDS_M_S[-1])
+    seeds = sorted(set(slow) | set(fast))
+    half = len(seeds) // 2
+    a = Spread.of(slow[k] for k in seeds[:half] if k in slow)
+    b = Spread.of(fast[k] for k in seeds[half:] if k in fast)
+    return a, b, welch(a, b)
+
+
+def _enc_minus_gyro(records: Sequence[RunRecord]) -> Spread:
+    g = _final_by_seed(records, True, SPEEDS_M_S[-1])
+    e = _final_by_seed(records, False, SPEEDS_M_S[-1])
+    return Spread.of(e[k] - g[k] for k in g if k in e)
 
 
 def _paired(records: Sequence[RunRecord]) -> tuple[int, int]:

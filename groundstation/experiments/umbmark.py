@@ -24,7 +24,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from groundstation.experiments.plan import Job, MoveTask, Options, RunRecord
+from groundstation.experiments.plan import (
+    Job,
+    MoveTask,
+    Options,
+    RunRecord,
+    scale_calibration_task,
+)
 from groundstation.experiments.stats import Spread
 from groundstation.moves import MoveSpec
 from protocol import PARAMS_BY_NAME
@@ -46,7 +52,8 @@ def plan(opts: Options) -> list[Job]:
                            MoveSpec("polygon", sides=4, side_m=s, speed_m_s=SPEED_M_S,
                                     closure=True, clockwise=cw),
                            tags={"direction": "cw" if cw else "ccw"}) for cw in (True, False))
-    return [Job(NAME, "square", seed, gyro, tasks)
+    cal = (scale_calibration_task(SPEED_M_S),)  # the gyro's scale first, as for polygons
+    return [Job(NAME, "square", seed, gyro, (*cal, *tasks) if gyro else tasks)
             for seed in opts.seeds for gyro in (True, False)]
 
 

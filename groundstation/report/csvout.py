@@ -63,6 +63,9 @@ def flatten(r: RunRecord) -> dict[str, Any]:
     if "closure_gap_m" in truth:
         row["closure_gap_mm"] = _r(truth["closure_gap_m"] * 1e3, 1)
         row["closure_heading_deg"] = _r(truth["closure_heading_error_deg"])
+    if "gyro_scale_ppm" in rep:
+        row["gyro_scale_ppm"] = rep["gyro_scale_ppm"]
+        row["scale_end_error_deg"] = _r(rep["end_error_deg"])
     if r.experiment == "umbmark":
         eps = end_error_mm(r)
         if eps is not None:

@@ -11,7 +11,7 @@ import math
 from pathlib import Path
 from typing import Any
 
-from groundstation.experiments import polygons, straight, sweep, turns, umbmark
+from groundstation.experiments import caltime, polygons, straight, sweep, turns, umbmark
 
 DPI = 110
 _GYRO_COLOURS = {True: "tab:blue", False: "tab:red"}
@@ -59,24 +59,68 @@ def straight_deviation(summary: straight.Summary, gyro: bool, path: Path) -> Pat
 
 
 def turn_errors(summary: turns.Summary, path: Path, predicted: dict[bool, float]) -> Path:
-    """Actual minus commanded turn angle against the commanded angle, gyro and encoders;
-    ``predicted`` maps gyro -> relative error (e.g. -0.01) drawn as a line."""
+    """Actual minus commanded turn angle against the commanded angle: the gyro as it comes
+    (uncalibrated scale), after the scale calibration, and the encoders; ``predicted`` maps
+    True (calibrated gyro) / False (encoders) to a relative error drawn as a line."""
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for gyro in (True, False):
-        rows = [r for r in summary.rows if r.gyro == gyro and r.error_deg.n]
+    colours = {"uncalibrated": "tab:gray", "calibrated": "tab:blue", "encoders": "tab:red"}
+    labels = {"uncalibrated": "gyro, scale uncalibrated", "calibrated": "gyro, scale calibrated",
+              "encoders": "encoders only"}
+    for phase in turns.PHASES:
+        rows = sorted((r for (a, p), r in summary.phases.items() if p == phase and r.error_deg.n),
+                      key=lambda r: r.angle_deg)
         xs = [r.angle_deg for r in rows]
         ax.errorbar(xs, [r.error_deg.mean for r in rows], yerr=[r.error_deg.std for r in rows],
-                    marker="o", ms=4, capsize=3, color=_GYRO_COLOURS[gyro], label=_LABEL[gyro])
-        if xs and gyro in predicted:
-            ax.plot([0, max(xs)], [0, predicted[gyro] * max(xs)], ls=":",
-                    color=_GYRO_COLOURS[gyro],
-                    label=f"{_LABEL[gyro]}: model {predicted[gyro]:+.2%}")
+                    marker="o", ms=4, capsize=3, color=colours[phase], label=labels[phase])
+        key = {"calibrated": True, "encoders": False}.get(phase)
+        if xs and key in predicted:
+            ax.plot([0, max(xs)], [0, predicted[key] * max(xs)], ls=":", color=colours[phase],
+                    label=f"{labels[phase]}: model {predicted[key]:+.2%}")
     ax.axhline(0.0, color="0.5", lw=0.8)
     ax.set_xlabel("commanded turn (deg)")
     ax.set_ylabel("actual - commanded (deg)")
-    ax.set_title("Fixed-angle turns at 0.32 m/s (true angle from SIM_TRUTH)")
+    ax.set_title("Fixed-angle turns at 0.32 m/s (true angle from SIM_TRUTH), mean ± std")
     ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def calibration_time(summary: caltime.Summary, path: Path, model_mm: dict[float, float],
+                     paper_mm: float, default_s: float) -> Path:
+    """|deviation| at the end against the calibration time, mean and 95 % CI, the model's
+    expectation and the paper's figure."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    pts = [p for p in summary.points if p.final_abs_mm.n]
+    xs = [p.calibrate_s for p in pts]
+    ys = [p.final_abs_mm.mean for p in pts]
+    hw = [p.final_abs_mm.half_width if p.final_abs_mm.n > 1 else 0.0 for p in pts]
+    ax.errorbar(xs, ys, yerr=hw, marker="o", capsize=3, label="measured, mean and 95 % CI")
+    if model_mm:
+        ts = sorted(model_mm)
+        ax.plot(ts, [model_mm[t] for t in ts], ls=":", label="model E|y|")
+    ax.axhline(paper_mm, color="tab:green", lw=1, label=f"paper ({paper_mm:g} mm)")
+    ax.axvline(default_s, color="0.5", lw=0.8, ls="--", label=f"default ({default_s:g} s)")
+    ax.set_xscale("log")
+    ax.set_xlabel("calibration time at rest (s)")
+    ax.set_ylabel(f"|lateral deviation| at {summary.distance_m:g} m (mm)")
+    ax.set_title("Straight run at 0.48 m/s against the calibration time")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def allan(taus_s: Any, adev_dps: Any, white_dps: Any, path: Path, title: str) -> Path:
+    """Allan deviation of the firmware's rate at rest against the white-noise line."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    ax.loglog(taus_s, adev_dps, marker=".", label="emulated gyro (firmware's 10 ms rates)")
+    ax.loglog(taus_s, white_dps, ls=":", label="datasheet density N / sqrt(2 tau)")
+    ax.set_xlabel("averaging time tau (s)")
+    ax.set_ylabel("Allan deviation (deg/s)")
+    ax.set_title(title)
+    ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8)
     return _save(fig, path)
 

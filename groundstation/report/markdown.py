@@ -38,10 +38,14 @@ class Claim:
     topic: str
     paper: str
     ours: str
-    holds: bool | str | None  # None: not comparable; "partly": in part (the text says which)
+    holds: bool | str | None
+    """True/"reproduced", False; "better"/"worse" (than the paper, the CI excludes its figure);
+    "partly" (the text says which part); None: not comparable (e.g. one run, no CI)."""
 
     @property
     def verdict(self) -> str:
-        if self.holds == "partly":
-            return "partly"
+        named = {"partly": "partly", "reproduced": "reproduced",
+                 "better": "better than the paper", "worse": "**worse than the paper**"}
+        if isinstance(self.holds, str):
+            return named[self.holds]
         return {True: "reproduced", False: "**not reproduced**", None: "n/a"}[self.holds]

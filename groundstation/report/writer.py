@@ -11,8 +11,10 @@ from groundstation.report import figures
 from groundstation.report.csvout import write_runs_csv
 from groundstation.report.errors import ReportError
 from groundstation.report.sections import (
+    caltime,
     checks,
     model,
+    noise,
     polygons,
     setup,
     straight,
@@ -24,7 +26,7 @@ from groundstation.report.sections.base import Context
 
 REPORT_NAME = "paper.md"
 CSV_NAME = "runs.csv"
-SECTIONS = (setup, model, straight, turns, polygons, sweep, umbmark, checks)
+SECTIONS = (setup, model, straight, caltime, turns, polygons, sweep, umbmark, noise, checks)
 
 TITLE = """# Reproducing Chen, Bai & Wu through the whole stack
 

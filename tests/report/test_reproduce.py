@@ -26,11 +26,14 @@ from protocol import StatusFlags, Telemetry
 
 HAS_MPL = importlib.util.find_spec("matplotlib") is not None
 SECTIONS = ("## Results at a glance", "## 1. How the runs were made",
-            "## 2. The emulator's error model", "## 3. A changed default",
-            "## 4. Straight runs", "## 5. Fixed-angle turns", "## 6. Polygons",
-            "## 7. What the dead zone buys", "## 8. UMBmark", "## 9. Reproducibility")
-FIGURES = ("fig7_straight_encoders.png", "fig8_straight_gyro.png", "fig_turns.png",
-           "fig_polygon_tracks.png", "fig_polygon_gaps.png", "fig_sweep.png", "fig_umbmark.png")
+            "## 2. The emulator's error model", "## 3. What issue 15 changed",
+            "## 4. Straight runs", "## 4a. The deviation against the calibration time",
+            "## 5. Fixed-angle turns", "## 6. Polygons",
+            "## 7. What the dead zone buys", "## 8. UMBmark", "## 8a. The gyro's noise",
+            "## 9. Reproducibility")
+FIGURES = ("fig7_straight_encoders.png", "fig8_straight_gyro.png", "fig_calibration_time.png",
+           "fig_turns.png", "fig_polygon_tracks.png", "fig_polygon_gaps.png", "fig_sweep.png",
+           "fig_umbmark.png", "fig_allan.png")
 
 
 @pytest.fixture(scope="module")
@@ -61,10 +64,19 @@ def test_each_experiment_measured_what_it_is_about(rows: list[dict[str, str]]) -
     by = {e.NAME: [r for r in rows if r["experiment"] == e.NAME] for e in EXPERIMENTS}
     for r in by["straight"]:  # quick: 2 m, a mark at every metre, incl. the last
         assert r["lat_1m_mm"] != "" and r["lat_2m_mm"] != ""
-    assert {r["angle_deg"] for r in by["turns"]} == {"90", "360"}
-    assert all(r["turn_error_deg"] != "" for r in by["turns"])
-    assert all(r["closure_gap_mm"] != "" for r in by["polygons"])
-    assert {(r["sides"], r["closure"]) for r in by["polygons"]} == {
+    scale = [r for r in rows if r.get("gyro_scale_ppm")]
+    # every gyro job that turns first calibrates the unit's scale (2 turns, truth answering)
+    assert {r["experiment"] for r in scale} == {"turns", "polygons", "umbmark"}
+    assert all(800_000 <= int(r["gyro_scale_ppm"]) <= 1_250_000 for r in scale)
+    turns_ = [r for r in by["turns"] if not r.get("gyro_scale_ppm")]
+    assert {r["angle_deg"] for r in turns_} == {"90", "360"}
+    assert {r["tag_phase"] for r in turns_} == {"uncalibrated", "calibrated", "encoders"}
+    assert {r.get("tag_wheelbase_ratio") for r in turns_} >= {"", "1.0", "1.03"}
+    assert all(r["turn_error_deg"] != "" for r in turns_)
+    assert {r["tag_calibrate_s"] for r in by["caltime"]} == {"1.0", "2.0"}
+    assert all(r["closure_gap_mm"] != "" for r in by["polygons"] if not r.get("gyro_scale_ppm"))
+    assert {(r["sides"], r["closure"]) for r in by["polygons"]
+            if not r.get("gyro_scale_ppm")} == {
         ("3", "1"), ("3", "0"), ("4", "1"), ("4", "0")}
     sweep = by["sweep"]
     assert {r["param_dead_zone"] for r in sweep} >= {"0", "50", "500"}
@@ -74,8 +86,8 @@ def test_each_experiment_measured_what_it_is_about(rows: list[dict[str, str]]) -
     no_dz, big_dz = (next(r for r in sweep if r["param_dead_zone"] == v and r["param_kp"]
                           == "18000" and r["param_ti"] == "2000") for v in ("0", "500"))
     assert float(big_dz["ctl_dead_zone_fraction"]) > float(no_dz["ctl_dead_zone_fraction"])
-    assert {r["clockwise"] for r in by["umbmark"]} == {"0", "1"}
-    assert all(r["umb_eps_x_mm"] != "" for r in by["umbmark"])
+    assert {r["clockwise"] for r in by["umbmark"] if not r.get("gyro_scale_ppm")} == {"0", "1"}
+    assert all(r["umb_eps_x_mm"] != "" for r in by["umbmark"] if not r.get("gyro_scale_ppm"))
 
 
 def test_the_report_has_every_section_and_its_figures(out: Path) -> None:

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from firmware_emulator.model_sources import gyro_defaults, robot_defaults
-from groundstation.experiments import turns
+from firmware_emulator.model_sources import gyro_defaults, robot_defaults, temperature_defaults
+from groundstation.experiments.plan import CALIBRATE_S
 from groundstation.report.markdown import table
 from groundstation.report.sections.base import Context, Section
 from groundstation.report.sources import firmware_parameters, format_value, hardware_sources
 
-PREVIOUS_WHEELBASE_RATIO = 1.002
-"""The default of RobotParams.wheelbase_ratio before issue 7 (see section 3)."""
+REST_QUANTUM_S = 10
+"""firmware_emulator.device.REST_QUANTUM_S (not imported: the report loads no emulator)."""
 
 
 def _grouped() -> list[tuple[str, str, str, str]]:
@@ -29,16 +29,14 @@ def render(ctx: Context) -> Section:
                ((f"`{p.name}`", format_value(p.value), p.unit, p.doc)
                 for p in firmware_parameters()), "lrll")
     robot, gyro = robot_defaults(), gyro_defaults()
-    sf = gyro.scale_factor_error
-    enc_now = turns.predicted_relative_error(False, sf, robot.wheelbase_ratio)
-    enc_before = turns.predicted_relative_error(False, sf, PREVIOUS_WHEELBASE_RATIO)
-    gyr = turns.predicted_relative_error(True, sf, robot.wheelbase_ratio)
+    temp = temperature_defaults()
     text = f"""## 2. The emulator's error model
 
 Generated from the hardware models' dataclasses (`firmware_emulator/hardware/*.py`): each
-default is read from the code, and its source is the docstring text that documents it. Every run
-used these defaults; only the firmware parameters named in a section were changed (by
-PARAM_SET).
+default is read from the code, and its source is the docstring text that documents it; a default
+no source gives is marked ASSUMPTION there, with its range. Every run used these defaults; only
+the firmware parameters named in a section were changed (by PARAM_SET) or, where a section says
+so, one error-model option of the emulator.
 
 {hw}
 
@@ -47,33 +45,29 @@ Firmware parameters (defaults of `protocol.PARAMS`; the heading loop's A, B, C f
 
 {fw}
 
-## 3. A changed default: the effective wheelbase (E_b = {robot.wheelbase_ratio:g})
+## 3. What issue 15 changed in the model, and why
 
-**What**: `RobotParams.wheelbase_ratio` (E_b = effective / nominal wheelbase) went from
-{PREVIOUS_WHEELBASE_RATIO:g} to {robot.wheelbase_ratio:g} in `firmware_emulator/hardware/robot.py`;
-nothing else in the error model changed.
-
-**Why**: with E_b = {PREVIOUS_WHEELBASE_RATIO:g} an encoder-only turn on the spot erred by
-{enc_before:+.2%} of the angle, less than a gyro turn's {gyr:+.2%} (the gyro's
-{sf:.1%} scale-factor error), so the emulator claimed that the encoders turn *more* accurately
-than the gyro - the opposite of the paper, and, more to the point, of the physics. 0.2 % was a
-wheel-*diameter* figure ("a few tenths of a percent are typical" is Borenstein & Feng's figure
-for unequal diameters). For the wheelbase, Borenstein & Feng (*Measurement and correction of
-systematic odometry errors in mobile robots*, IEEE Trans. Robotics and Automation 12(6), 1996)
-name the uncertainty about the **effective** wheelbase one of the two dominant systematic errors
-of differential-drive robots, because rubber tyres touch the floor over a contact area, not at a
-point. The magnitude follows from the geometry: a 20-40 mm wide tyre patch on a 0.40 m track
-spans ±2.5-5 % of it, and in on-the-spot turns the patches and the two rear castors of Voyager
-II scrub, resisting the rotation, so the body turns less than the encoders say (E_b > 1). 1 % is
-a moderate value inside that span, and the order commonly quoted from Borenstein & Feng for
-rubber-tyred robots (their ranking of the error as dominant is in the paper's abstract; the 1 %
-figure itself could not be checked against their full text here). The gyro's scale factor stays
-at {sf:.1%} (BRIEF: 0.1-1 % after a one-off bench calibration).
-
-**Effect**: encoder-only turns now err by {enc_now:+.2%} of the angle against the gyro's
-{gyr:+.2%}. The value was chosen from the physics above, not fitted to the paper: the paper
-gives no turn numbers to fit ("there is also great improvement when using the angular rate
-sensor"). Straight runs hardly change (the heading loop makes E_b irrelevant there). A
-researcher can set any value with `--wheelbase-ratio`.
+- **Gyro sensitivity per unit.** Each seeded unit's sensitivity is drawn inside the datasheet's
+  limits ({(1 - gyro.sensitivity_tolerance) * 12.5:.2f} / 12.5 /
+  {(1 + gyro.sensitivity_tolerance) * 12.5:.2f} mV/(deg/s), sigma
+  {gyro.sensitivity_sigma:.2%}) instead of a fixed {0.3:.1f} % "from literature"; the firmware
+  can now be told the scale (`gyro_scale`), and `groundstation calibrate scale` measures it
+  (section 5 shows turns before and after).
+- **Effective wheelbase** E_b = {robot.wheelbase_ratio:g}: declared an assumption with the range
+  1.00-1.03 (it had been raised from 1.002 because the old value made encoder turns beat the
+  gyro's: tuning); section 5 shows the turn verdict across the range.
+- **Floor**: a seeded map fixed in space (std {robot.floor_sigma:g} of a wheel's ground speed,
+  correlation length {robot.floor_length_m:g} m) instead of a disturbance correlated in time, so
+  the encoder-only spread no longer grows with speed for no reason, and turns on the spot meet
+  it too.
+- **Warm-up** on by default ({temp.warmup_c:g} C with a {temp.warmup_tau_s:g} s time constant,
+  an assumption with its range), read by the firmware on the ADS1256's second input from the
+  gyro's TEMP pin and optionally compensated (`gyro_tc`).
+- **Drift between moves** now evolves (it was put back to its calibration value at every move),
+  counted in whole {REST_QUANTUM_S} s of rest so host latency cannot change a run.
+- **Nonlinearity** ({gyro.nonlinearity_fs:.1%} of full scale) and **linear-acceleration
+  sensitivity** ({gyro.g_sensitivity_dps_per_g:g} deg/s/g): the datasheet's figures.
+- **Calibration time**: {CALIBRATE_S:g} s by default for every client (section 4a).
+- **Turn feed-forward lead**: a firmware parameter (`turn_lead`), no longer a constant.
 """
     return Section(text)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from firmware_emulator.model_sources import gyro_defaults, robot_defaults
+from firmware_emulator.model_sources import robot_defaults
 from groundstation.experiments import polygons
 from groundstation.report import figures
 from groundstation.report.markdown import Claim, image, table
@@ -23,7 +23,7 @@ def render(ctx: Context) -> Section:
                  "estimated abs heading error (deg)"), rows, "lllrrrrrr")
     f_tracks = ctx.figure("fig_polygon_tracks.png", lambda p: figures.polygon_tracks(s, p))
     f_gaps = ctx.figure("fig_polygon_gaps.png", lambda p: figures.polygon_gaps(s, p))
-    sf, eb = gyro_defaults().scale_factor_error, robot_defaults().wheelbase_ratio
+    eb = robot_defaults().wheelbase_ratio
     claims = []
     lines = []
     for n, shape in polygons.SHAPES.items():
@@ -93,9 +93,9 @@ back to its start (with the gyro, {est_plain:.2f} deg left over with plain turns
 deg with closure, mean over both shapes). But the moves leave little over to begin with (each
 turn ends within the ±{tol:g} deg turn tolerance, each side within the dead zone), so the true gap
 is set by what closure cannot see - an error in the heading *sensor* itself: the gyro's scale
-factor (every turn {sf:.1%} short) and its residual bias, or, without the gyro, the effective
-wheelbase (every turn {eb - 1:.1%} short by the encoders' own measure) and the unequal diameters
-(every side an arc),
+factor (what the scale calibration left, section 5) and its residual bias, or, without the
+gyro, the effective wheelbase (every turn {eb - 1:.1%} short by the encoders' own measure) and
+the unequal diameters (every side an arc),
 which is why the encoder-only polygons stay open with or without closure. Each run of a
 setting is its own boot with its seed, so closure and plain turns meet the same sensor errors:
 paired, closure changes the true gap by {pair_gap} (within the noise of the runs), while it
