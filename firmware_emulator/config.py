@@ -8,6 +8,7 @@ the hardware model's documented default (see ``firmware_emulator.hardware``).
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
@@ -20,6 +21,14 @@ from .firmware.core import DEFAULT_CAPABILITIES
 from .hardware import PlantParams
 
 TRANSPORTS = ("wire", "messages")
+FIRMWARES = ("model", "native")
+DEFAULT_FIRMWARE = os.environ.get("GYROBOT_FIRMWARE", "model")
+"""``model``: the Python reference model (firmware_emulator/firmware); ``native``: the C
+firmware (firmware/core, the code the LPC2294 runs) built for the host and loaded with ctypes.
+The environment variable GYROBOT_FIRMWARE changes the default (so the whole test suite can run
+on either: ``GYROBOT_FIRMWARE=native make test``)."""
+if DEFAULT_FIRMWARE not in FIRMWARES:
+    raise ConfigError(f"GYROBOT_FIRMWARE must be one of {FIRMWARES}, not {DEFAULT_FIRMWARE!r}")
 
 
 @dataclass(frozen=True)
@@ -33,7 +42,9 @@ class EmulatorConfig:
     - ``transport``: ``"wire"`` (bytes through :meth:`Device.take_tx`) or ``"messages"``
       (message objects through :meth:`Device.drain_messages`, no encoding: in-process use);
     - ``capabilities``: DEVICE_INFO capability bits (also gate CMD_CALIBRATE / closure);
-    - ``serial_number``: DEVICE_INFO serial number.
+    - ``serial_number``: DEVICE_INFO serial number;
+    - ``firmware``: ``"model"`` (the Python reference model) or ``"native"`` (the C firmware
+      of firmware/core, wire transport only).
     """
 
     seed: int = 0
@@ -43,10 +54,16 @@ class EmulatorConfig:
     transport: str = "wire"
     capabilities: int = DEFAULT_CAPABILITIES
     serial_number: int = 0
+    firmware: str = DEFAULT_FIRMWARE
 
     def __post_init__(self) -> None:
         if self.transport not in TRANSPORTS:
             raise ConfigError(f"transport must be one of {TRANSPORTS}, not {self.transport!r}")
+        if self.firmware not in FIRMWARES:
+            raise ConfigError(f"firmware must be one of {FIRMWARES}, not {self.firmware!r}")
+        if self.firmware == "native" and self.transport != "wire":
+            raise ConfigError("firmware='native' speaks bytes only: use transport='wire' "
+                              "(transport='messages' needs firmware='model')")
         if self.tx_buffer_bytes < 64:
             raise ConfigError("tx_buffer_bytes must be at least 64")
         if not 0 <= self.serial_number <= 0xFFFFFFFF:
@@ -138,6 +155,13 @@ def add_error_model_args(parser: argparse.ArgumentParser) -> None:
                      help="firmware parameter override (raw value), repeatable")
     dev.add_argument("--tx-buffer", type=int, default=None, dest="em_tx_buffer",
                      metavar="BYTES", help="firmware TX buffer size (1024)")
+    if "--firmware" in parser._option_string_actions:  # noqa: SLF001 - a parser that already
+        return  # offers more firmwares (the serving CLI's --firmware arm); read in config_from_args
+    dev.add_argument("--firmware", choices=FIRMWARES, default=None, dest="em_firmware",
+                     help="which firmware runs against the plant: 'model', the Python "
+                          "reference model, or 'native', the C firmware of firmware/core (the "
+                          "code the LPC2294 runs), built for this host on first use "
+                          f"(default: {DEFAULT_FIRMWARE})")
 
 
 def plant_from_args(args: argparse.Namespace) -> PlantParams:
@@ -172,5 +196,8 @@ def config_from_args(args: argparse.Namespace, **overrides: Any) -> EmulatorConf
     tx = getattr(args, "em_tx_buffer", None)
     if tx is not None:
         kw["tx_buffer_bytes"] = tx
+    firmware = getattr(args, "em_firmware", None) or getattr(args, "firmware", None)
+    if firmware in FIRMWARES:  # (another choice, e.g. 'arm', builds its own device)
+        kw["firmware"] = firmware
     kw.update(overrides)
     return EmulatorConfig(**kw)

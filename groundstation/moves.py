@@ -10,18 +10,76 @@ builds a report with the odometry result and, where SIM_TRUTH exists, the true d
 from __future__ import annotations
 
 import contextlib
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from groundstation import analysis
-from groundstation.errors import CommandRefused, GroundStationError, ParamError
+from groundstation.errors import (
+    CommandFailed,
+    CommandLost,
+    CommandRefused,
+    GroundStationError,
+    ParamError,
+)
 from groundstation.link import CommandHandle as Handle
-from groundstation.link import Link
+from groundstation.link import CommandResult, Link
+from groundstation.link.link import LinkState
 from protocol import Capability, ParamValue, ResultCode, StatusFlags
 from protocol.procedures import DEFAULT_CALIBRATION_S
 
 ProgressFn = Callable[[float, str], None]
+
+#: How long an interrupted run keeps sending CMD_STOP for its ACK (SPEC §8 retries included).
+STOP_DEADLINE_S = 3.0
+
+
+@dataclass(frozen=True)
+class StopOutcome:
+    """How the CMD_STOP sent for an interrupted run ended."""
+
+    acknowledged: bool
+    sends: int
+    elapsed_s: float
+    why: str = ""
+
+    def __str__(self) -> str:
+        if self.acknowledged:
+            return (f"robot stopped: CMD_STOP acknowledged after {self.sends} "
+                    f"send{'s' if self.sends != 1 else ''} in {self.elapsed_s:.2f} s")
+        return (f"CMD_STOP NOT acknowledged ({self.sends} sends in {self.elapsed_s:.1f} s"
+                f"{'; ' + self.why if self.why else ''}): only the device's failsafe stops the "
+                "robot, 500 ms after the last frame it receives")
+
+
+def stop_robot(link: Link, deadline_s: float = STOP_DEADLINE_S) -> StopOutcome:
+    """Send CMD_STOP until the device acknowledges it or ``deadline_s`` passes.
+
+    Each request is retransmitted as SPEC §8 says; one whose retries all went unanswered (a
+    lossy link) is followed by a new one while time is left, because a stop that never arrived
+    leaves the robot driving until its failsafe trips.
+    """
+    start = time.monotonic()
+    sends = 0
+    why = ""
+    while (left := deadline_s - (time.monotonic() - start)) > 0:
+        try:
+            handle = link.stop()
+        except GroundStationError as exc:  # the link is closed or the port gone: no way to send
+            why = str(exc)
+            break
+        try:
+            result = handle.wait(left)
+            sends += result.sends
+            return StopOutcome(True, sends, time.monotonic() - start)
+        except (CommandFailed, CommandRefused) as exc:  # answered: the device heard it
+            sends += handle.sends
+            return StopOutcome(True, sends, time.monotonic() - start, str(exc))
+        except (TimeoutError, GroundStationError) as exc:
+            sends += handle.sends
+            why = str(exc)
+    return StopOutcome(False, sends, time.monotonic() - start, why)
 
 
 @dataclass(frozen=True)
@@ -130,9 +188,8 @@ def run_move(link: Link, spec: MoveSpec, *, gyro: bool = True,
         restore = gyro_now
     try:
         return _run(link, spec, gyro, calibrate_s, progress)
-    except (KeyboardInterrupt, SystemExit):  # Ctrl-C or SIGTERM: stop the robot first
-        with contextlib.suppress(GroundStationError, TimeoutError):
-            link.stop().wait(2)
+    except (KeyboardInterrupt, SystemExit) as exc:  # Ctrl-C or SIGTERM: stop the robot first
+        exc.stop_outcome = stop_robot(link)  # type: ignore[union-attr]  # main() prints it
         raise
     finally:
         if restore is not None:
@@ -155,7 +212,7 @@ def _run(link: Link, spec: MoveSpec, gyro: bool, calibrate_s: float,
     handle = _send(link, spec)
     try:
         _follow(handle, progress, spec.kind)
-        result = handle.wait()
+        result: CommandResult | CommandLost = _wait(handle)
     except CommandRefused as exc:
         if exc.result != ResultCode.NOT_CALIBRATED or calibrated_now:
             raise
@@ -164,7 +221,9 @@ def _run(link: Link, spec: MoveSpec, gyro: bool, calibrate_s: float,
         cursor = store.truth.total
         handle = _send(link, spec)
         _follow(handle, progress, spec.kind)
-        result = handle.wait()
+        result = _wait(handle)
+    if isinstance(result, CommandLost):
+        _catch_up(link)
     end_ms = link.device_time_ms
     rows = None
     start = None
@@ -174,17 +233,43 @@ def _run(link: Link, spec: MoveSpec, gyro: bool, calibrate_s: float,
             link.wait_for(lambda: _truth_after(store, end_ms), 3.0)
         rows, _ = store.truth.since(cursor)
         start = analysis.truth_pose(start_row)
-    mr = result.move_result
+    mr = handle.move_result
     if spec.kind == "straight":
         body = analysis.straight_report(spec.distance_m, rows, start, mr)
     elif spec.kind == "turn":
         body = analysis.turn_report(spec.angle_deg, rows, start, mr)
     else:
         body = analysis.polygon_report(spec.sides, spec.side_m, spec.clockwise, rows, start, mr)
+    if isinstance(result, CommandLost):  # the outcome is unknown, the rest is still a report
+        head = {"result": "LOST", "error": str(result), "request_id": handle.request_id,
+                "sends": handle.sends,
+                "wall_time_s": time.monotonic() - handle.first_sent_wall}
+    else:
+        head = {"result": result.result.name, "request_id": result.request_id,
+                "sends": result.sends, "wall_time_s": result.duration_s}
     return {"move": spec.describe(), "gyro": gyro, "calibrated_first": calibrated_now,
             "calibrated_s": calibrate_s if calibrated_now else None,
-            "result": result.result.name, "request_id": result.request_id,
-            "sends": result.sends, "wall_time_s": result.duration_s, **body}
+            **head, **body}
+
+
+def _catch_up(link: Link) -> None:
+    """After a command was lost to an outage: wait a little for the link to come back and for
+    a DEVICE_STATUS sent after that, so the report has the device's own counters (failsafes)."""
+    if not link.wait_for(lambda: link.state == LinkState.CONNECTED, 3.0):
+        return
+    since = link.device_time_ms
+    if since is not None:
+        link.wait_for(lambda: link.store.status is not None and 0 < (
+            (link.store.status.time_ms - since) & 0xFFFFFFFF) < 0x80000000, 1.5)
+
+
+def _wait(handle: Handle) -> CommandResult | CommandLost:
+    """The move's result, or the CommandLost saying the device went quiet about it (a cut
+    link): the report is built either way, so nothing the operator should read is dropped."""
+    try:
+        return handle.wait()
+    except CommandLost as exc:
+        return exc
 
 
 def _truth_after(store: Any, time_ms: int) -> bool:

@@ -56,7 +56,7 @@ from protocol.messages import Hello, SimTruth
 from ..errors import DeviceError
 from .commands import CommandHandlers
 from .dedup import DuplicateTable
-from .fixedpoint import div_round, rshift_round, sat16, sat32
+from .fixedpoint import div_round, mul_rshift_round, sat16, sat32
 from .gyro import (
     SAMPLES_PER_PERIOD,
     SAT_HIGH_CODE,
@@ -92,6 +92,7 @@ _F_ESTOP = int(StatusFlags.ESTOP)
 _F_DEAD_ZONE = int(StatusFlags.IN_DEAD_ZONE)
 _F_MOVING = int(StatusFlags.MOVING)
 _U32 = 0xFFFFFFFF
+_EVENT_TEXT = 40
 
 
 class MotorPort(Protocol):
@@ -220,8 +221,7 @@ class Firmware(CommandHandlers, Reporting):
             self.geometry = self._make_geometry()
             odo = self.odometry
             odo.geometry = self.geometry
-            odo.s_um = rshift_round((odo.counts_left + odo.counts_right)
-                                    * self.geometry.um_per_count_q16, 17)
+            odo.s_um = odo.path_um()
         elif name == "telemetry_rate":
             self.telemetry_k = telemetry_divisor(self.params["telemetry_rate"])
         elif name == "gyro_scale":
@@ -283,7 +283,7 @@ class Firmware(CommandHandlers, Reporting):
                 self.psi_rel = acc_to_mdeg(gyro.acc - self._move_acc0)
             else:
                 diff = odo.counts_right - odo.counts_left - self._move_enc0
-                self.psi_rel = rshift_round(diff * self.geometry.enc_mdeg_per_count_q32, 32)
+                self.psi_rel = mul_rshift_round(diff, self.geometry.enc_mdeg_per_count_q32, 32)
             self.s_rel = odo.s_um - self._move_s0
             self.move_pose.advance(ds, self.psi_rel)
 
@@ -545,7 +545,10 @@ class Firmware(CommandHandlers, Reporting):
         return msg
 
     def _event(self, code: EventCode, severity: Severity, value: int, text: str) -> bool:
-        return self._send(Event(self.time_ms & _U32, int(severity), int(code), value, text))
+        # EVENT.text holds 40 bytes: a longer UTF-8 text (a HELLO's host name decoded with
+        # replacement characters) is cut at a character boundary, never refused
+        fitted = text.encode("utf-8")[:_EVENT_TEXT].decode("utf-8", "ignore")
+        return self._send(Event(self.time_ms & _U32, int(severity), int(code), value, fitted))
 
     def _send(self, msg: Message) -> bool:
         """Queue a message for the host; False if the full TX buffer dropped it."""
@@ -566,6 +569,11 @@ class Firmware(CommandHandlers, Reporting):
         self.link.frames_tx += 1
         self._seq = (self._seq + 1) & 0xFF
         return True
+
+    @property
+    def tx_pending(self) -> int:
+        """Bytes waiting in the TX buffer (wire transport)."""
+        return self.tx.pending
 
     def take_tx(self, max_bytes: int) -> bytes:
         """Up to ``max_bytes`` bytes for the UART (wire transport)."""
