@@ -58,6 +58,9 @@ _MOTOR_FN = ctypes.CFUNCTYPE(None, ctypes.c_int16, ctypes.c_int16)
 _EVENT_FN = ctypes.CFUNCTYPE(None)
 _EPOCH_FN = ctypes.CFUNCTYPE(None, ctypes.c_uint8)
 _TRUTH_FN = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_uint32, ctypes.POINTER(_SimTruthC))
+_BUSY_STATES = frozenset({MoveState.CALIBRATING, MoveState.STRAIGHT, MoveState.TURN,
+                          MoveState.POLYGON, MoveState.STOPPING})
+"""States in which the model's Firmware.moving is true (a move or a calibration runs)."""
 
 # ---- building and loading ---------------------------------------------------------------------
 
@@ -135,7 +138,7 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
         "host_init": (ctypes.c_int, [p, u32, u32, ctypes.c_char_p, u32, _MOTOR_FN, _EVENT_FN,
                                      _EPOCH_FN, _EVENT_FN, _TRUTH_FN]),
         "host_boot_param": (ctypes.c_int, [p, u8, i32]),
-        "host_period": (None, [p, ctypes.c_int, i32, i32, i32, i16, i16]),
+        "host_period": (None, [p, ctypes.c_int, i32, i32, i32, i16, i16, i32]),
         "host_rx": (None, [p, ctypes.c_char_p, u32]),
         "host_note_uart_overruns": (None, [p, u32]),
         "host_take_tx": (u32, [p, ctypes.c_char_p, u32]),
@@ -283,12 +286,13 @@ class NativeFirmware:
         """Run one servo period; ``block`` is the period that just ended (``tick`` is implied:
         the C core counts its own periods, as a board's timer does)."""
         if block is None:
-            self._period(self._h, 0, 0, 0, 0, 0, 0)
+            self._period(self._h, 0, 0, 0, 0, 0, 0, 0)
         else:
             left, right = block.encoder_counts
             ml, mr = block.measured_speed_mm_s
             self._period(self._h, 1, int(block.adc_counts.sum()), _i32(int(left)),
-                         _i32(int(right)), _sat16(int(ml)), _sat16(int(mr)))
+                         _i32(int(right)), _sat16(int(ml)), _sat16(int(mr)),
+                         _i32(int(block.temp_counts)))
         if self._error is not None:
             self._raise_pending()
 
@@ -330,6 +334,11 @@ class NativeFirmware:
     @property
     def flags(self) -> int:
         return int(self._lib.host_flags(self._h))
+
+    @property
+    def moving(self) -> bool:
+        """A move or a calibration runs (the model's Firmware.moving)."""
+        return self.state in _BUSY_STATES
 
     @property
     def failsafe(self) -> bool:

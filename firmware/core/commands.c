@@ -96,6 +96,7 @@ static void start_move(fw_t *fw, uint8_t kind, uint16_t request_id, uint8_t comm
     st.geometry = fw->geometry;
     st.max_accel_mm_s2 = fw_param(fw, GP_PARAM_IDX_MAX_ACCEL);
     st.turn_tolerance_mdeg = fw_param(fw, GP_PARAM_IDX_TURN_TOLERANCE);
+    st.turn_lead_ms = fw_param(fw, GP_PARAM_IDX_TURN_LEAD);
     move_init(&fw->move, kind, request_id, command_id, fw->time_ms, fw->period_index, &fw->pid,
               &st, speed, distance, angle, sides, side_mm, closure, clockwise);
     fw_ack(fw, request_id, command_id, GP_RESULT_ACCEPTED, 0, FW_NO_FIELD, 0);

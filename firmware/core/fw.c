@@ -48,6 +48,12 @@ void fw_apply_param(fw_t *fw, int index)
     case GP_PARAM_IDX_TELEMETRY_RATE:
         fw->telemetry_k = fw_telemetry_divisor(fw_param(fw, GP_PARAM_IDX_TELEMETRY_RATE));
         break;
+    case GP_PARAM_IDX_GYRO_SCALE:
+        gyro_set_scale_ppm(&fw->gyro, fw_param(fw, GP_PARAM_IDX_GYRO_SCALE));
+        break;
+    case GP_PARAM_IDX_GYRO_TC:
+        fw->gyro.tc_udps_k = fw_param(fw, GP_PARAM_IDX_GYRO_TC);
+        break;
     default:
         break;
     }
@@ -67,6 +73,8 @@ void fw_init(fw_t *fw, const fw_config_t *cfg, const board_ops_t *board)
     }
     fw_params_defaults(fw);
     gyro_init(&fw->gyro);
+    gyro_set_scale_ppm(&fw->gyro, fw_param(fw, GP_PARAM_IDX_GYRO_SCALE));
+    fw->gyro.tc_udps_k = fw_param(fw, GP_PARAM_IDX_GYRO_TC);
     make_geometry(fw);
     odometry_init(&fw->odometry);
     pose_reset(&fw->pose);
@@ -97,6 +105,8 @@ bool fw_boot_param(fw_t *fw, uint8_t param_id, int32_t raw)
     fw->odometry.s_um = odometry_path_um(&fw->odometry, &fw->geometry);
     configure_pid(fw);
     fw->telemetry_k = fw_telemetry_divisor(fw_param(fw, GP_PARAM_IDX_TELEMETRY_RATE));
+    gyro_set_scale_ppm(&fw->gyro, fw_param(fw, GP_PARAM_IDX_GYRO_SCALE));
+    fw->gyro.tc_udps_k = fw_param(fw, GP_PARAM_IDX_GYRO_TC);
     return true;
 }
 
@@ -168,9 +178,9 @@ static bool use_gyro(const fw_t *fw)
 static void sense(fw_t *fw, const fw_sense_t *s)
 {
     int32_t total = s->adc_sum;
-    gyro_integrate(&fw->gyro, total);
+    gyro_integrate(&fw->gyro, total, s->temp_code);
     if (fw->has_cal)
-        gyro_cal_add(&fw->cal.sums, total);
+        gyro_cal_add(&fw->cal.sums, total, s->temp_code);
     fw->gyro_saturated = !(GYRO_SAMPLES_PER_PERIOD * GYRO_SAT_LOW_CODE < total
                            && total < GYRO_SAMPLES_PER_PERIOD * GYRO_SAT_HIGH_CODE);
     odometry_t *odo = &fw->odometry;
@@ -486,6 +496,7 @@ static void complete_calibration(fw_t *fw)
         return;
     }
     fw->gyro.null_q8 = gyro_cal_null_q8(sums);
+    fw->gyro.temp_cal = gyro_cal_temp_mean(sums);
     fw->gyro.calibrated = true;
     fw_reset_pose(fw);
     fw_event(fw, GP_EVENT_CALIBRATED, GP_SEVERITY_INFO, gyro_null_counts(&fw->gyro),

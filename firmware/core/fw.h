@@ -29,6 +29,7 @@ typedef struct fw_sense {
     int32_t adc_sum;                  /* sum of the period's 100 ADS1256 codes (100*2^23 < 2^31) */
     int32_t enc_left, enc_right;      /* cumulative encoder counters (wrap modulo 2^32) */
     int16_t meas_left_mm_s, meas_right_mm_s; /* the motor controller's reported speeds */
+    int32_t temp_code;                /* the gyro's TEMP pin on the ADS1256's 2nd input (24 bit) */
 } fw_sense_t;
 
 typedef struct fw_config {

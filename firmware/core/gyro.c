@@ -24,14 +24,34 @@ void gyro_init(gyro_t *g)
     g->null_q8 = 0;
     g->acc = 0;
     g->rate_mdeg_s = 0;
+    g->scale_q20 = GYRO_SCALE_ONE;
+    g->tc_udps_k = 0;
+    g->temp_cal = 0;
 }
 
-void gyro_integrate(gyro_t *g, int32_t period_sum)
+void gyro_set_scale_ppm(gyro_t *g, int32_t ppm)
+{
+    /* one rounding division when the parameter is set, none per period (ppm > 0) */
+    g->scale_q20 = (int32_t)(((int64_t)ppm * 2 * GYRO_SCALE_ONE + 1000000) / 2000000);
+}
+
+void gyro_integrate(gyro_t *g, int32_t period_sum, int32_t temp_code)
 {
     if (!g->calibrated)
         return;
+    int64_t null = g->null_q8;
+    if (g->tc_udps_k != 0) {
+        int64_t dt = (int64_t)temp_code - g->temp_cal;
+        if (dt > GYRO_TC_DT_LIMIT)
+            dt = GYRO_TC_DT_LIMIT;
+        else if (dt < -GYRO_TC_DT_LIMIT)
+            dt = -GYRO_TC_DT_LIMIT;
+        null += fx_rshift_round((int64_t)g->tc_udps_k * dt * GYRO_TC_MUL, GYRO_TC_SHIFT);
+    }
     int64_t d = (int64_t)period_sum * (1 << GYRO_NULL_FRAC_BITS)
-                - (int64_t)GYRO_SAMPLES_PER_PERIOD * g->null_q8;
+                - (int64_t)GYRO_SAMPLES_PER_PERIOD * null;
+    if (g->scale_q20 != GYRO_SCALE_ONE)
+        d = fx_rshift_round(d * g->scale_q20, GYRO_SCALE_SHIFT);
     g->acc += d;
     g->rate_mdeg_s = (int32_t)fx_rshift_round(d * RATE_MUL, RATE_SHIFT);
 }
@@ -49,6 +69,7 @@ void gyro_cal_init(gyro_cal_t *c, uint32_t periods)
     c->first = 0;
     c->sum_m = 0;
     c->sum_m2 = 0;
+    c->temp_total = 0;
 }
 
 bool gyro_cal_done(const gyro_cal_t *c)
@@ -62,8 +83,9 @@ uint32_t gyro_cal_progress_percent(const gyro_cal_t *c)
     return p > 100u ? 100u : p;
 }
 
-void gyro_cal_add(gyro_cal_t *c, int32_t period_sum)
+void gyro_cal_add(gyro_cal_t *c, int32_t period_sum, int32_t temp_code)
 {
+    c->temp_total += temp_code;
     if (c->n == 0)
         c->first = period_sum;
     int64_t m = fx_floor_div((int64_t)period_sum - c->first, GYRO_SAMPLES_PER_PERIOD);
@@ -89,6 +111,12 @@ int64_t gyro_cal_std_mdeg_s(const gyro_cal_t *c)
 bool gyro_cal_moved(const gyro_cal_t *c)
 {
     return variance(c) > GYRO_CAL_VAR_LIMIT;
+}
+
+int32_t gyro_cal_temp_mean(const gyro_cal_t *c)
+{
+    int64_t n = c->n < 1 ? 1 : (int64_t)c->n;
+    return (int32_t)fx_floor_div(2 * c->temp_total + n, 2 * n);
 }
 
 int32_t gyro_cal_null_q8(const gyro_cal_t *c)

@@ -6,7 +6,6 @@
 #define SETTLE_TIMEOUT_PERIODS 300
 #define REST_TIMEOUT_PERIODS 300
 #define SLOWED_FRACTION 5
-#define MOTOR_LAG_MS 64
 #define FULL_TURN_MDEG 360000
 
 /* MoveKind / MoveState / ResultCode values used here (protocol/enums.py) */
@@ -121,6 +120,7 @@ static void turn_init(segment_t *s, fw_pid_t *pid, const move_settings_t *st, in
     s->direction = target_mdeg < start_mdeg ? -1 : 1;
     s->speed_um_s = speed_um_s;
     s->tolerance_mdeg = st->turn_tolerance_mdeg;
+    s->lead_ms = st->turn_lead_ms;
     s->ref_udeg = start_mdeg * 1000;
     s->settle_periods = -1;
     s->halting = false;
@@ -177,7 +177,7 @@ static void turn_step(segment_t *s, fw_pid_t *pid, const geometry_t *geo, int64_
             s->v_um_s = v;
             s->ref_udeg += s->direction * dref;
             /* feed-forward du = omega b / 2 = v, led by the motor's lag (v + tau dv/dt) */
-            ff = s->direction * (v + fx_div_round(dv * MOTOR_LAG_MS, PID_SERVO_PERIOD_MS));
+            ff = s->direction * (v + fx_div_round(dv * s->lead_ms, PID_SERVO_PERIOD_MS));
         }
     } else {
         s->settle_periods += 1;

@@ -30,6 +30,7 @@ typedef struct segment {
     bool settling;
     /* turn */
     int64_t start_mdeg, target_mdeg, ref_udeg, tolerance_mdeg;
+    int32_t lead_ms;        /* turn_lead: the feed-forward's lead (0 .. 1000 ms) */
     int32_t settle_periods; /* >= 0 once the reference reached the target */
     bool halting;
     uint32_t k;
@@ -40,6 +41,7 @@ typedef struct move_settings {
     geometry_t geometry;
     int32_t max_accel_mm_s2;
     int32_t turn_tolerance_mdeg;
+    int32_t turn_lead_ms;
 } move_settings_t;
 
 typedef struct move {

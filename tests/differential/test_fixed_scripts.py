@@ -234,3 +234,20 @@ def test_a_device_without_gyro_or_closure_and_a_saturated_gyro() -> None:
     script = [*BOOT, (60, CmdTurn(2, 720_000, 2000))]
     msgs = messages(assert_same(script, 400, config=fast))
     assert any(isinstance(m, Event) and m.code == EventCode.GYRO_SATURATED for m in msgs)
+
+
+def test_gyro_scale_temperature_compensation_and_turn_lead() -> None:
+    """The issue-15 parameters, set at boot and by PARAM_SET, on a warming board: the scale's
+    Q20 multiply, the TEMP-pin compensation and the feed-forward lead match bit for bit."""
+    cfg = EmulatorConfig(seed=7, params={"gyro_scale": 1_043_210, "gyro_tc": 12_345,
+                                         "turn_lead": 40})
+    script = [*BOOT, (60, CmdTurn(2, 180_000, 300)),
+              (500, ParamSet(3, 19, 987_654)), (505, ParamSet(4, 20, -54_321)),
+              (510, ParamSet(5, 21, 90)), (520, CmdTurn(6, -90_000, 300)),
+              (800, CmdStraight(7, 600, 400))]
+    t = assert_same(script, 1100, config=cfg)
+    msgs = messages(t)
+    assert _move_result(msgs, 2).result == R.COMPLETED
+    assert [_results(msgs, k)[-1] for k in (3, 4, 5)] == [R.COMPLETED] * 3
+    assert _move_result(msgs, 6).result == R.COMPLETED
+    assert _move_result(msgs, 7).result == R.COMPLETED

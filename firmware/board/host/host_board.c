@@ -71,13 +71,13 @@ int host_boot_param(host_board_t *h, uint8_t param_id, int32_t raw)
 }
 
 void host_period(host_board_t *h, int has_sense, int32_t adc_sum, int32_t enc_left,
-                 int32_t enc_right, int16_t meas_left, int16_t meas_right)
+                 int32_t enc_right, int16_t meas_left, int16_t meas_right, int32_t temp_code)
 {
     if (!has_sense) {
         fw_period(&h->fw, NULL);
         return;
     }
-    fw_sense_t s = {adc_sum, enc_left, enc_right, meas_left, meas_right};
+    fw_sense_t s = {adc_sum, enc_left, enc_right, meas_left, meas_right, temp_code};
     fw_period(&h->fw, &s);
 }
 

@@ -41,7 +41,7 @@ uint32_t host_tx_buffer_max(void);
 int host_boot_param(host_board_t *h, uint8_t param_id, int32_t raw);
 /* One servo period; has_sense 0 the first time (nothing measured yet). */
 void host_period(host_board_t *h, int has_sense, int32_t adc_sum, int32_t enc_left,
-                 int32_t enc_right, int16_t meas_left, int16_t meas_right);
+                 int32_t enc_right, int16_t meas_left, int16_t meas_right, int32_t temp_code);
 void host_rx(host_board_t *h, const uint8_t *data, uint32_t n);
 void host_note_uart_overruns(host_board_t *h, uint32_t n);
 uint32_t host_take_tx(host_board_t *h, uint8_t *out, uint32_t max);

@@ -45,6 +45,12 @@ const gp_param_def_t gp_params[GP_PARAM_COUNT] = {
     {GP_PARAM_MAX_DU, GP_PARAM_TYPE_INT, 0, 0u, 0, 1000, 150, "max_du", "mm/s"},
     /* A turn ends when |target - yaw| is within this and the robot has slowed. */
     {GP_PARAM_TURN_TOLERANCE, GP_PARAM_TYPE_INT, 0, 0u, 10, 10000, 250, "turn_tolerance", "mdeg"},
+    /* Gyro scale: true rate per rate the nominal 12.5 mV/(deg/s) gives, in ppm (1000000 = 1); set by the scale calibration (N full turns). */
+    {GP_PARAM_GYRO_SCALE, GP_PARAM_TYPE_INT, 0, 0u, 800000L, 1250000L, 1000000L, "gyro_scale", "ppm"},
+    /* Gyro null temperature coefficient in micro-deg/s per kelvin, subtracted using the gyro's TEMP output (ADS1256 second input) relative to the calibration; 0: off. */
+    {GP_PARAM_GYRO_TC, GP_PARAM_TYPE_INT, 0, 0u, -200000L, 200000L, 0, "gyro_tc", "udps/K"},
+    /* Lead of the turn's feed-forward: the lag of the wheel speeds behind commands. */
+    {GP_PARAM_TURN_LEAD, GP_PARAM_TYPE_INT, 0, 0u, 0, 1000, 64, "turn_lead", "ms"},
 };
 
 const gp_param_def_t *gp_param_find(uint8_t id)

@@ -20,7 +20,7 @@ typedef struct gp_param_def {
     const char *unit;   /* at most 8 ASCII characters */
 } gp_param_def_t;
 
-#define GP_PARAM_COUNT 18u
+#define GP_PARAM_COUNT 21u
 
 /* Parameter ids, and their index in gp_params[]. */
 #define GP_PARAM_KP 1u
@@ -59,6 +59,12 @@ typedef struct gp_param_def {
 #define GP_PARAM_IDX_MAX_DU 16u
 #define GP_PARAM_TURN_TOLERANCE 18u
 #define GP_PARAM_IDX_TURN_TOLERANCE 17u
+#define GP_PARAM_GYRO_SCALE 19u
+#define GP_PARAM_IDX_GYRO_SCALE 18u
+#define GP_PARAM_GYRO_TC 20u
+#define GP_PARAM_IDX_GYRO_TC 19u
+#define GP_PARAM_TURN_LEAD 21u
+#define GP_PARAM_IDX_TURN_LEAD 20u
 
 /* The table, in flash, in the order PARAM_LIST sends it. */
 extern const gp_param_def_t gp_params[GP_PARAM_COUNT];
