@@ -41,7 +41,7 @@ def plan(opts: Options) -> list[Job]:
     sensor errors and noise (common random numbers), so their difference is the method's.
     A gyro session first calibrates the unit's scale (as an operator would before polygons)."""
     s = side(opts)
-    cal = (scale_calibration_task(SPEED_M_S),)
+    cal = () if opts.quick else (scale_calibration_task(SPEED_M_S),)  # quick: turns does it
     return [Job(NAME, f"{SHAPES[n]}-{'closure' if c else 'plain'}-{_dir(cw)}", seed, gyro,
                 (*(cal if gyro else ()),
                  MoveTask(f"{SHAPES[n]} {s:g} m {'closure' if c else 'plain'} {_dir(cw)}",

@@ -52,7 +52,8 @@ def plan(opts: Options) -> list[Job]:
                            MoveSpec("polygon", sides=4, side_m=s, speed_m_s=SPEED_M_S,
                                     closure=True, clockwise=cw),
                            tags={"direction": "cw" if cw else "ccw"}) for cw in (True, False))
-    cal = (scale_calibration_task(SPEED_M_S),)  # the gyro's scale first, as for polygons
+    # the gyro's scale first, as for polygons (not in the quick version: turns exercises it)
+    cal = () if opts.quick else (scale_calibration_task(SPEED_M_S),)
     return [Job(NAME, "square", seed, gyro, (*cal, *tasks) if gyro else tasks)
             for seed in opts.seeds for gyro in (True, False)]
 

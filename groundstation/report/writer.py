@@ -19,6 +19,7 @@ from groundstation.report.sections import (
     setup,
     straight,
     sweep,
+    thermal,
     turns,
     umbmark,
 )
@@ -26,7 +27,8 @@ from groundstation.report.sections.base import Context
 
 REPORT_NAME = "paper.md"
 CSV_NAME = "runs.csv"
-SECTIONS = (setup, model, straight, caltime, turns, polygons, sweep, umbmark, noise, checks)
+SECTIONS = (setup, model, straight, caltime, turns, thermal, polygons, sweep, umbmark, noise,
+            checks)
 
 TITLE = """# Reproducing Chen, Bai & Wu through the whole stack
 

@@ -28,7 +28,8 @@ HAS_MPL = importlib.util.find_spec("matplotlib") is not None
 SECTIONS = ("## Results at a glance", "## 1. How the runs were made",
             "## 2. The emulator's error model", "## 3. What issue 15 changed",
             "## 4. Straight runs", "## 4a. The deviation against the calibration time",
-            "## 5. Fixed-angle turns", "## 6. Polygons",
+            "## 5. Fixed-angle turns", "## 5a. A warming board", "## 5b. The turn feed-forward",
+            "## 6. Polygons",
             "## 7. What the dead zone buys", "## 8. UMBmark", "## 8a. The gyro's noise",
             "## 9. Reproducibility")
 FIGURES = ("fig7_straight_encoders.png", "fig8_straight_gyro.png", "fig_calibration_time.png",
@@ -65,8 +66,9 @@ def test_each_experiment_measured_what_it_is_about(rows: list[dict[str, str]]) -
     for r in by["straight"]:  # quick: 2 m, a mark at every metre, incl. the last
         assert r["lat_1m_mm"] != "" and r["lat_2m_mm"] != ""
     scale = [r for r in rows if r.get("gyro_scale_ppm")]
-    # every gyro job that turns first calibrates the unit's scale (2 turns, truth answering)
-    assert {r["experiment"] for r in scale} == {"turns", "polygons", "umbmark"}
+    # the turns' gyro job calibrates the unit's scale (2 turns, truth answering); in the full
+    # version every gyro job that turns does (the quick one leaves it to turns)
+    assert {r["experiment"] for r in scale} == {"turns"}
     assert all(800_000 <= int(r["gyro_scale_ppm"]) <= 1_250_000 for r in scale)
     turns_ = [r for r in by["turns"] if not r.get("gyro_scale_ppm")]
     assert {r["angle_deg"] for r in turns_} == {"90", "360"}
@@ -74,6 +76,11 @@ def test_each_experiment_measured_what_it_is_about(rows: list[dict[str, str]]) -
     assert {r.get("tag_wheelbase_ratio") for r in turns_} >= {"", "1.0", "1.03"}
     assert all(r["turn_error_deg"] != "" for r in turns_)
     assert {r["tag_calibrate_s"] for r in by["caltime"]} == {"1.0", "2.0"}
+    assert {r["param_gyro_tc"] for r in by["thermal"]} == {"0", "10000"}
+    lead = [r for r in by["turnlead"] if not r.get("gyro_scale_ppm")]
+    assert {(r["tag_motor_tau_ms"], r["param_turn_lead"]) for r in lead} == {
+        ("30", "34"), ("30", "64"), ("90", "64"), ("90", "94")}
+    assert all(r["turn_error_deg"] != "" for r in lead)
     assert all(r["closure_gap_mm"] != "" for r in by["polygons"] if not r.get("gyro_scale_ppm"))
     assert {(r["sides"], r["closure"]) for r in by["polygons"]
             if not r.get("gyro_scale_ppm")} == {

@@ -52,7 +52,7 @@ line, slower runs deviate more, turns and closed polygons are better with the gy
 and agreement in *size* is a property of the chosen parameters - above all the gyro's noise and the
 calibration time, which the paper does not give. The paper marked the floor beside the right wheel;
 here the deviation is that of the axle's midpoint (they differ by the heading error times half the
-wheelbase, a few millimetres at most here). The paper's slip at a fast start is modelled but does
+wheelbase). The paper's slip at a fast start is modelled but does
 not occur at these accelerations (max_accel {accel:g} m/s², traction limit about {grip:.1f} m/s²).
 Every number above is in `runs.csv`, one row per run.
 """

@@ -143,7 +143,7 @@ check uses independent draws: the {v_lo:g} m/s runs of the first half of the see
 heading, so the true heading is off by whatever the gyro's integrated error is. The calibration
 ({CALIBRATE_S:g} s at rest) leaves a residual bias, the mean of the rate noise over the
 calibration, {gyro.noise_density_dps_rt_hz:g} / sqrt(2 x {CALIBRATE_S:g}) = {sig_b:.3f} deg/s
-(1 sigma); the gyro's drift and the board's warm-up (sections 2 and 4b) add to it while the robot
+(1 sigma); the gyro's drift and the board's warm-up (sections 2 and 5a) add to it while the robot
 runs. The "RMS turn rate" column (true heading change over the run's duration) measures it:
 {rate_text} deg/s at {speeds_text} m/s. A constant rate b builds the lateral offset v·b·t²/2
 with t = L/v, i.e. b·L²/(2v): in the model {x16.gyro_bias_part_mm:.0f} mm (1 sigma) at 0.16 m/s

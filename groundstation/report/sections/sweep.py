@@ -6,6 +6,7 @@ from groundstation.experiments import sweep
 from groundstation.report import figures
 from groundstation.report.markdown import Claim, image, table
 from groundstation.report.sections.base import Context, Section
+from protocol import PARAMS_BY_NAME
 
 
 def _table(s: sweep.Summary, name: str) -> str:
@@ -40,9 +41,7 @@ def _gains(s: sweep.Summary) -> str:
                      f"{va[2]:.3f} -> {vb[2]:.3f} deg")
     if not parts:
         return ""
-    return ("The gains trade the same things: " + "; ".join(parts) + ". Without the integral "
-            "term (ti = 0) the loop has nothing to hold the steady correction that the unequal "
-            "wheels need, so it hunts.")
+    return "The gains trade the same things: " + "; ".join(parts) + "."
 
 
 def render(ctx: Context) -> Section:
@@ -105,7 +104,8 @@ def render(ctx: Context) -> Section:
 
 Straight runs of {s.distance_m:g} m at 0.32 m/s with the gyro; one parameter at a time is changed
 from the defaults (dead_zone {base['dead_zone']} mdeg, kp {base['kp'] / 1e3:g} mm/s/deg, ti
-{base['ti']} ms; td stays 20 ms) by PARAM_SET before the run. The statistics come from TELEMETRY
+{base['ti']} ms; td {PARAMS_BY_NAME['td'].default} ms throughout) by PARAM_SET before the run. The
+statistics come from TELEMETRY
 received through the link at 100 Hz (every servo period: `pid_output_um_s` is the differential
 speed du of eq. 14, the flag IN_DEAD_ZONE says the PID held its output): "periods in dead zone"
 is the share of periods with the flag; "du changes / m" counts periods in which du changed;
