@@ -310,7 +310,10 @@ def calibrate_scale(link: Link, turns: int, speed_m_s: float, end_error: EndErro
     calibrate(link, calibrate_s, progress)
     report = run_move(link, MoveSpec("turn", angle_deg=360.0 * turns, speed_m_s=speed_m_s),
                       gyro=True, calibrate_s=calibrate_s, progress=progress)
-    if report.get("result") != "COMPLETED" or "odometry_turn_deg" not in report:
+    # FAILED is a turn that did not settle inside the tolerance in time (a badly scaled unit
+    # winds the loop's integral up over several turns); its MOVE_RESULT still says what the
+    # gyro measured, which is all the calibration needs
+    if report.get("result") not in ("COMPLETED", "FAILED") or "odometry_turn_deg" not in report:
         raise GroundStationError(f"the calibration turn ended {report.get('result')}")
     estimated = float(report["odometry_turn_deg"])
     error = float(end_error(report))
@@ -321,4 +324,4 @@ def calibrate_scale(link: Link, turns: int, speed_m_s: float, end_error: EndErro
             raise ParamError(f"PARAM_SET gyro_scale={new}: {result.result.name}")
     return {"turns": turns, "estimated_turn_deg": estimated, "end_error_deg": error,
             "old_gyro_scale_ppm": old, "gyro_scale_ppm": new, "written": write,
-            "odometry": report.get("odometry")}
+            "turn_result": report.get("result"), "odometry": report.get("odometry")}
