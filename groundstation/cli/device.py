@@ -107,8 +107,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
                    type=argtypes.field_number(CmdCalibrate, "duration_ms", "s", 1e-3,
                                               what="a duration"),
                    help=f"null averaging time in seconds (default {DEFAULT_CALIBRATION_S:g})")
-    p.add_argument("--turns", type=argtypes.integer(-MAX_TURNS, MAX_TURNS, what="full turns"),
-                   default=2, metavar="N",
+    p.add_argument("--turns", type=_full_turns, default=2, metavar="N",
                    help="scale: full turns, negative clockwise (default 2, at most 4)")
     p.add_argument("--speed", type=argtypes.number(0.0, 2.0, "m/s", lo_open=True,
                                                    what="a speed"), default=0.32, metavar="M/S",
@@ -123,7 +122,7 @@ def register(sub: argparse._SubParsersAction) -> None:  # type: ignore[type-arg]
     p.add_argument("--dry-run", action="store_true",
                    help="scale: compute the new gyro_scale but do not write it")
     _common(p)
-    p.set_defaults(func=cmd_calibrate)
+    p.set_defaults(func=cmd_calibrate, usage_text=p.format_usage)
     for name, helptext in (("stop", "stop the running move (decelerate to rest)"),
                            ("estop", "emergency stop (latched until clear-estop)"),
                            ("clear-estop", "release a latched emergency stop")):
@@ -255,12 +254,18 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _full_turns(text: str) -> int:
+    """--turns: 1..MAX_TURNS full turns either way (0 turns measure nothing)."""
+    turns = argtypes.integer(-MAX_TURNS, MAX_TURNS, what="full turns")(text)
+    if turns == 0:
+        raise argparse.ArgumentTypeError(f"expected full turns -{MAX_TURNS}..-1 or "
+                                         f"1..{MAX_TURNS} (negative: clockwise), got {text!r}")
+    return turns
+
+
 def _calibrate_scale(args: argparse.Namespace) -> int:
-    if not 1 <= abs(args.turns) <= MAX_TURNS:
-        print(f"groundstation calibrate scale: --turns must be 1..{MAX_TURNS} full turns "
-              f"(negative: clockwise), got {args.turns}", file=sys.stderr)
-        return 2
     if args.error is None and not args.truth and not sys.stdin.isatty():
+        sys.stderr.write(args.usage_text())
         print("groundstation calibrate scale: give --error DEG (or --truth on an emulator); "
               "stdin is not a terminal to ask on", file=sys.stderr)
         return 2

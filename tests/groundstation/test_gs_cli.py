@@ -26,6 +26,11 @@ from groundstation.cli.main import build_parser, main
     ["export", "x.mcap"],
     ["record", "x.mcap"],
     ["frobnicate"],
+    ["calibrate", "scale", "--turns", "9", "--truth"],
+    ["calibrate", "scale", "--turns", "0", "--truth"],
+    ["calibrate", "scale", "--error", "200"],
+    ["calibrate", "scale", "--error", "3", "--truth"],
+    ["calibrate", "sideways"],
 ])
 def test_wrong_arguments_print_usage_and_exit_2(argv: list[str],
                                                 capsys: pytest.CaptureFixture[str]) -> None:
@@ -102,7 +107,9 @@ def test_run_record_info_replay_export_against_the_embedded_emulator(tmp_path: P
     run = _gs("run", "straight", "--distance", "2", "--speed", "0.48", "--speedup", "max",
               "--record", "logs/s.mcap", cwd=tmp_path)
     assert run.returncode == 0, run.stderr
-    assert "straight (distance_m=2.0, speed_m_s=0.48), gyro on: COMPLETED" in run.stdout
+    # the calibration decides the run, so the output says which one it had (issue 15 item 9)
+    assert ("straight (distance_m=2.0, speed_m_s=0.48), gyro on (calibrated 10 s first): "
+            "COMPLETED") in run.stdout
     assert "true lateral deviation" in run.stdout and "  2.0 m:" in run.stdout
     assert "calibrating" in run.stderr  # progress lines go to stderr
     assert (tmp_path / "logs" / "s.mcap").exists()
@@ -138,3 +145,18 @@ def test_run_json_polygon_reports_closure(tmp_path: Path) -> None:
     assert report["truth"]["closure_gap_m"] < 0.2
     assert "odometry_closure_gap_m" in report
     assert run.stderr == ""  # no progress lines with --json
+
+
+def test_calibrate_scale_with_the_emulators_truth_writes_the_units_scale(tmp_path: Path) -> None:
+    """One full turn, the end heading error from SIM_TRUTH: gyro_scale becomes 1 / the seeded
+    unit's sensitivity ratio (drawn within the datasheet's +-10 %), to the turn tolerance."""
+    from firmware_emulator.hardware import Plant, PlantParams
+
+    cal = _gs("calibrate", "scale", "--turns", "1", "--truth", "--duration", "1",
+              "--speedup", "max", "--seed", "4", "--json", cwd=tmp_path)
+    assert cal.returncode == 0, cal.stderr
+    data = json.loads(cal.stdout)
+    unit = Plant(PlantParams(seed=4)).gyro.true_scale_factor
+    # 0.25 deg tolerance plus the floor's scrub over 360 deg: well under 0.5 %
+    assert data["gyro_scale_ppm"] == pytest.approx(1e6 / unit, rel=0.005)
+    assert data["written"] is True and data["old_gyro_scale_ppm"] == 1_000_000
