@@ -35,6 +35,7 @@ ANGLES_DEG = tuple(range(30, 361, 30))
 QUICK_ANGLES_DEG = (90, 360)
 WHEELBASE_RATIOS = (1.0, 1.01, 1.02, 1.03)
 """E_b across its documented range (1.01 is the default; the others are extra encoder jobs)."""
+QUICK_WHEELBASE_RATIOS = (1.0, 1.01)
 SWEEP_ANGLES_DEG = (90, 180, 360)
 QUICK_SWEEP_ANGLES_DEG = (360,)
 
@@ -58,7 +59,7 @@ def plan(opts: Options) -> list[Job]:
                         (*_turns(a, "uncalibrated"), scale, *_turns(a, "calibrated"))))
         jobs.append(Job(NAME, "angles", seed, False, _turns(a, "encoders")))
         sweep = QUICK_SWEEP_ANGLES_DEG if opts.quick else SWEEP_ANGLES_DEG
-        for eb in WHEELBASE_RATIOS:
+        for eb in QUICK_WHEELBASE_RATIOS if opts.quick else WHEELBASE_RATIOS:
             if eb != DEFAULT_EB:
                 jobs.append(Job(NAME, f"eb{eb:g}", seed, False, tuple(
                     MoveTask(t.label, t.spec, tags={**t.tags, "wheelbase_ratio": eb})
@@ -136,7 +137,7 @@ def summarise(records: Sequence[RunRecord], opts: Options) -> Summary:
     sweep = set(QUICK_SWEEP_ANGLES_DEG if opts.quick else SWEEP_ANGLES_DEG)
     gyro_sweep = _per_seed(_phase_runs(records, "calibrated"), sweep)
     eb_sweep = {}
-    for eb in WHEELBASE_RATIOS:
+    for eb in QUICK_WHEELBASE_RATIOS if opts.quick else WHEELBASE_RATIOS:
         runs = _phase_runs(records, "encoders", 0.0 if eb == DEFAULT_EB else eb)
         enc = _per_seed(runs, sweep)
         per_seed[f"eb{eb:g}"] = enc

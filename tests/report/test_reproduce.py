@@ -25,6 +25,9 @@ from groundstation.store import Ring
 from protocol import StatusFlags, Telemetry
 
 HAS_MPL = importlib.util.find_spec("matplotlib") is not None
+# The one reduced reproduction (41 emulator boots, about 650 s of device time) is the suite's
+# longest setup; on a shared 2-core machine it can pass the suite-wide 300 s safety net.
+pytestmark = pytest.mark.timeout(600)
 SECTIONS = ("## Results at a glance", "## 1. How the runs were made",
             "## 2. The emulator's error model", "## 3. What issue 15 changed",
             "## 4. Straight runs", "## 4a. The deviation against the calibration time",
@@ -73,7 +76,7 @@ def test_each_experiment_measured_what_it_is_about(rows: list[dict[str, str]]) -
     turns_ = [r for r in by["turns"] if not r.get("gyro_scale_ppm")]
     assert {r["angle_deg"] for r in turns_} == {"90", "360"}
     assert {r["tag_phase"] for r in turns_} == {"uncalibrated", "calibrated", "encoders"}
-    assert {r.get("tag_wheelbase_ratio") for r in turns_} >= {"", "1.0", "1.03"}
+    assert {r.get("tag_wheelbase_ratio") for r in turns_} == {"", "1.0"}
     assert all(r["turn_error_deg"] != "" for r in turns_)
     assert {r["tag_calibrate_s"] for r in by["caltime"]} == {"1.0", "2.0"}
     assert {r["param_gyro_tc"] for r in by["thermal"]} == {"0", "10000"}
