@@ -6,6 +6,7 @@ import math
 
 from firmware_emulator.model_sources import robot_defaults
 from groundstation.experiments import polygons
+from groundstation.experiments.stats import welch
 from groundstation.report import figures
 from groundstation.report.markdown import Claim, image, table
 from groundstation.report.sections.base import Context, Section
@@ -29,24 +30,34 @@ def render(ctx: Context) -> Section:
     for n, shape in polygons.SHAPES.items():
         closed, plain = s.variant(n, True, True), s.variant(n, True, False)
         enc = s.variant(n, False, True)
-        true_better = (closed.gap_mm.mean < plain.gap_mm.mean
-                       and closed.abs_heading_deg.mean < plain.abs_heading_deg.mean)
-        est_better = closed.est_abs_heading_deg.mean < plain.est_abs_heading_deg.mean
-        holds: bool | str = True if true_better else ("partly" if est_better else False)
+        pr = s.pair(n, True)
+        # paired (same seed and direction), closure minus plain: better when the whole 95 %
+        # interval lies below 0
+        neg = {k: (None if sp.n < 2 else sp.ci95[1] < 0.0) for k, sp in (
+            ("gap", pr.gap_mm), ("head", pr.abs_heading_deg), ("est", pr.est_abs_heading_deg))}
+        if None in neg.values():
+            holds: bool | str | None = None
+        elif neg["gap"] and neg["head"]:
+            holds = True
+        elif neg["est"] or neg["gap"] or neg["head"]:
+            holds = "partly"
+        else:
+            holds = False
+        lo, hi = welch(enc.gap_mm, closed.gap_mm)
+        enc_holds = None if lo != lo else lo > 0.0
         claims.append(Claim(f"{shape} at 0.32 m/s",
                             "\"polygon tracks are finally closed\" (eq. 17)",
                             f"true gap {closed.gap_mm.mean:.0f} mm / "
                             f"{closed.abs_heading_deg.mean:.2f} deg with closure, "
                             f"{plain.gap_mm.mean:.0f} mm / {plain.abs_heading_deg.mean:.2f} deg "
-                            "without; estimated heading error "
-                            f"{closed.est_abs_heading_deg.mean:.3f} against "
-                            f"{plain.est_abs_heading_deg.mean:.3f} deg", holds))
+                            f"without; paired closure - plain: gap {pr.gap_mm.fmt_ci(0, 'mm')}, "
+                            f"|heading| {pr.abs_heading_deg.fmt_ci(2, 'deg')}, estimated "
+                            f"|heading| {pr.est_abs_heading_deg.fmt_ci(3, 'deg')}", holds))
         claims.append(Claim(f"{shape}, gyro against encoders, both ways round",
                             "(turns improved with the gyro)",
                             f"closed gap {closed.gap_mm.mean:.0f} mm with the gyro, "
-                            f"{enc.gap_mm.mean:.0f} mm with the encoders",
-                            closed.gap_mm.mean < enc.gap_mm.mean))
-        pr = s.pair(n, True)
+                            f"{enc.gap_mm.mean:.0f} mm with the encoders; encoders - gyro "
+                            f"95 % CI {lo:.0f} to {hi:.0f} mm (unpaired)", enc_holds))
         lines.append(f"- **{shape}**, gyro, paired (same seed and direction, closure minus "
                      f"plain): true gap {pr.gap_mm.fmt(1, 'mm')}, true |heading| "
                      f"{pr.abs_heading_deg.fmt(2, 'deg')}, estimated |heading| "

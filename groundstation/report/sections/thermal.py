@@ -45,9 +45,10 @@ Paired per seed, without minus with compensation: {gain.fmt_ci(1, 'mm')}: {word}
 
 `turn_lead` is the lag the firmware assumes of its wheels (default 64 ms, taken from the
 emulator's own motor model: the firmware knew the plant). Here the emulated motor controller's
-time constant is {", ".join(str(x) for x in turnlead.MOTOR_TAU_MS)} ms (60 ms ±50 %), each
-{lead.angle_deg} deg gyro turn at {turnlead.SPEED_M_S:g} m/s after a scale calibration, with the
-default lead and with one matched to the plant (tau + {turnlead.FRAME_MS} ms of command frame).
+time constant is {", ".join(str(x) for x in sorted({p.motor_tau_ms for p in lead.points}))} ms
+(the model's 60 ms and ±50 %), each {lead.angle_deg} deg gyro turn at {turnlead.SPEED_M_S:g} m/s
+{"" if ctx.rep.options.quick else "after a scale calibration "}with the default lead and with one
+matched to the plant (tau + {turnlead.FRAME_MS} ms of command frame).
 
 {lead_tab}
 """
