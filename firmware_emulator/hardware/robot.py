@@ -227,6 +227,7 @@ class Robot:
         "_tick",
         "_x",
         "_y",
+        "extra_yaw_rad_s",
         "params",
     )
 
@@ -242,6 +243,8 @@ class Robot:
         self._floor = FloorMap(p.floor_sigma, p.floor_length_m, p.floor_modes, rng)
         self._floor_f: NDArray[np.float64] | None = None  # (fL, fR) held since the last knot
         self._floor_origin = int(start_tick)  # knots at origin + k * floor_update_ticks
+        self.extra_yaw_rad_s = 0.0
+        """A yaw rate added to the body's (rad/s), for identifying the heading loop; 0."""
         # imposed accelerations below this can never break traction (see _apply_traction)
         r_max = max(r_left, r_right) * 2.0 / p.wheel_diameter_m
         self._grip_bound = min(p.traction_limits_m_s2) / r_max
@@ -330,6 +333,8 @@ class Robot:
         v *= 0.5
         w = ground[1] - ground[0]
         w *= self._inv_b
+        if self.extra_yaw_rad_s:  # an experimenter's yaw-rate disturbance (loop identification)
+            w += self.extra_yaw_rad_s
 
         # Mid-tick headings relative to the block start, phi_k = dt (sum_{j<k} w_j + w_k / 2):
         # one triangular matrix-vector product instead of cumsum, scale and subtract.

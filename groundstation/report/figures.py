@@ -265,3 +265,27 @@ def umbmark_errors(summary: umbmark.Summary, path: Path) -> Path:
     fig.suptitle(f"UMBmark, {summary.side_m:g} m x {summary.side_m:g} m square, "
                  "cw and ccw (Borenstein & Feng)")
     return _save(fig, path)
+
+
+def bode(omegas: Any, gain: Any, phase_deg: Any, wc: float, pm: float, step_t: Any,
+         step_deg: Any, path: Path) -> Path:
+    """Identified loop gain L(jw) (magnitude and phase) and the heading's recovery from a
+    1 deg kick."""
+    plt = _plt()
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(6.4, 7.0))
+    a1.loglog(omegas, gain, marker="o")
+    a1.axhline(1.0, color="0.5", lw=0.8)
+    a1.set_ylabel("|L(jw)|")
+    a1.set_title(f"Heading loop identified on the emulator: crossover {wc:.2f} rad/s, "
+                 f"phase margin {pm:.0f} deg", fontsize=9)
+    a2.semilogx(omegas, phase_deg, marker="o")
+    a2.axhline(-180.0, color="0.5", lw=0.8)
+    a2.set_ylabel("arg L (deg)")
+    a2.set_xlabel("w (rad/s)")
+    a3.plot(step_t, step_deg)
+    a3.axhline(0.0, color="0.5", lw=0.8)
+    a3.set_xlabel("time after a 1 deg heading kick (s)")
+    a3.set_ylabel("true heading (deg)")
+    for a in (a1, a2, a3):
+        a.grid(alpha=0.3, which="both")
+    return _save(fig, path)

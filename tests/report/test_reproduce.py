@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import importlib.util
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -34,10 +35,11 @@ SECTIONS = ("## Results at a glance", "## 1. How the runs were made",
             "## 5. Fixed-angle turns", "## 5a. A warming board", "## 5b. The turn feed-forward",
             "## 6. Polygons",
             "## 7. What the dead zone buys", "## 8. UMBmark", "## 8a. The gyro's noise",
+            "## 8b. The heading loop",
             "## 9. Reproducibility")
 FIGURES = ("fig7_straight_encoders.png", "fig8_straight_gyro.png", "fig_calibration_time.png",
            "fig_turns.png", "fig_polygon_tracks.png", "fig_polygon_gaps.png", "fig_sweep.png",
-           "fig_umbmark.png", "fig_allan.png")
+           "fig_umbmark.png", "fig_allan.png", "fig_loop.png")
 
 
 @pytest.fixture(scope="module")
@@ -102,6 +104,12 @@ def test_each_experiment_measured_what_it_is_about(rows: list[dict[str, str]]) -
 
 def test_the_report_has_every_section_and_its_figures(out: Path) -> None:
     text = (out / "paper.md").read_text(encoding="utf-8")
+    # the loop identified on the emulator: a finite crossover and phase margin (the reduced
+    # version measures at 3 and 8 rad/s, on either side of it)
+    ident = re.search(r"identified here: crossover ([0-9.]+) rad/s,\s+phase margin ([0-9-]+) deg",
+                      text)
+    assert ident is not None, "8b names no crossover"
+    assert 3.0 < float(ident.group(1)) < 8.0 and 30 < float(ident.group(2)) < 120
     for heading in SECTIONS:
         assert heading in text, heading
     assert "55 mm at 10 m (0.6 %)" in text  # the paper's claim, quoted next to the result

@@ -1,11 +1,13 @@
-"""Section: the gyro's noise checked as an engineer would (Allan deviation at rest)."""
+"""Section: the gyro's noise and the heading loop checked as an engineer would (Allan deviation
+at rest; the loop gain, margins and a step identified from the emulated loop)."""
 
 from __future__ import annotations
 
-from groundstation.experiments import allan
+from groundstation.experiments import allan, loop
 from groundstation.report import figures
 from groundstation.report.markdown import Claim, image, table
 from groundstation.report.sections.base import Context, Section
+from protocol import PARAMS_BY_NAME
 
 TAUS_LISTED = (0.01, 0.1, 1.0, 10.0, 100.0)
 
@@ -48,7 +50,42 @@ board's warm-up (on by default) raise it above the white line; its minimum is
 
 {image(fig, "Allan deviation")}
 
-Not done here: the servo loop's step response and Bode plot with gain and phase margins
-identified from the emulated loop (issue 15 item 14, second half).
 """
+    text += _loop(ctx)
     return Section(text, [claim])
+
+
+def _loop(ctx: Context) -> str:
+    quick = ctx.rep.options.quick
+    r = loop.identify(ctx.rep.options.seed,
+                      loop.QUICK_OMEGAS_RAD_S if quick else loop.OMEGAS_RAD_S)
+    rows = [(f"{w:g}", f"{g:.3f}", f"{p:.1f}") for w, g, p in zip(
+        r.omegas, r.gain, r.phase_deg, strict=True)]
+    tab = table(("w (rad/s)", "|L(jw)|", "arg L (deg)"), rows, "rrr")
+    fig = ctx.figure("fig_loop.png", lambda p: figures.bode(
+        r.omegas, r.gain, r.phase_deg, r.crossover_rad_s, r.phase_margin_deg, r.step_t_s,
+        r.step_heading_deg, p))
+    under = min(r.step_heading_deg)
+    settle = next((t for t, h in zip(r.step_t_s, r.step_heading_deg, strict=True)
+                   if abs(h) < 0.1), float("nan"))
+    kp = PARAMS_BY_NAME["kp"]
+    return f"""
+## 8b. The heading loop: frequency response and margins, identified
+
+A calibrated robot (seed {ctx.rep.options.seed}) drives straight at 0.32 m/s while a sinusoidal
+yaw-rate disturbance is added to the body (heading amplitude {loop.AMPLITUDE_DEG:g} deg, twenty
+times the dead zone); correlating the true heading with the disturbance's own heading over three
+whole periods gives the sensitivity S(jw) and the loop gain L = 1/S - 1 (`groundstation/
+experiments/loop.py`): measured on the emulated loop (firmware, motor lag, link, gyro filter),
+not computed from a model of it. The parameter table's comment on `kp` (protocol/params.py)
+claims a crossover of about 5 rad/s and about 60 deg of phase margin for kp =
+{kp.to_unit(kp.default):g} {kp.unit}; identified here: crossover {r.crossover_rad_s:.2f} rad/s,
+phase margin {r.phase_margin_deg:.0f} deg.
+
+{tab}
+
+{image(fig, "identified loop gain and step")}
+
+A 1 deg heading kick in one period: the heading returns through zero to {under:.3f} deg (the
+integral term's undershoot) and stays within 0.1 deg from {settle:.2f} s on.
+"""
