@@ -66,8 +66,9 @@ def test_a_stop_never_acknowledged_says_so(
 
 
 def test_ctrl_c_during_a_run_waits_for_the_stops_ack_and_says_so() -> None:
+    # a short calibration: the test is about Ctrl-C during the move, not the 10 s default
     proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli.main", "run", "straight",
-                             "--distance", "10", "--speed", "0.4"],
+                             "--distance", "10", "--speed", "0.4", "--calibrate-duration", "1"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stderr is not None
     deadline = time.monotonic() + 60

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from groundstation.cli.main import main
-from protocol import CmdStraight, argtypes
+from protocol import PARAMS, CmdStraight, argtypes
 
 
 def _usage_error(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
@@ -98,7 +98,7 @@ def test_the_emulator_cli_uses_the_same_wording(argv: list[str],
 
 
 @pytest.mark.parametrize(("argv", "words"), [
-    (["params", "set", "0", "1"], ["no parameter has id 0", "1 to 18"]),
+    (["params", "set", "0", "1"], ["no parameter has id 0", f"1 to {len(PARAMS)}"]),
     (["params", "get", "nope"], ["unknown parameter 'nope'", "dead_zone"]),
 ])
 def test_unknown_parameters_are_named_before_connecting(

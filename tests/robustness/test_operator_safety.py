@@ -154,8 +154,9 @@ def test_export_into_an_unwritable_place_is_one_line(
 
 def test_a_run_through_a_cut_and_noisy_link_reports_it(
         capsys: pytest.CaptureFixture[str]) -> None:
+    # 1 s calibration: the cut (3 s in) must fall in the move, as before the 10 s default
     args = ["run", "straight", "--distance", "2", "--speed", "0.32", "--speedup", "2",
-            "--seed", "2", "--emulator-args",
+            "--seed", "2", "--calibrate-duration", "1", "--emulator-args",
             "--fault-cut-at 3 --fault-cut-for 3 --fault-flip 0.0005 --fault-seed 5"]
     main([*args, "--json"])
     report = json.loads(capsys.readouterr().out)

@@ -17,7 +17,7 @@ from groundstation.ui.screens.params import ParamsScreen
 from groundstation.ui.widgets.braille_plot import BraillePlot
 from groundstation.ui.widgets.command_panel import CommandPanel
 from groundstation.ui.widgets.stable_footer import StableFooter, shown_bindings
-from protocol import CmdEstop, CmdStraight, ResultCode
+from protocol import PARAMS, CmdEstop, CmdStraight, ResultCode
 
 FOOTER_KEY = "FooterKey"  # Textual's key widget, by type name: its module is private
 
@@ -138,7 +138,7 @@ async def test_parameters_screen_checks_ranges_and_shows_refusals(make_fake_app)
         screen = app.screen
         assert isinstance(screen, ParamsScreen)
         table = screen.query_one(DataTable)
-        assert table.row_count == 18
+        assert table.row_count == len(PARAMS)  # every row of the protocol's table
         table.move_cursor(row=9)  # max_speed
         await pilot.pause()
         await pilot.press("e", *"5000", "enter")
