@@ -66,8 +66,8 @@ def _loop(ctx: Context) -> str:
         r.omegas, r.gain, r.phase_deg, r.crossover_rad_s, r.phase_margin_deg, r.step_t_s,
         r.step_heading_deg, p))
     under = min(r.step_heading_deg)
-    settle = next((t for t, h in zip(r.step_t_s, r.step_heading_deg, strict=True)
-                   if abs(h) < 0.1), float("nan"))
+    outside = [t for t, h in zip(r.step_t_s, r.step_heading_deg, strict=True) if abs(h) >= 0.1]
+    settle = outside[-1] + loop.PERIOD_S if outside else 0.0  # within 0.1 deg from here on
     kp = PARAMS_BY_NAME["kp"]
     return f"""
 ## 8b. The heading loop: frequency response and margins, identified
@@ -86,6 +86,6 @@ phase margin {r.phase_margin_deg:.0f} deg.
 
 {image(fig, "identified loop gain and step")}
 
-A 1 deg heading kick in one period: the heading returns through zero to {under:.3f} deg (the
-integral term's undershoot) and stays within 0.1 deg from {settle:.2f} s on.
+A 1 deg heading kick in one period: the heading returns through zero to {under:.3f} deg and
+stays within 0.1 deg from {settle:.2f} s on (of the {r.step_t_s[-1]:g} s recorded).
 """
