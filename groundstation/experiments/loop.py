@@ -78,13 +78,13 @@ def identify(seed: int = 0, omegas: tuple[float, ...] = OMEGAS_RAD_S) -> LoopRes
         phases.append(math.degrees(math.atan2(loop.imag, loop.real)))
         host.run(200)
     wc, pm = _crossover(list(omegas), gains, phases)
-    # step: a 1 deg heading kick in one period, then the recovery over 3 s
+    # step: a 1 deg heading kick in one period, then the recovery over 6 s
     psi0 = robot.pose[2]
     robot.extra_yaw_rad_s = amp / PERIOD_S
     host.step()
     robot.extra_yaw_rad_s = 0.0
     ts, hs = [0.0], [math.degrees(robot.pose[2] - psi0)]
-    for k in range(300):
+    for k in range(600):
         host.step()
         ts.append((k + 1) * PERIOD_S)
         hs.append(math.degrees(robot.pose[2] - psi0))

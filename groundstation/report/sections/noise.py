@@ -68,6 +68,8 @@ def _loop(ctx: Context) -> str:
     under = min(r.step_heading_deg)
     outside = [t for t, h in zip(r.step_t_s, r.step_heading_deg, strict=True) if abs(h) >= 0.1]
     settle = outside[-1] + loop.PERIOD_S if outside else 0.0  # within 0.1 deg from here on
+    settled = (f"stays within 0.1 deg from {settle:.2f} s on" if settle <= r.step_t_s[-1]
+               else "is not yet back within 0.1 deg")
     kp = PARAMS_BY_NAME["kp"]
     return f"""
 ## 8b. The heading loop: frequency response and margins, identified
@@ -87,5 +89,5 @@ phase margin {r.phase_margin_deg:.0f} deg.
 {image(fig, "identified loop gain and step")}
 
 A 1 deg heading kick in one period: the heading returns through zero to {under:.3f} deg and
-stays within 0.1 deg from {settle:.2f} s on (of the {r.step_t_s[-1]:g} s recorded).
+{settled} (of the {r.step_t_s[-1]:g} s recorded).
 """
