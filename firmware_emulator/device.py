@@ -17,15 +17,26 @@ This is the API the serial runtime drives (and that tests and ``simulate`` use i
     dev.drain_messages()         # the messages the firmware emitted since the last call
 
 Determinism. Everything random comes from ``config.seed``. At each accepted move or
-calibration the plant's process noise (gyro noise, ADC noise, floor disturbance) restarts from
+calibration the plant's process noise (gyro noise, ADC noise) restarts from
 ``numpy.random.SeedSequence([seed, epoch])`` (:func:`~firmware_emulator.hardware.epoch_rng`),
 ``epoch`` counting accepted moves and calibrations since boot. The firmware's move references
 are taken relative to the 64-bit yaw accumulator and the total encoder counts at the move's
 start. Hence a run depends only on the seed and the sequence of commands, not on the wall
-clock's speed nor on how long the device idled before a command. The gyro's bias drift is
-redrawn at a calibration epoch and restored to that value at each later move epoch: a move sees
-the drift its calibration measured (plus what drifts during the move), however long the device
-waited in between.
+clock's speed.
+
+Slow states between activities. The gyro's bias drift and the board's warm-up evolve in time,
+also while the robot waits between a calibration and a move (so a stale calibration costs what
+it costs, issue 15). But the exact tick a host's command arrives at depends on the host's
+timing (under lockstep by up to about 0.1 s of device time), and a run must not. So the rest
+between the end of one activity (move or calibration) and the start of the next counts in
+whole multiples of :data:`REST_QUANTUM_S` (10 s): at the epoch the drift continues from its
+value at the end of the last activity by one exact Gauss-Markov step over the counted rest
+(one normal from the epoch's generator) and the thermal clock from its value then plus the
+counted rest. During an activity both evolve with the ticks. A rest shorter than 10 s (every
+wait of the ground station's own sequences) thus counts as none, and 65 s counts as 60 s:
+physically a small error (at most 10 s of a 600 s warm-up and of a 2000 s drift), chosen so
+that host latency can never change a run unless a rest ends within that latency of a multiple
+of 10 s.
 """
 
 from __future__ import annotations
@@ -34,7 +45,7 @@ import math
 from dataclasses import replace
 from typing import TYPE_CHECKING, NamedTuple
 
-from protocol import FrameEncoder, Message, MoveKind, SimTruth, StreamDecoder
+from protocol import FrameEncoder, Message, MoveKind, MoveState, SimTruth, StreamDecoder
 from protocol.framing import Frame
 
 from .config import EmulatorConfig
@@ -47,6 +58,13 @@ if TYPE_CHECKING:
 from .hardware import Plant, PlantBlock, PlantParams, PlantTruth, epoch_rng
 
 _MDEG_PER_RAD = 180e3 / math.pi
+REST_QUANTUM_S = 10
+"""Rest between activities counts for the slow states in whole multiples of this (seconds)."""
+_REST_QUANTUM_TICKS = REST_QUANTUM_S * 10_000
+BUSY_STATES = frozenset({MoveState.CALIBRATING, MoveState.STRAIGHT, MoveState.TURN,
+                         MoveState.POLYGON, MoveState.STOPPING})
+"""States in which the model's Firmware.moving is true (a move or a calibration runs): how a
+device whose firmware reports only its state (native, the LPC2294) tells an activity's end."""
 
 
 class DeviceTruth(NamedTuple):
@@ -96,7 +114,9 @@ class PlantSide:
         self.seed = cfg.seed
         self.plant = Plant(_with_seed(cfg))
         self.epoch = 0
-        self._cal_drift_dps: float | None = None
+        # (tick, drift deg/s, thermal tick) where the last activity ended (boot counts as one)
+        self._rest_from = (0, self.plant.gyro.drift_dps, 0)
+        self._was_moving = False
         self._anchor = (0.0, 0.0, 0.0, 1.0, 0.0)  # x, y, theta, cos, sin of the odom frame
 
     @property
@@ -122,18 +142,29 @@ class PlantSide:
                 _i32(t.yaw_rate_rad_s * _MDEG_PER_RAD), _i32(t.gyro_bias_rad_s * _MDEG_PER_RAD),
                 _i16(t.ground_left_m_s * 1e3), _i16(t.ground_right_m_s * 1e3))
 
-    def _epoch_now(self, kind: int, epoch: int) -> None:
-        """Restart the plant's process noise from (seed, ``epoch``) for a move or calibration
-        of ``kind`` (see the module docstring)."""
+    def _note_activity(self, tick: int, moving: bool, drift_dps: float,
+                       thermal_tick: int) -> None:
+        """After the servo period at ``tick``: the firmware runs a move or calibration or not
+        (``moving``); when an activity has just ended, its rest starts with the slow states
+        at the period's start (``drift_dps``, ``thermal_tick``)."""
+        if self._was_moving and not moving:
+            self._rest_from = (tick, drift_dps, thermal_tick)
+        self._was_moving = moving
+
+    def _epoch_now(self, epoch: int, tick: int) -> None:
+        """Restart the plant's process noise from (seed, ``epoch``) and carry the slow states
+        over the rest counted up to ``tick``, the period's start (see the module docstring)."""
         rng = epoch_rng(self.seed, epoch)
-        gyro = self.plant.gyro
-        if kind == MoveKind.CALIBRATION or self._cal_drift_dps is None:
-            self.plant.new_epoch(rng, redraw_drift=True)
-            if kind == MoveKind.CALIBRATION:
-                self._cal_drift_dps = gyro.drift_dps
-        else:
-            self.plant.new_epoch(rng, redraw_drift=False)
-            _set_gyro_drift(gyro, self._cal_drift_dps)
+        plant = self.plant
+        plant.new_epoch(rng, redraw_drift=False)
+        tick0, drift0, thermal0 = self._rest_from
+        rest = (tick - tick0) // _REST_QUANTUM_TICKS * _REST_QUANTUM_TICKS
+        gp = plant.gyro.params
+        phi = math.exp(-rest * gp.tick_s / gp.drift_tau_s)
+        z = float(rng.standard_normal())
+        plant.gyro.set_drift_dps(phi * drift0 + gp.drift_sigma_dps * math.sqrt(1 - phi * phi) * z)
+        plant.set_thermal_tick(thermal0 + rest)
+        self._was_moving = True  # the activity starts now (ends when the firmware is idle)
 
 
 class Device(PlantSide):
@@ -171,6 +202,7 @@ class Device(PlantSide):
         plant = self.plant
         for _ in range(periods):
             fw.period(self.tick, self._block)
+            self._note_activity(self.tick, fw.moving, plant.gyro.drift_dps, plant.thermal_tick)
             self._block = plant.step(TICKS_PER_PERIOD)
             self.tick += TICKS_PER_PERIOD
 
@@ -238,25 +270,13 @@ class Device(PlantSide):
         return SimTruth(time_ms, *self._sim_truth_fields(self.plant.truth))
 
     def _new_epoch(self, kind: MoveKind) -> None:
+        del kind  # moves and calibrations start an epoch alike
         self.epoch += 1
-        self._epoch_now(kind, self.epoch)
+        self._epoch_now(self.epoch, self.tick)
 
 
 def _with_seed(cfg: EmulatorConfig) -> PlantParams:
     return replace(cfg.plant, seed=cfg.seed)
-
-
-def _set_gyro_drift(gyro: object, drift_dps: float) -> None:
-    """Put the gyro's drift state back to ``drift_dps`` (no public setter in the model yet)."""
-    setter = getattr(gyro, "set_drift_dps", None)
-    if setter is not None:
-        setter(drift_dps)
-        return
-    held = getattr(gyro, "_drift", None)  # HeldGaussMarkov: its value is the drift state
-    if held is not None and hasattr(held, "value"):
-        held.value = float(drift_dps)
-    else:
-        gyro._drift_dps = float(drift_dps)
 
 
 def _i32(v: float) -> int:

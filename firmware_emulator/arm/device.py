@@ -42,7 +42,7 @@ from protocol import Frame as ProtoFrame
 from protocol import Heartbeat, Message, StreamDecoder
 
 from ..config import EmulatorConfig
-from ..device import PlantSide
+from ..device import BUSY_STATES, PlantSide
 from ..errors import DeviceError
 from ..hardware import Plant, PlantBlock, PlantTruth
 from .ads1256 import Ads1256
@@ -100,6 +100,7 @@ class ArmDevice(PlantSide):
         self._init_plant_side(cfg)
         self._blocks: dict[int, PlantBlock] = {}
         self._boundary_truth: PlantTruth | None = None
+        self._boundary_slow = (self.plant.gyro.drift_dps, self.plant.thermal_tick)
         self._period_busy = False  # in the servo period's work (fw_period entered, no idle)
         self._spec: dict[str, Any] | None = None
         self._spec_events: list[tuple[Any, ...]] = []
@@ -182,7 +183,8 @@ class ArmDevice(PlantSide):
                                               dict(self.config.params),
                                               getattr(self.config, "protocol_minor", 0)))
             bus.map(SIM_PORT_BASE, SimPort(self._on_epoch, self._anchor_odom_frame,
-                                           self._truth_words, self._write_mailbox))
+                                           self._truth_words, self._write_mailbox,
+                                           self._on_state))
         period = self.image.symbol("fw_period")
         if period is not None:
             cpu.uc.hook_add(UC_HOOK_CODE, self._on_period, begin=period, end=period)
@@ -232,7 +234,7 @@ class ArmDevice(PlantSide):
             self._ensure_plant(self.tick)
             self._spec = None
             self._period_busy = False
-            self._boundary_truth = self.plant.truth
+            self._mark_boundary()
             if self.now < start:
                 self.now = start
             self._run_until(start + UNITS_PER_PERIOD)
@@ -340,7 +342,7 @@ class ArmDevice(PlantSide):
             else:
                 plant.emergency_cut()
         elif event[0] == "epoch":
-            self._epoch_now(event[1], event[2])
+            self._epoch_now(event[2], self.tick)
 
     def _trim_blocks(self) -> None:
         for start in [s for s in self._blocks if s < self.tick - 2 * TICKS_PER_PERIOD]:
@@ -441,12 +443,24 @@ class ArmDevice(PlantSide):
         self.epoch += 1
         if self.plant.tick > self.tick and self._late(("epoch", kind, self.epoch)):
             return
-        self._epoch_now(kind, self.epoch)
+        self._epoch_now(self.epoch, self.tick)
 
-    def _epoch_now(self, kind: int, epoch: int) -> None:
-        super()._epoch_now(kind, epoch)
-        if self.plant.tick == self.tick:  # the truth at the boundary, with the new drift
-            self._boundary_truth = self.plant.truth
+    def _epoch_now(self, epoch: int, tick: int) -> None:
+        super()._epoch_now(epoch, tick)
+        if self.plant.tick == self.tick:  # the state at the boundary, with the new drift
+            self._mark_boundary()
+
+    def _mark_boundary(self) -> None:
+        plant = self.plant
+        self._boundary_truth = plant.truth
+        self._boundary_slow = (plant.gyro.drift_dps, plant.thermal_tick)
+
+    def _on_state(self, state: int) -> None:
+        """The board reports the core's MoveState after each fw_period: as Device after
+        each period, an activity that ended starts the rest (with the period start's slow
+        states: the plant may already be a block further)."""
+        drift, thermal = self._boundary_slow
+        self._note_activity(self.tick, state in BUSY_STATES, drift, thermal)
 
     # ---- figures ------------------------------------------------------------------------
 

@@ -38,11 +38,13 @@ class SimPort:
 
     def __init__(self, on_epoch: Callable[[int], None], on_pose_reset: Callable[[], None],
                  truth: Callable[[int], bytes | None],
-                 write_mailbox: Callable[[bytes], None]) -> None:
+                 write_mailbox: Callable[[bytes], None],
+                 on_state: Callable[[int], None] | None = None) -> None:
         self._on_epoch = on_epoch
         self._on_pose_reset = on_pose_reset
         self._truth = truth
         self._write_mailbox = write_mailbox
+        self._on_state = on_state
 
     def read(self, off: int) -> int:
         return -1
@@ -55,6 +57,9 @@ class SimPort:
         elif off == 0x08:
             t = self._truth(value)
             self._write_mailbox(struct.pack("<I", 0) if t is None else t)
+        elif off == 0x0C:
+            if self._on_state is not None:
+                self._on_state(value & 0xFF)
         else:
             return False
         return True

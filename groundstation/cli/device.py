@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from typing import Any
 
 from groundstation.cli.common import (
@@ -13,7 +14,13 @@ from groundstation.cli.common import (
 )
 from groundstation.errors import CommandRefused, ParamError
 from groundstation.link import EmbeddedTransport, Link
-from groundstation.moves import calibrate, get_param, wait_status
+from groundstation.moves import (
+    calibrate,
+    calibrate_scale,
+    get_param,
+    truth_end_error,
+    wait_status,
+)
 from protocol import (
     PARAMS_BY_ID,
     PARAMS_BY_NAME,
@@ -24,6 +31,8 @@ from protocol import (
     ResultCode,
     argtypes,
 )
+from protocol.procedures import DEFAULT_CALIBRATION_S
+from protocol.scalecal import MAX_TURNS, ScaleCalibrationError
 
 
 def param_def(name: str) -> ParamDef | None:
@@ -85,14 +94,35 @@ def register(sub: argparse._SubParsersAction) -> None:
     _common(p)
     p.set_defaults(func=cmd_params_set)
 
-    p = sub.add_parser("calibrate", help="measure the gyro null at rest",
-                       description="Run CMD_CALIBRATE; the robot must not move.")
-    p.add_argument("--duration", default=2.0, metavar="S",
+    p = sub.add_parser(
+        "calibrate", help="measure the gyro null at rest, or its scale over full turns",
+        description="calibrate [null]: run CMD_CALIBRATE at rest (the robot must not move). "
+        "calibrate scale: null, then TURNS full turns on the spot by the gyro; you say how far "
+        "the robot's heading ended from its start heading (--error, or asked after the turn; "
+        "--truth takes it from an emulator's SIM_TRUTH) and the station writes gyro_scale "
+        "= old x true turn / the gyro's estimate.")
+    p.add_argument("what", nargs="?", choices=("null", "scale"), default="null",
+                   help="null (default) or scale")
+    p.add_argument("--duration", default=DEFAULT_CALIBRATION_S, metavar="S",
                    type=argtypes.field_number(CmdCalibrate, "duration_ms", "s", 1e-3,
                                               what="a duration"),
-                   help="averaging time in seconds (default 2)")
+                   help=f"null averaging time in seconds (default {DEFAULT_CALIBRATION_S:g})")
+    p.add_argument("--turns", type=_full_turns, default=2, metavar="N",
+                   help="scale: full turns, negative clockwise (default 2, at most 4)")
+    p.add_argument("--speed", type=argtypes.number(0.0, 2.0, "m/s", lo_open=True,
+                                                   what="a speed"), default=0.32, metavar="M/S",
+                   help="scale: wheel speed of the turns (default 0.32)")
+    how = p.add_mutually_exclusive_group()
+    how.add_argument("--error", type=argtypes.number(-180.0, 180.0, "deg", lo_open=True,
+                                                     what="an end heading error"), default=None,
+                     metavar="DEG",
+                     help="scale: end heading error in degrees, counter-clockwise positive")
+    how.add_argument("--truth", action="store_true",
+                     help="scale: take the end heading error from SIM_TRUTH (emulators)")
+    p.add_argument("--dry-run", action="store_true",
+                   help="scale: compute the new gyro_scale but do not write it")
     _common(p)
-    p.set_defaults(func=cmd_calibrate)
+    p.set_defaults(func=cmd_calibrate, usage_text=p.format_usage)
     for name, helptext in (("stop", "stop the running move (decelerate to rest)"),
                            ("estop", "emergency stop (latched until clear-estop)"),
                            ("clear-estop", "release a latched emergency stop")):
@@ -207,6 +237,8 @@ def cmd_params_set(args: argparse.Namespace) -> int:
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
+    if args.what == "scale":
+        return _calibrate_scale(args)
     with session(args) as s:
         link = s.link
         wait_status(link)
@@ -219,6 +251,48 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
                 "gyro_null_counts": status.gyro_null_counts if status else None}
     emit(args, data, f"calibrated over {args.duration:g} s, gyro null "
          f"{data['gyro_null_counts']} counts")
+    return 0
+
+
+def _full_turns(text: str) -> int:
+    """--turns: 1..MAX_TURNS full turns either way (0 turns measure nothing)."""
+    turns = argtypes.integer(-MAX_TURNS, MAX_TURNS, what="full turns")(text)
+    if turns == 0:
+        raise argparse.ArgumentTypeError(f"expected full turns -{MAX_TURNS}..-1 or "
+                                         f"1..{MAX_TURNS} (negative: clockwise), got {text!r}")
+    return turns
+
+
+def _calibrate_scale(args: argparse.Namespace) -> int:
+    if args.error is None and not args.truth and not sys.stdin.isatty():
+        sys.stderr.write(args.usage_text())
+        print("groundstation calibrate scale: give --error DEG (or --truth on an emulator); "
+              "stdin is not a terminal to ask on", file=sys.stderr)
+        return 2
+
+    def end_error(report: dict[str, Any]) -> float:
+        if args.truth:
+            return truth_end_error(report)
+        if args.error is not None:
+            return float(args.error)
+        text = input(f"the gyro says {report.get('odometry_turn_deg', 0.0):.2f} deg; how far "
+                     "did the heading end from the start heading (deg, CCW positive)? ")
+        try:
+            return float(text)
+        except ValueError:
+            raise ScaleCalibrationError(f"{text!r} is not a number of degrees") from None
+
+    try:
+        with session(args) as s:
+            data = calibrate_scale(s.link, args.turns, args.speed, end_error,
+                                   calibrate_s=args.duration, write=not args.dry_run)
+    except ScaleCalibrationError as exc:
+        print(f"groundstation calibrate scale: {exc}; gyro_scale not changed", file=sys.stderr)
+        return 1
+    verb = "would set" if args.dry_run else "set"
+    emit(args, data, f"{args.turns} turn(s): the gyro said {data['estimated_turn_deg']:.2f} "
+         f"deg, the heading ended {data['end_error_deg']:+.2f} deg off; {verb} gyro_scale "
+         f"{data['old_gyro_scale_ppm'] / 1e6:.6f} -> {data['gyro_scale_ppm'] / 1e6:.6f}")
     return 0
 
 

@@ -20,6 +20,7 @@ from groundstation.cli.common import (
 from groundstation.cli.linkreport import render_link
 from groundstation.moves import MoveSpec, run_move
 from protocol import CmdCalibrate, CmdPolygon, CmdStraight, CmdTurn, argtypes
+from protocol.procedures import DEFAULT_CALIBRATION_S
 from protocol.schema import Message
 
 _MM = 1e-3  # metres per wire LSB of the *_mm fields (and seconds per ms, degrees per mdeg)
@@ -40,10 +41,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--record", nargs="?", const="", default=None, metavar="FILE",
                        help="record the session to FILE (default logs/<time>_<move>.mcap)")
         add_force_option(p)
-        p.add_argument("--calibrate-duration", default=1.0, metavar="S",
+        p.add_argument("--calibrate-duration", default=DEFAULT_CALIBRATION_S, metavar="S",
                        type=argtypes.field_number(CmdCalibrate, "duration_ms", "s", _MM,
                                                   what="a duration"),
-                       help="calibration time when one is needed (default 1 s)")
+                       help="calibration time when one is needed (default "
+                       f"{DEFAULT_CALIBRATION_S:g} s, the same as firmware-emulator simulate)")
         add_connection_options(p, suppress=True)
         add_output_options(p, suppress=True)
         p.set_defaults(func=cmd_run)
@@ -91,7 +93,9 @@ def render(report: dict[str, Any]) -> str:
     lines = []
     move = report["move"]
     desc = ", ".join(f"{k}={v}" for k, v in move.items() if k != "kind")
-    lines.append(f"{move['kind']} ({desc}), gyro {'on' if report['gyro'] else 'off'}: "
+    cal = report.get("calibrated_s")
+    note = f" (calibrated {cal:g} s first)" if cal else ""
+    lines.append(f"{move['kind']} ({desc}), gyro {'on' if report['gyro'] else 'off'}{note}: "
                  f"{report['result']} in {report['wall_time_s']:.1f} s wall")
     if "error" in report:
         lines.append(f"  {report['error']}")

@@ -6,7 +6,8 @@
  * garbage there (a false match is a 1 in 2^64 event) and runs with its own defaults and no
  * simulation hooks. When the block is valid, the board uses the emulator-only "sim port" at
  * EMU_PORT_BASE, a VPB slot that is reserved on the chip, for the board_ops the emulator
- * needs: the move epochs, pose resets and the ground truth for SIM_TRUTH. */
+ * needs: the move epochs, pose resets, the ground truth for SIM_TRUTH and the core's state
+ * after each period. */
 #ifndef LPC2294_EMU_H
 #define LPC2294_EMU_H
 
@@ -19,6 +20,8 @@
 #define EMU_PORT_EPOCH    0x00u /* write: a move or calibration of this MoveKind started */
 #define EMU_PORT_POSE     0x04u /* write: the odom frame was redefined */
 #define EMU_PORT_TRUTH    0x08u /* write time_ms: the emulator fills board_emu_truth */
+#define EMU_PORT_STATE    0x0Cu /* write after each fw_period: the core's MoveState (the
+                                 * emulator's slow plant states rest while it is idle) */
 
 typedef struct emu_boot {
     uint32_t magic;

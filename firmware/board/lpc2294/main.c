@@ -201,6 +201,9 @@ int main(void)
                 .meas_right_mm_s = motor.speed_right_mm_s,
             };
             fw_period(&fw, &sense);
+            if (emulated) {
+                REG32(EMU_PORT_BASE + EMU_PORT_STATE) = fw_state(&fw);
+            }
         }
         host_tx();
     }
