@@ -1,21 +1,32 @@
 """The ADS1256 behind SPI0 (TI SBAS288): its command set as far as a firmware uses it, /DRDY,
 and 24-bit conversions from the plant's ADC model.
 
-Commands: WAKEUP (0x00/0xFF), RDATA (0x01: the next three bytes clocked are the latest
-conversion), RDATAC (0x03: from then on each /DRDY falling edge makes 24 new bits available
-without a command), SDATAC (0x0F), RREG (0x1r, count - 1), WREG (0x5r, count - 1, values),
-SELFCAL / SELFOCAL / SELFGCAL / SYSOCAL / SYSGCAL (0xF0-0xF4: done at once here), SYNC (0xFC),
-STANDBY (0xFD), RESET (0xFE). Registers STATUS, MUX, ADCON, DRATE, IO, OFC0-2, FSC0-2.
+Commands: WAKEUP (0x00/0xFF; after SYNC it restarts the conversions), RDATA (0x01: the
+next three bytes clocked are the latest conversion), RDATAC (0x03: from then on each /DRDY
+falling edge makes 24 new bits available without a command), SDATAC (0x0F), RREG (0x1r,
+count - 1), WREG (0x5r, count - 1, values), SELFCAL / SELFOCAL / SELFGCAL / SYSOCAL / SYSGCAL
+(0xF0-0xF4: done at once here), SYNC (0xFC), STANDBY (0xFD), RESET (0xFE). Registers STATUS,
+MUX, ADCON, DRATE, IO, OFC0-2, FSC0-2.
 
 Conversions: the plant produces one ADC code per 100 us tick (``sample(tick)``), the value
 the 30 kSPS converter has ready at that tick (see firmware_emulator/hardware/adc.py). The
 conversion of tick t is the newest from half a tick after t's start until half a tick after
 the next one (the converter finishes one every 33 us; half a tick keeps a timer that fires at
 the end of tick t reading tick t). /DRDY is low while a conversion newer than the last one
-read is waiting. Other data rates make conversions every 10,000 / rate ticks. The input is
-the gyro on AIN0 against AINCOM at PGA 1, the configuration the plant's ADC model describes;
-another MUX reads 0 V, another PGA scales the code (saturating). The t6 delay after a command
-(50 tCLKIN) is not checked: the emulator has no time inside an instruction slice.
+read is waiting. Other data rates make conversions every 10,000 / rate ticks. PGA gains
+scale the code (saturating).
+
+The input multiplexer (MUX, 01h): AIN0 - AINCOM (08h) is the gyro's RATEOUT, the
+configuration the plant's ADC model describes; AIN2 - AINCOM (28h) the gyro's TEMP pin,
+served from the plant's TEMP conversion of that tick's block (``temp_sample(tick)``, the
+model every firmware path senses, firmware_emulator/hardware/temperature.py); any other
+input reads 0 V. A write of MUX, or SYNC (FCh) then WAKEUP (00h), restarts the conversions:
+/DRDY stays high for the settling time t18 of the data rate (SBAS288 table 13, 0.21 ms at
+30 kSPS), then the conversions of the new input are on the tick grid again. Until then the
+data register (RDATA, RDATAC) holds the last conversion before the restart, of the input
+then selected: the datasheet's way to cycle the multiplexer (WREG MUX, SYNC, WAKEUP, RDATA of
+the previous input). The t6 delay after a command (50 tCLKIN) is not checked: the emulator
+has no time inside an instruction slice.
 
 Before the board's time origin (Timer0 started) the converter is powered up, /DRDY is low and
 a read returns 0: the start-up code talks to the ADC before the clocks of the plant begin.
@@ -32,15 +43,27 @@ CLKIN_HZ = 7_680_000
 DRATE_SPS = {0xF0: 30000, 0xE0: 15000, 0xD0: 7500, 0xC0: 3750, 0xB0: 2000, 0xA1: 1000,
              0x92: 500, 0x82: 100, 0x72: 60, 0x63: 50, 0x53: 30, 0x43: 25, 0x33: 15,
              0x23: 10, 0x13: 5, 0x03: 2.5}
+SETTLE_MS = {30000: 0.21, 15000: 0.25, 7500: 0.31, 3750: 0.44, 2000: 0.68, 1000: 1.18,
+             500: 2.18, 100: 10.18, 60: 16.84, 50: 20.18, 30: 33.51, 25: 40.18, 15: 66.84,
+             10: 100.18, 5: 200.18, 2.5: 400.18}
+"""t18, the settling time after a restart by data rate (SBAS288 table 13, fCLKIN 7.68 MHz)."""
 MUX_GYRO = 0x08  # AIN0 - AINCOM
+MUX_TEMP = 0x28  # AIN2 - AINCOM
+_NEVER = -(1 << 62)
 _RESET_REGS = [0x30, 0x01, 0x20, 0xF0, 0xE0, 0, 0, 0, 0, 0, 0]
 CODE_MAX, CODE_MIN = 0x7FFFFF, -0x800000
 
 
 class Ads1256:
-    def __init__(self, now: Callable[[], int | None], sample: Callable[[int], int]) -> None:
+    def __init__(self, now: Callable[[], int | None], sample: Callable[[int], int],
+                 temp_sample: Callable[[int], int] | None = None) -> None:
         self._now = now  # device time since the board's origin, None before it
         self._sample = sample
+        self._temp_sample = temp_sample
+        self._seq_mux = _RESET_REGS[1]  # the input of the conversions since the last restart
+        self._first = _NEVER  # their first conversion's tick
+        self._prev: tuple[int, int] | None = None  # (input, tick) of the last one before it
+        self._synced = False  # SYNC seen: the next WAKEUP restarts
         self.regs = list(_RESET_REGS)
         self.continuous = False
         self._out: list[int] = []  # bytes queued on DOUT
@@ -50,7 +73,8 @@ class Ads1256:
         self._tpc = 1
         self.on_read: Callable[[], None] | None = None
         """Called when a conversion has been latched for reading (/DRDY goes high)."""
-        self.stats = {"conversions_read": 0, "stale_reads": 0}
+        self.stats = {"conversions_read": 0, "stale_reads": 0, "restarts": 0,
+                      "previous_reads": 0}
 
     # ---- conversions --------------------------------------------------------------------
 
@@ -68,7 +92,23 @@ class Ads1256:
             return None
         t = (now - UNITS_PER_TICK // 2) // UNITS_PER_TICK
         k = self._ticks_per_conversion()
-        return (t // k) * k if t >= 0 else -1
+        latest = (t // k) * k if t >= 0 else -1
+        return latest if latest >= self._first else -1
+
+    def _restart(self) -> None:
+        """The conversions restart on the input selected now (MUX write, SYNC + WAKEUP)."""
+        self.stats["restarts"] += 1
+        now = self._now()
+        if now is not None:
+            latest = self._latest()
+            if latest is not None and latest >= 0:
+                self._prev = (self._seq_mux, latest)
+            settle = round(SETTLE_MS.get(DRATE_SPS.get(self.regs[3], 30000), 0.21) * 1e-3
+                           * UNITS_PER_TICK * 10_000)
+            self._first = -(-(now + settle - UNITS_PER_TICK // 2) // UNITS_PER_TICK)
+        self._seq_mux = self.regs[1]
+        if self.on_read is not None:
+            self.on_read()  # /DRDY is high until the first settled conversion
 
     def drdy_low(self) -> bool:
         latest = self._latest()
@@ -76,21 +116,29 @@ class Ads1256:
             return True
         return latest >= 0 and latest > self._last_read
 
-    def _code(self, tick: int) -> int:
-        if tick < 0 or self.regs[1] != MUX_GYRO:
+    def _code(self, tick: int, mux: int) -> int:
+        if tick < 0:
+            return 0
+        if mux == MUX_GYRO:
+            code = self._sample(tick)
+        elif mux == MUX_TEMP and self._temp_sample is not None:
+            code = self._temp_sample(tick)
+        else:
             return 0
         gain = 1 << (self.regs[2] & 7) if (self.regs[2] & 7) < 7 else 64
-        code = self._sample(tick) * gain
-        return max(CODE_MIN, min(CODE_MAX, code))
+        return max(CODE_MIN, min(CODE_MAX, code * gain))
 
     def _queue_conversion(self) -> None:
         latest = self._latest()
         if latest is None:
             code = 0
+        elif latest < 0 and self._prev is not None:  # settling: the data of the last input
+            self.stats["previous_reads"] += 1
+            code = self._code(self._prev[1], self._prev[0])
         else:
             if latest <= self._last_read:
                 self.stats["stale_reads"] += 1
-            code = self._code(latest)
+            code = self._code(latest, self._seq_mux)
             self._last_read = max(self._last_read, latest)
             self.stats["conversions_read"] += 1
         raw = code & 0xFFFFFF
@@ -124,6 +172,8 @@ class Ads1256:
         self.continuous = False
         self._out = []
         self._cmd = []
+        self._synced = False
+        self._restart()
 
     def _command_byte(self, b: int) -> None:
         cmd = self._cmd
@@ -136,13 +186,24 @@ class Ads1256:
                 self._cmd = []
             elif op == 0x50 and len(cmd) >= 2 and len(cmd) == 2 + cmd[1] + 1:
                 first = cmd[0] & 0x0F
+                mux = self.regs[1]
                 for i, v in enumerate(cmd[2:]):
                     if first + i < 11:
                         self.regs[first + i] = v
                 self._cmd = []
+                if self.regs[1] != mux:
+                    self._restart()
             return
-        if b in (0x00, 0xFF, 0xFC, 0xFD) or 0xF0 <= b <= 0xF4:
-            return  # WAKEUP, SYNC, STANDBY, calibrations: nothing the data path sees
+        if b == 0xFC:
+            self._synced = True
+            return
+        if b in (0x00, 0xFF):
+            if self._synced:  # WAKEUP after SYNC: the conversions start again
+                self._synced = False
+                self._restart()
+            return
+        if b == 0xFD or 0xF0 <= b <= 0xF4:
+            return  # STANDBY, calibrations: nothing the data path sees
         if b == 0x01:
             self._queue_conversion()
         elif b == 0x03:

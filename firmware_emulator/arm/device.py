@@ -146,7 +146,7 @@ class ArmDevice(PlantSide):
                           self._motor_byte)
         self.uart1.early_sink = True
         self.motor_link = MotorLink(lambda: self.uart1.frame, self._motor_command)
-        self.ads = Ads1256(self._since_origin, self._sample)
+        self.ads = Ads1256(self._since_origin, self._sample, self._temp_sample)
         self.spi = Spi(self.ads, pclk, lambda: self.pinsel.connected("SPI0"),
                        lambda: not (self.gpio.out >> PIN_ADS_CS) & 1
                        and (self.gpio.dir >> PIN_ADS_CS) & 1 == 1, model_fault)
@@ -348,13 +348,19 @@ class ArmDevice(PlantSide):
         for start in [s for s in self._blocks if s < self.tick - 2 * TICKS_PER_PERIOD]:
             del self._blocks[start]
 
-    def _sample(self, tick: int) -> int:
+    def _block_at(self, tick: int) -> PlantBlock | None:
         self._ensure_plant(tick + 1)
-        start = tick - tick % TICKS_PER_PERIOD
-        block = self._blocks.get(start)
-        if block is None:
-            return 0
-        return int(block.adc_counts[tick - start])
+        return self._blocks.get(tick - tick % TICKS_PER_PERIOD)
+
+    def _sample(self, tick: int) -> int:
+        block = self._block_at(tick)
+        return 0 if block is None else int(block.adc_counts[tick - block.start_tick])
+
+    def _temp_sample(self, tick: int) -> int:
+        """The TEMP pin's conversion at ``tick``: its block's, as the other firmware paths
+        sense it (the plant converts it at the board's read schedule)."""
+        block = self._block_at(tick)
+        return 0 if block is None else int(block.temp_counts)
 
     def _tick_of(self, t: int) -> int:
         return 0 if self.origin is None else max(0, (t - self.origin) // UNITS_PER_TICK)

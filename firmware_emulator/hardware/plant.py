@@ -6,7 +6,8 @@ Data flow of :meth:`Plant.step` for a block of n ticks::
     Robot.step(...)           true pose, true yaw rate per tick  [floor map, fixed in space]
     Gyro.step(yaw rate, T)    RATEOUT volts per tick             [gyro process stream]
     Adc.convert(volts)        int32 codes per tick               [ADC noise stream]
-    TEMP pin -> ADS1256 AIN2  one code per block                 [its own noise stream]
+    TEMP pin -> ADS1256 AIN2  one code a period, the board's     [its own noise stream]
+                              schedule (rate codes held meanwhile)
 
 What the firmware may see: :attr:`PlantBlock.adc_counts`, :attr:`PlantBlock.encoder_counts`,
 :attr:`PlantBlock.measured_speed_mm_s` (and what it asked for via :meth:`Plant.command_wheels`).
@@ -98,8 +99,8 @@ class PlantBlock(NamedTuple):
     gyro_bias_rad_s: float
     """True total gyro bias at the end of the block (rate units)."""
     temp_counts: int = 0
-    """ADS1256 code of the gyro's TEMP pin (second input), one conversion per block, taken
-    at the block's last tick."""
+    """ADS1256 code of the gyro's TEMP pin (second input): the latest conversion, read once
+    a period near its end (:class:`TemperatureSensorParams`)."""
 
     @property
     def n(self) -> int:
@@ -147,6 +148,9 @@ class Plant:
         self._last_temp = self.temperature.at(0.0)
         self._thermal_offset = 0  # slow clock - tick (see set_thermal_tick)
         self._last_speed_tick = 0.0  # forward speed at the last tick (acceleration)
+        self._temp_code = 0  # the latest TEMP conversion (none before the first read)
+        self._rate_at_read = 0  # the rate code the board holds while its mux is on TEMP
+        self._temp_phase = 0  # reads start at ticks of this phase (see new_epoch)
 
     # ---- inputs -------------------------------------------------------------------------
 
@@ -178,6 +182,9 @@ class Plant:
         self.adc.reseed(adc_rng)
         self.robot.reseed(floor_rng)
         self.temp_adc.reseed(temp_rng)
+        # the TEMP reads restart their schedule here: the device's epochs are at period starts,
+        # on the board's own read grid, and a plant epoch at any tick stays idle-independent
+        self._temp_phase = self._tick % self.params.temp_sensor.read_every_ticks
 
     def set_thermal_tick(self, thermal_tick: int) -> None:
         """Let the board temperature continue from its value at ``thermal_tick`` (ticks of
@@ -213,8 +220,7 @@ class Plant:
         self._last_speed_tick = float(v[-1])
         volts = self.gyro.step(body.yaw_rate_rad_s, temp, accel)
         counts = self.adc.convert(volts)
-        t_end = float(temp[-1]) if isinstance(temp, np.ndarray) else float(temp)
-        temp_code = int(self.temp_adc.convert(np.array([self.params.temp_sensor.volts(t_end)]))[0])
+        temp_code = self._temp_read(start, n, counts, temp)
         self._tick = start + n
         self._last_yaw_rate = float(body.yaw_rate_rad_s[-1])
         self._last_speed = float(body.speed_m_s[-1])
@@ -229,6 +235,30 @@ class Plant:
             self.gyro.true_bias_rad_s,
             temp_code,
         )
+
+    def _temp_read(self, start: int, n: int, counts: NDArray[np.int32],
+                   temp: float | NDArray[np.float64]) -> int:
+        """The board's TEMP read (:class:`TemperatureSensorParams`' schedule) in ticks
+        ``start .. start + n - 1``: hold the rate code over the ticks the multiplexer takes
+        (in ``counts``), convert the TEMP pin at its tick; the latest TEMP code."""
+        ts = self.params.temp_sensor
+        every = ts.read_every_ticks
+        end = start + n
+        r = start - (start - self._temp_phase - ts.read_start_tick) % every
+        if start - r > ts.read_lost_ticks:  # the last read's switch ended before this block
+            r += every
+        while r < end:
+            if r >= start:
+                self._rate_at_read = int(counts[r - start])
+            lo, hi = max(r + 1, start), min(r + ts.read_lost_ticks + 1, end)
+            if lo < hi:
+                counts[lo - start:hi - start] = self._rate_at_read
+            k = r + ts.read_tick
+            if start <= k < end:
+                t_c = float(temp[k - start]) if isinstance(temp, np.ndarray) else float(temp)
+                self._temp_code = int(self.temp_adc.convert(np.array([ts.volts(t_c)]))[0])
+            r += every
+        return self._temp_code
 
     # ---- state --------------------------------------------------------------------------
 

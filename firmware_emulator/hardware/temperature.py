@@ -95,15 +95,36 @@ class TemperatureSensorParams:
       temperature).
     - ``mux`` "AIN2-AINCOM": the ADS1256's input multiplexer (TI SBAS288, MUX register 01h:
       PSEL / NSEL choose any of AIN0-AIN7 or AINCOM as the positive and negative input), so the
-      module reads the TEMP pin on a second input with the same converter. One conversion per
-      servo period; SIMPLIFICATION: the multiplexer switch and the converter's settling after
-      it (a few conversion periods at 30 kSPS, SBAS288) are not taken out of the gyro's 100
-      samples.
-    """
+      module reads the TEMP pin on a second input with the same converter.
+    - ``read_every_ticks`` 100 (once a servo period), ``read_start_tick`` 90,
+      ``read_lost_ticks`` 5, ``read_tick`` 3: the board's schedule
+      (firmware/board/lpc2294/ads1256.c and main.c), which every firmware path senses alike. A
+      switch of the multiplexer costs a settling time t18 = 0.21 ms at 30 kSPS (SBAS288 table
+      13) to the TEMP input and again back: after the rate read of tick 90 of a period the rate
+      conversions of the next ``read_lost_ticks`` ticks are not there (the board repeats the
+      last rate code, as for a missed /DRDY), and the TEMP conversion is the one of
+      ``read_tick`` ticks later. Late in the period, away from the period's own work at its
+      start. Once a period, not once a second: the device's epochs start at period starts, so
+      every move sees the reads at the same ticks of its periods however late its command
+      came (a run depends on the seed and the commands only); a slower schedule would put them
+      where the wall clock put the move. The cost: the RATEOUT signal (40 Hz bandwidth) hardly
+      moves in 0.5 ms, and the period's ADC noise grows by sqrt(130 / 100) (one code counted 6
+      times), some 1e-4 deg/s.
+        """
 
     v_at_298k: float = 2.50
     v_per_k: float = 0.0084
     mux: str = "AIN2-AINCOM"
+    read_every_ticks: int = 100
+    read_start_tick: int = 90
+    read_lost_ticks: int = 5
+    read_tick: int = 3
+
+    def __post_init__(self) -> None:
+        if not (0 < self.read_tick <= self.read_lost_ticks
+                and 0 <= self.read_start_tick < self.read_every_ticks - self.read_lost_ticks):
+            raise ValueError("TEMP read schedule: need 0 < read_tick <= read_lost_ticks and "
+                             "0 <= read_start_tick < read_every_ticks - read_lost_ticks")
 
     def volts(self, temp_c: float) -> float:
         """TEMP pin voltage at ``temp_c`` deg C."""

@@ -12,10 +12,10 @@ import pytest
 from firmware_emulator.arm import ArmDevice
 from firmware_emulator.config import EmulatorConfig
 
-REC = struct.Struct("<cIiiihhI")  # the stub's 'P' record
+REC = struct.Struct("<cIiiihhIi")  # the stub's 'P' record
 
 
-def _records(data: bytes) -> list[tuple[int, int, int, int, int, int, int]]:
+def _records(data: bytes) -> list[tuple[int, int, int, int, int, int, int, int]]:
     out = []
     i = 0
     while i + REC.size <= len(data):
@@ -33,6 +33,7 @@ class Recorder:
 
     def __init__(self, dev: ArmDevice) -> None:
         self.sums: dict[int, int] = {}
+        self.temps: dict[int, int] = {}
         self.sensors: dict[int, tuple[int, int, int, int]] = {}
         plant = dev.plant
         step = plant.step
@@ -40,6 +41,7 @@ class Recorder:
         def recording(n: int = 100):
             block = step(n)
             self.sums[block.start_tick] = int(block.adc_counts.sum())
+            self.temps[block.start_tick] = int(block.temp_counts)
             enc, spd = block.encoder_counts, block.measured_speed_mm_s
             self.sensors[block.end_tick] = (enc[0], enc[1], spd[0], spd[1])
             return block
@@ -68,11 +70,13 @@ def test_period_sums_and_sensors_reach_the_core(stub: ArmDevice) -> None:
     recs = _records(stub.take_tx(1 << 20))
     assert len(recs) >= 55
     checked = 0
-    for period, adc_sum, enc_l, enc_r, spd_l, spd_r, _ov in recs:
+    for period, adc_sum, enc_l, enc_r, spd_l, spd_r, _ov, temp in recs:
         tick = period * 100
         if period == 0 or tick - 100 not in rec.sums:
             continue
+        # the plant's block holds the rate codes over the board's TEMP read, as the board does
         assert adc_sum == rec.sums[tick - 100], f"period {period}: the 100-sample sum"
+        assert temp == rec.temps[tick - 100], f"period {period}: the TEMP pin on AIN2"
         assert (enc_l, enc_r, spd_l, spd_r) == rec.sensors[tick], f"period {period}: sensors"
         checked += 1
     assert checked >= 50

@@ -11,12 +11,15 @@ per instruction: on the chip the motor frame starts one 100 us tick later than t
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import pytest
 from arm_differential import arm_messages, assert_same_as_native, first_difference, run_arm
 from differential import run as run_device
 
 from firmware_emulator.arm import DEFAULT_ELF
 from firmware_emulator.config import EmulatorConfig
+from firmware_emulator.hardware import PlantParams, TemperatureParams
 from protocol import (
     PARAMS_BY_NAME,
     PROTOCOL_MAJOR,
@@ -30,6 +33,7 @@ from protocol import (
     ParamGet,
     ParamSet,
     ResultCode,
+    Telemetry,
 )
 from protocol.framing import encode_raw_frame
 
@@ -89,3 +93,21 @@ def test_straight_differs_only_by_the_command_tick() -> None:
 
 def _norm(m: object) -> object:
     return m._replace(board="", serial_number=0) if isinstance(m, DeviceInfo) else m
+
+
+def test_temperature_compensation_reads_the_temp_pin_as_native() -> None:
+    """gyro_tc corrects the null by the TEMP pin's change since the calibration. The board
+    reads the pin on AIN2 once a period and holds the rate codes meanwhile; the plant gives
+    native the same schedule, so a fast warm-up (its TEMP codes moving every period) gives
+    identical telemetry, and a yaw the compensation visibly changes."""
+    warm = PlantParams(temperature=TemperatureParams(warmup_c=15.0, warmup_tau_s=20.0))
+    cfg = EmulatorConfig(seed=5, plant=warm, params={"gyro_tc": 200_000})
+    _, arm = assert_same_as_native(BOOT, 200, config=cfg)
+    ads = arm.device.stats()["ads1256"]
+    assert ads["previous_reads"] >= 195  # one TEMP conversion a period (RDATA after the switch)
+    plain = run_device("native", BOOT, 200, config=replace(cfg, params={}))
+
+    def last_yaw(trace: object) -> int:
+        return [m for m in arm_messages(trace) if isinstance(m, Telemetry)][-1].yaw_mdeg
+
+    assert abs(last_yaw(arm) - last_yaw(plain)) > 10  # the compensation acted

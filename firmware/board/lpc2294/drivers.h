@@ -29,6 +29,16 @@ void ads1256_init(void);
 /* One conversion: wait for /DRDY (bounded), clock 24 bits. Returns the sign-extended code;
  * *fresh false if /DRDY never fell (the previous code is returned again). */
 int32_t ads1256_read(bool *fresh);
+/* /DRDY low now (no waiting). */
+bool ads1256_ready(void);
+/* The TEMP reading in three steps, each in its own tick: right after a rate read, stop the
+ * continuous read and switch to AIN2 (TEMP); when /DRDY falls, switch back to AIN0 and,
+ * with read true, return the TEMP conversion; when /DRDY falls again, resume the continuous
+ * read with the rate's first conversion (*fresh false, and the previous code, if /DRDY did
+ * not fall within the bounded wait). */
+void ads1256_temp_start(void);
+int32_t ads1256_temp_finish(bool read);
+int32_t ads1256_resume(bool *fresh);
 
 /* timer.c: Timer0 match every 100 us, interrupt through the VIC. */
 typedef void (*tick_handler_t)(void);

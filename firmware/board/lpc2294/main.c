@@ -1,7 +1,8 @@
 /* The LPC2294 board: start-up, the 100 us sampler, and the main loop around the portable core.
  *
  * Time: Timer0's interrupt every 100 us reads one ADS1256 conversion into the period's sum;
- * after 100 samples the period is complete. The main loop sleeps in PCON idle mode between
+ * after 100 samples the period is complete. Once a period, after its sample 90, the ADC reads
+ * the gyro's TEMP pin instead (see on_tick). The main loop sleeps in PCON idle mode between
  * interrupts; each time it wakes it moves host bytes from UART0 into the core, parses the
  * motor controller's status from UART1, runs fw_period() when a period is complete, and
  * refills UART0's TX FIFO from the core's TX queue. The core's first period runs at tick 0
@@ -31,17 +32,63 @@ static volatile uint32_t sample_n;
 static volatile int32_t period_sum;
 static volatile uint32_t periods_ready;
 static volatile uint32_t adc_misses;
+static volatile int32_t period_temp;
 
-static void on_tick(void)
+/* The TEMP reading (ads1256.c): the multiplexer's settling, 0.21 ms each way, leaves no rate
+ * conversion for the five ticks after the switch, which repeat the last rate code (a
+ * zero-order hold of RATEOUT, whose 40 Hz bandwidth hardly moves in 0.5 ms); the TEMP
+ * conversion is ready at the third of them, the rate's again at the sixth. Once a servo
+ * period: the temperature changes slowly (a warm-up over minutes), so a slower schedule
+ * would save rate samples, but once a period every period of a move has the same sampling,
+ * whenever the move started (the emulator's plant reads the same schedule,
+ * firmware_emulator/hardware/temperature.py TemperatureSensorParams). At sample 90, late in
+ * the period: the ISR's longer ticks do not delay the period's work at its start. */
+#define TEMP_START_SAMPLE 90u
+#define ADC_SETTLE_TICKS_MAX 8u /* t18 is 2.1 ticks: a longer wait means the ADC is gone */
+enum { ADC_RATE, ADC_TO_TEMP, ADC_TO_RATE };
+static uint32_t adc_phase = ADC_RATE;
+static uint32_t adc_wait;
+static int32_t rate_code;
+static int32_t temp_code;
+
+static int32_t sample_rate(void)
 {
-    bool fresh;
-    int32_t code = ads1256_read(&fresh);
+    bool fresh = true;
+    if (adc_phase == ADC_RATE) {
+        rate_code = ads1256_read(&fresh);
+        if (sample_n == TEMP_START_SAMPLE) {
+            ads1256_temp_start();
+            adc_phase = ADC_TO_TEMP;
+            adc_wait = 0;
+        }
+    } else if (adc_phase == ADC_TO_TEMP) {
+        bool ready = ads1256_ready();
+        if (ready || ++adc_wait > ADC_SETTLE_TICKS_MAX) {
+            int32_t t = ads1256_temp_finish(ready);
+            if (ready) {
+                temp_code = t;
+            } else {
+                adc_misses++; /* the previous TEMP code stays */
+            }
+            adc_phase = ADC_TO_RATE;
+            adc_wait = 0;
+        }
+    } else if (ads1256_ready() || ++adc_wait > ADC_SETTLE_TICKS_MAX) {
+        rate_code = ads1256_resume(&fresh);
+        adc_phase = ADC_RATE;
+    }
     if (!fresh) {
         adc_misses++;
     }
-    sample_acc += code; /* 100 codes of at most 2^23: int32-safe */
+    return rate_code;
+}
+
+static void on_tick(void)
+{
+    sample_acc += sample_rate(); /* 100 codes of at most 2^23: int32-safe */
     if (++sample_n == SAMPLES_PER_PERIOD) {
         period_sum = sample_acc;
+        period_temp = temp_code;
         sample_acc = 0;
         sample_n = 0;
         periods_ready++;
@@ -199,6 +246,7 @@ int main(void)
                 .enc_right = motor.enc_right,
                 .meas_left_mm_s = motor.speed_left_mm_s,
                 .meas_right_mm_s = motor.speed_right_mm_s,
+                .temp_code = period_temp,
             };
             fw_period(&fw, &sense);
             if (emulated) {

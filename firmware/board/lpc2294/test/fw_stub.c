@@ -1,6 +1,6 @@
 /* The test core (see stub/fw.h). Each period it reports one record on the host line:
  *     'P' period(u32) adc_sum(i32) enc_left(i32) enc_right(i32) speed_left(i16)
- *     speed_right(i16) overruns(u32)                                         (27 bytes)
+ *     speed_right(i16) overruns(u32) temp_code(i32)                          (31 bytes)
  * and it obeys single-byte commands received in the previous period:
  *     'M' left(i16) right(i16)  motor command      'C'  motor cut
  *     'I'  answer 'I' serial(u32) capabilities(u32) boot_params(u32) board(8 bytes)
@@ -123,6 +123,7 @@ void fw_period(fw_t *fw, const fw_sense_t *sense)
     put(fw, &s.meas_left_mm_s, 2);
     put(fw, &s.meas_right_mm_s, 2);
     put(fw, &fw->overruns, 4);
+    put(fw, &s.temp_code, 4);
     fw->period++;
 }
 
@@ -152,4 +153,10 @@ uint32_t fw_take_tx(fw_t *fw, uint8_t *out, uint32_t max)
 uint32_t fw_tx_pending(const fw_t *fw)
 {
     return (uint32_t)fw->tx_len;
+}
+
+uint8_t fw_state(const fw_t *fw)
+{
+    (void)fw;
+    return 0u; /* idle: the stub never moves */
 }

@@ -21,6 +21,7 @@ typedef struct fw_sense {
     int32_t adc_sum;
     int32_t enc_left, enc_right;
     int16_t meas_left_mm_s, meas_right_mm_s;
+    int32_t temp_code;
 } fw_sense_t;
 
 typedef struct fw {
@@ -44,5 +45,6 @@ void fw_rx(fw_t *fw, const uint8_t *data, uint32_t n);
 void fw_note_uart_overruns(fw_t *fw, uint32_t n);
 uint32_t fw_take_tx(fw_t *fw, uint8_t *out, uint32_t max);
 uint32_t fw_tx_pending(const fw_t *fw);
+uint8_t fw_state(const fw_t *fw);
 
 #endif
