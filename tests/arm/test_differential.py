@@ -111,3 +111,24 @@ def test_temperature_compensation_reads_the_temp_pin_as_native() -> None:
         return [m for m in arm_messages(trace) if isinstance(m, Telemetry)][-1].yaw_mdeg
 
     assert abs(last_yaw(arm) - last_yaw(plain)) > 10  # the compensation acted
+
+
+@pytest.mark.slow
+def test_rest_between_activities_ends_where_natives_does() -> None:
+    """The gyro drift and the warm-up carry over the rest between activities, counted from
+    the end of the last one: the board reports the core's state after each period (sim port)
+    so that the chip's device ends the rest where native's does, here at the end of the first
+    calibration, not at boot. The frames agree until the second calibration's epoch; after it
+    the period's first samples, read before the command was decoded, are the chip's known
+    difference (see test_straight)."""
+    script = [*BOOT, (1040, CmdCalibrate(2, 500))]
+    cfg = EmulatorConfig(seed=2)
+    native = run_device("native", script, 1060, config=cfg)  # the second one still runs
+    arm = run_arm(script, 1060, config=cfg)
+    dn, da = native.device, arm.device
+    assert da._rest_from == dn._rest_from  # noqa: SLF001 - (tick, drift, thermal tick)
+    assert 10_000 > dn._rest_from[0] > 5_000  # noqa: SLF001 - the first calibration's end
+    assert da.plant.gyro.drift_dps == dn.plant.gyro.drift_dps  # carried over no counted rest
+    fn = [m for m in arm_messages(native) if getattr(m, "time_ms", 0) < 10_400]
+    fa = [m for m in arm_messages(arm) if getattr(m, "time_ms", 0) < 10_400]
+    assert [_norm(m) for m in fn] == [_norm(m) for m in fa]

@@ -43,6 +43,8 @@ class Trace:
     firmware: str
     host: list[bytes] = field(default_factory=list)
     motor: list[list[tuple[Any, ...]]] = field(default_factory=list)
+    device: Any = None
+    """The device that ran (tests read its state)."""
 
 
 def run(firmware: str, script: Iterable[tuple[int, Action]], periods: int, *,
@@ -84,6 +86,7 @@ def run(firmware: str, script: Iterable[tuple[int, Action]], periods: int, *,
         trace.host.append(dev.take_tx(drain))
         trace.motor.append(list(events))
         events.clear()
+    trace.device = dev
     return trace
 
 
