@@ -26,6 +26,10 @@ comes later in the same period rewinds the plant to the block's start and steps 
 the event at its true tick (``stats()["rewinds"]``). Commands cannot affect the samples already
 read (the motor link takes 42 ticks); an epoch's restarted noise can, for the one or two
 samples read before it, which is what the chip's timing means here.
+
+The plant, its ground truth and the epoch rule (the slow states' rest between activities) are
+Device's (:class:`~firmware_emulator.device.PlantSide`): the board's sim port reports the
+epochs, pose resets and, after each fw_period, the core's state, where an activity ends.
 """
 
 from __future__ import annotations
