@@ -144,7 +144,10 @@ def test_a_device_set_to_protocol_1_0_speaks_1_0() -> None:
     info = host.hello()
     assert (info.proto_minor, info.schema_hash) == (0, 0xC9AF5884)
     host.send(ParamList(request_id=4))
-    host.step(15)
+    for _ in range(100):  # until the whole list is out (it grows with the table)
+        host.step()
+        if _acks(host.frames, 4):
+            break
     acks = _acks(host.frames, 4)
     assert [f.msg.result for f in acks] == [R.COMPLETED]  # 1.0: no ACCEPTED first
     assert all(len(f.encoded) == 1 + 5 + 10 + 2 for f in acks)  # the 10-byte 1.0 ACK

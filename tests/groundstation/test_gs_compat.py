@@ -22,7 +22,7 @@ from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.runtime import EmulatorServer
 from groundstation.link import Link, SerialTransport
 from groundstation.moves import get_param
-from protocol import Ack, MoveResult
+from protocol import PARAMS, Ack, MoveResult
 
 ROOT = Path(__file__).resolve().parents[2]
 PROTOCOL_1_0_COMMIT = "8dbce7c5945038693e1d157e152155678c651150"
@@ -120,7 +120,7 @@ def test_a_1_1_link_reads_a_1_0_device_and_says_which_table() -> None:
             assert link.device_info.schema_hash == HASH_1_0
             assert any("protocol 1.0" in w and "part of ours" in w for w in link.warnings)
             listed = link.param_list().wait(10)
-            assert listed.ok and len(listed.param_values) == 18
+            assert listed.ok and len(listed.param_values) == len(PARAMS)
             assert not link.commands.has_pending
             assert get_param(link, "dead_zone").value == 50
             handle = link.straight(0.2, 0.3)

@@ -5,7 +5,7 @@ from __future__ import annotations
 from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.runtime import EmulatorServer
 from groundstation.link import Link, SerialTransport
-from protocol import Capability
+from protocol import PARAMS, Capability
 
 
 def test_a_clean_real_time_session_drops_nothing_and_gets_no_extra_heartbeats() -> None:
@@ -16,7 +16,7 @@ def test_a_clean_real_time_session_drops_nothing_and_gets_no_extra_heartbeats() 
             info = link.device_info
             assert info is not None and not info.capabilities & Capability.LOCKSTEP  # 14.2
             result = link.param_list().wait(10)  # the burst after HELLO (13.13)
-            assert result.ok and len(result.param_values) == 18
+            assert result.ok and len(result.param_values) == len(PARAMS)
             start_ms, start_sent = server.device.time_ms, link.heartbeat.sent
             assert server.wait_device_time(start_ms + 1000, timeout=10)
             beats = link.heartbeat.sent - start_sent
