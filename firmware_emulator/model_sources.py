@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
-    from firmware_emulator.hardware import GyroParams, RobotParams
+    from firmware_emulator.hardware import GyroParams, RobotParams, TemperatureParams
 
 
 @dataclass(frozen=True)
@@ -44,6 +44,13 @@ def gyro_defaults() -> GyroParams:
     return GyroParams()
 
 
+def temperature_defaults() -> TemperatureParams:
+    """The board temperature model with its defaults."""
+    from firmware_emulator.hardware import TemperatureParams
+
+    return TemperatureParams()
+
+
 def _models() -> tuple[tuple[str, type], ...]:
     from firmware_emulator.hardware import (
         AdcParams,
@@ -51,6 +58,7 @@ def _models() -> tuple[tuple[str, type], ...]:
         MotorParams,
         RobotParams,
         TemperatureParams,
+        TemperatureSensorParams,
     )
 
     return (
@@ -59,6 +67,7 @@ def _models() -> tuple[tuple[str, type], ...]:
         ("motor controller and encoders", MotorParams),
         ("body and floor", RobotParams),
         ("board temperature", TemperatureParams),
+        ("gyro temperature output", TemperatureSensorParams),
     )
 
 

@@ -42,13 +42,16 @@ from protocol import (
     MoveResult,
     ResultCode,
 )
+from protocol.procedures import DEFAULT_CALIBRATION_S
+from protocol.scalecal import new_gyro_scale_ppm
 
 from .config import EmulatorConfig, add_error_model_args, config_from_args
 from .device import Device
 from .errors import SimulationError
 
-DEFAULT_CALIBRATE_MS = 2000
-"""Calibration at rest before each run (an operator's short wait; the paper gives no figure)."""
+DEFAULT_CALIBRATE_MS = round(DEFAULT_CALIBRATION_S * 1000)
+"""Calibration at rest before each run: the one default of every client
+(:data:`protocol.procedures.DEFAULT_CALIBRATION_S`, justified there)."""
 TRACK_POINTS = 400
 """Polygon tracks are downsampled to about this many points."""
 _HEARTBEAT_PERIODS = 10
@@ -258,6 +261,27 @@ def run_turn(angle_deg: float, speed_m_s: float = 0.32, *, gyro: bool = True, se
     return out
 
 
+def run_scale_calibration(turns: int = 2, speed_m_s: float = 0.32, *, seed: int = 0,
+                          config: EmulatorConfig | None = None,
+                          calibrate_ms: int = DEFAULT_CALIBRATE_MS) -> dict[str, Any]:
+    """The gyro scale calibration with the emulator's truth answering: calibrate the null,
+    turn ``turns`` full turns, and compute ``gyro_scale`` from the true end heading error
+    (:func:`protocol.scalecal.new_gyro_scale_ppm`). Returns the old and new scale (ppm)."""
+    cfg = _prepare(config, seed, True)
+    dev, host = _boot(cfg, True, calibrate_ms)
+    old = dev.firmware.params["gyro_scale"]
+    budget = abs(turns) * 2 * math.pi * 0.2 / max(speed_m_s, 1e-3) * 2 + 30
+    _, result, track, _ = _run_move(dev, host, CmdTurn, budget, angle_mdeg=turns * 360_000,
+                                    speed_mm_s=round(speed_m_s * 1000))
+    true_deg = track.final[2] * _RAD2DEG
+    error = (true_deg - 360.0 * turns + 180.0) % 360.0 - 180.0
+    new = new_gyro_scale_ppm(old, turns, result.yaw_mdeg / 1000, error)
+    return {"kind": "scale_calibration", "seed": seed, "turns": turns,
+            "estimated_deg": result.yaw_mdeg / 1000, "true_deg": true_deg,
+            "end_error_deg": error, "old_ppm": old, "gyro_scale_ppm": new,
+            "unit_scale_truth": dev.plant.gyro.true_scale_factor}
+
+
 def run_polygon(sides: int, side_m: float, speed_m_s: float = 0.32, closure: bool = True,
                 clockwise: bool = False, *, gyro: bool = True, seed: int = 0,
                 config: EmulatorConfig | None = None,
@@ -348,15 +372,21 @@ def _summary_line(r: dict[str, Any]) -> str:
     if r["kind"] == "straight":
         dev = r["lateral_deviation_mm"]
         last = f"{dev[-1]:+.1f} mm at {r['marks_m'][-1]} m" if dev else "no metre mark"
-        return (f"straight seed={r['seed']} gyro={r['gyro']}: lateral {last}, true heading "
-                f"error {r['heading_error_deg']['true']:+.3f} deg, {r['duration_s']:.2f} s")
+        return (f"straight seed={r['seed']} gyro={r['gyro']}{_cal_note(r)}: lateral {last}, "
+                f"true heading error {r['heading_error_deg']['true']:+.3f} deg, "
+                f"{r['duration_s']:.2f} s")
     if r["kind"] == "turn":
-        return (f"turn seed={r['seed']} gyro={r['gyro']}: commanded "
+        return (f"turn seed={r['seed']} gyro={r['gyro']}{_cal_note(r)}: commanded "
                 f"{r['commanded_angle_deg']:.1f} deg, actual {r['actual_angle_deg']:.3f} deg "
                 f"(error {r['angle_error_deg']:+.3f} deg)")
     gap = r["closure_gap"]
-    return (f"polygon seed={r['seed']} gyro={r['gyro']} closure={r['closure']}: gap "
+    return (f"polygon seed={r['seed']} gyro={r['gyro']}{_cal_note(r)} closure={r['closure']}: gap "
             f"{gap['position_mm']:.1f} mm, heading {gap['heading_deg']:+.3f} deg")
+
+
+def _cal_note(r: dict[str, Any]) -> str:
+    """The calibration the run began with (it decides the result: issue 15)."""
+    return f" (calibrated {r['calibrate_ms'] / 1000:g} s)" if r["gyro"] else ""
 
 
 def simulate_main(args: argparse.Namespace) -> int:

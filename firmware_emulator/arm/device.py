@@ -26,12 +26,15 @@ comes later in the same period rewinds the plant to the block's start and steps 
 the event at its true tick (``stats()["rewinds"]``). Commands cannot affect the samples already
 read (the motor link takes 42 ticks); an epoch's restarted noise can, for the one or two
 samples read before it, which is what the chip's timing means here.
+
+The plant, its ground truth and the epoch rule (the slow states' rest between activities) are
+Device's (:class:`~firmware_emulator.device.PlantSide`): the board's sim port reports the
+epochs, pose resets and, after each fw_period, the core's state, where an activity ends.
 """
 
 from __future__ import annotations
 
 import copy
-import math
 import struct
 from collections.abc import Callable
 from pathlib import Path
@@ -40,12 +43,12 @@ from typing import IO, Any
 from unicorn import UC_HOOK_CODE
 
 from protocol import Frame as ProtoFrame
-from protocol import Heartbeat, Message, MoveKind, StreamDecoder
+from protocol import Heartbeat, Message, StreamDecoder
 
 from ..config import EmulatorConfig
-from ..device import DeviceTruth, _i16, _i32, _set_gyro_drift, _with_seed
+from ..device import BUSY_STATES, PlantSide
 from ..errors import DeviceError
-from ..hardware import Plant, PlantBlock, PlantTruth, epoch_rng
+from ..hardware import Plant, PlantBlock, PlantTruth
 from .ads1256 import Ads1256
 from .clock import UNITS_PER_S, UNITS_PER_TICK, instructions_in, units_per_instruction
 from .cpu import Cpu
@@ -78,13 +81,13 @@ PIN_ADS_CS, PIN_MOTOR_CUT, PIN_ADS_DRDY = 7, 10, 16
 BOOT_LIMIT_S = 2.0
 """Reset to Timer0 start: longer is reported as a hang."""
 DEFAULT_HANG_MS = 500
-_MDEG_PER_RAD = 180e3 / math.pi
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_ELF = REPO / "firmware" / "build" / "lpc2294" / "gyrobot.elf"
 
 
-class ArmDevice:
-    """The LPC2294 running ``elf`` (default: what ``make firmware`` built)."""
+class ArmDevice(PlantSide):
+    """The LPC2294 running ``elf`` (default: what ``make firmware`` built). The plant, its
+    truth and the epoch rule are :class:`~firmware_emulator.device.PlantSide`'s, as Device's."""
 
     def __init__(self, config: EmulatorConfig | None = None, *, elf: str | Path | None = None,
                  host_baud: int = 115200, trace_mmio: IO[str] | None = None,
@@ -93,18 +96,15 @@ class ArmDevice:
         if cfg.transport != "wire":
             raise DeviceError("the ARM firmware speaks bytes: config.transport must be 'wire'")
         self.config = cfg
-        self.seed = cfg.seed
         path = Path(elf) if elf is not None else DEFAULT_ELF
         if elf is None and not path.exists():
             raise ImageError(f"no firmware image at {path}: run `make firmware` first, or "
                              f"give --elf PATH")
         self.image: Image = load_image(path)
-        self.plant = Plant(_with_seed(cfg))
-        self.epoch = 0
-        self._cal_drift_dps: float | None = None
-        self._anchor = (0.0, 0.0, 0.0, 1.0, 0.0)
+        self._init_plant_side(cfg)
         self._blocks: dict[int, PlantBlock] = {}
         self._boundary_truth: PlantTruth | None = None
+        self._boundary_slow = (self.plant.gyro.drift_dps, self.plant.thermal_tick)
         self._period_busy = False  # in the servo period's work (fw_period entered, no idle)
         self._spec: dict[str, Any] | None = None
         self._spec_events: list[tuple[Any, ...]] = []
@@ -150,7 +150,7 @@ class ArmDevice:
                           self._motor_byte)
         self.uart1.early_sink = True
         self.motor_link = MotorLink(lambda: self.uart1.frame, self._motor_command)
-        self.ads = Ads1256(self._since_origin, self._sample)
+        self.ads = Ads1256(self._since_origin, self._sample, self._temp_sample)
         self.spi = Spi(self.ads, pclk, lambda: self.pinsel.connected("SPI0"),
                        lambda: not (self.gpio.out >> PIN_ADS_CS) & 1
                        and (self.gpio.dir >> PIN_ADS_CS) & 1 == 1, model_fault)
@@ -187,7 +187,8 @@ class ArmDevice:
                                               dict(self.config.params),
                                               getattr(self.config, "protocol_minor", 0)))
             bus.map(SIM_PORT_BASE, SimPort(self._on_epoch, self._anchor_odom_frame,
-                                           self._truth_words, self._write_mailbox))
+                                           self._truth_words, self._write_mailbox,
+                                           self._on_state))
         period = self.image.symbol("fw_period")
         if period is not None:
             cpu.uc.hook_add(UC_HOOK_CODE, self._on_period, begin=period, end=period)
@@ -237,7 +238,7 @@ class ArmDevice:
             self._ensure_plant(self.tick)
             self._spec = None
             self._period_busy = False
-            self._boundary_truth = self.plant.truth
+            self._mark_boundary()
             if self.now < start:
                 self.now = start
             self._run_until(start + UNITS_PER_PERIOD)
@@ -345,19 +346,25 @@ class ArmDevice:
             else:
                 plant.emergency_cut()
         elif event[0] == "epoch":
-            self._epoch_now(event[1], replay)
+            self._epoch_now(event[2], self.tick)
 
     def _trim_blocks(self) -> None:
         for start in [s for s in self._blocks if s < self.tick - 2 * TICKS_PER_PERIOD]:
             del self._blocks[start]
 
-    def _sample(self, tick: int) -> int:
+    def _block_at(self, tick: int) -> PlantBlock | None:
         self._ensure_plant(tick + 1)
-        start = tick - tick % TICKS_PER_PERIOD
-        block = self._blocks.get(start)
-        if block is None:
-            return 0
-        return int(block.adc_counts[tick - start])
+        return self._blocks.get(tick - tick % TICKS_PER_PERIOD)
+
+    def _sample(self, tick: int) -> int:
+        block = self._block_at(tick)
+        return 0 if block is None else int(block.adc_counts[tick - block.start_tick])
+
+    def _temp_sample(self, tick: int) -> int:
+        """The TEMP pin's conversion at ``tick``: its block's, as the other firmware paths
+        sense it (the plant converts it at the board's read schedule)."""
+        block = self._block_at(tick)
+        return 0 if block is None else int(block.temp_counts)
 
     def _tick_of(self, t: int) -> int:
         return 0 if self.origin is None else max(0, (t - self.origin) // UNITS_PER_TICK)
@@ -438,50 +445,32 @@ class ArmDevice:
         # the truth after the period that just ended, as Device's: the plant may already be
         # a block further if the period's work outlasted its first tick
         t = self._boundary_truth if self._boundary_truth is not None else self.plant.truth
-        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
-        return struct.pack("<Iiiiiiii", 1, _i32(ox * 1e6), _i32(oy * 1e6),
-                           _i32(oth * _MDEG_PER_RAD), _i32(t.yaw_rate_rad_s * _MDEG_PER_RAD),
-                           _i32(t.gyro_bias_rad_s * _MDEG_PER_RAD),
-                           _i16(t.ground_left_m_s * 1e3), _i16(t.ground_right_m_s * 1e3))
-
-    @property
-    def truth(self) -> DeviceTruth:
-        t = self.plant.truth
-        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
-        return DeviceTruth(t.x_m, t.y_m, t.theta_rad, ox, oy, oth, t.yaw_rate_rad_s,
-                           t.gyro_bias_rad_s, t.ground_left_m_s, t.ground_right_m_s, t.tick)
-
-    def _to_odom(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
-        ax, ay, ath, c, s = self._anchor
-        dx, dy = x - ax, y - ay
-        return c * dx + s * dy, -s * dx + c * dy, theta - ath
-
-    def _anchor_odom_frame(self) -> None:
-        x, y, theta = self.plant.robot.pose
-        self._anchor = (x, y, theta, math.cos(theta), math.sin(theta))
+        return struct.pack("<Iiiiiiii", 1, *self._sim_truth_fields(t))
 
     def _on_epoch(self, kind: int) -> None:
-        """As Device._new_epoch: the plant's process noise restarts from (seed, epoch), at
-        the start of the period in which the firmware accepted the move (rewinding the
-        period's block if it was already stepped)."""
+        """As Device._new_epoch, at the start of the period in which the firmware accepted
+        the move (rewinding the period's block if it was already stepped)."""
         self.epoch += 1
         if self.plant.tick > self.tick and self._late(("epoch", kind, self.epoch)):
             return
-        self._epoch_now((kind, self.epoch), replay=False)
+        self._epoch_now(self.epoch, self.tick)
 
-    def _epoch_now(self, kind_epoch: Any, replay: bool) -> None:
-        kind, epoch = kind_epoch if isinstance(kind_epoch, tuple) else (kind_epoch, self.epoch)
-        rng = epoch_rng(self.seed, epoch)
-        gyro = self.plant.gyro
-        if kind == MoveKind.CALIBRATION or self._cal_drift_dps is None:
-            self.plant.new_epoch(rng, redraw_drift=True)
-            if kind == MoveKind.CALIBRATION:
-                self._cal_drift_dps = gyro.drift_dps
-        else:
-            self.plant.new_epoch(rng, redraw_drift=False)
-            _set_gyro_drift(gyro, self._cal_drift_dps)
-        if self.plant.tick == self.tick:  # the truth at the boundary, with the new drift
-            self._boundary_truth = self.plant.truth
+    def _epoch_now(self, epoch: int, tick: int) -> None:
+        super()._epoch_now(epoch, tick)
+        if self.plant.tick == self.tick:  # the state at the boundary, with the new drift
+            self._mark_boundary()
+
+    def _mark_boundary(self) -> None:
+        plant = self.plant
+        self._boundary_truth = plant.truth
+        self._boundary_slow = (plant.gyro.drift_dps, plant.thermal_tick)
+
+    def _on_state(self, state: int) -> None:
+        """The board reports the core's MoveState after each fw_period: as Device after
+        each period, an activity that ended starts the rest (with the period start's slow
+        states: the plant may already be a block further)."""
+        drift, thermal = self._boundary_slow
+        self._note_activity(self.tick, state in BUSY_STATES, drift, thermal)
 
     # ---- figures ------------------------------------------------------------------------
 

@@ -11,12 +11,15 @@ from groundstation.report import figures
 from groundstation.report.csvout import write_runs_csv
 from groundstation.report.errors import ReportError
 from groundstation.report.sections import (
+    caltime,
     checks,
     model,
+    noise,
     polygons,
     setup,
     straight,
     sweep,
+    thermal,
     turns,
     umbmark,
 )
@@ -24,7 +27,8 @@ from groundstation.report.sections.base import Context
 
 REPORT_NAME = "paper.md"
 CSV_NAME = "runs.csv"
-SECTIONS = (setup, model, straight, turns, polygons, sweep, umbmark, checks)
+SECTIONS = (setup, model, straight, caltime, turns, thermal, polygons, sweep, umbmark, noise,
+            checks)
 
 TITLE = """# Reproducing Chen, Bai & Wu through the whole stack
 
