@@ -77,6 +77,7 @@ from protocol.messages import (
 )
 from protocol.params import PARAMS, PARAMS_BY_ID, PARAMS_BY_NAME, ParamDef
 from protocol.schema import REGISTRY, Direction, Message, MessageDef, WireField
+from protocol.timing import next_request_id, u32, u32_after, u32_diff, u32_signed
 
 SCHEMA_HASH: int = schema_hash()
 
@@ -92,5 +93,5 @@ __all__ = [
     "ProtocolError", "ResultCode", "Severity", "SimTruth", "StatusFlags", "StreamDecoder",
     "Telemetry", "UnknownMessageError", "ValidationError", "VersionError", "WireField",
     "crc16", "decode_frame", "decode_payload", "encode_frame", "encode_payload",
-    "schema_hash", "validate",
+    "next_request_id", "schema_hash", "u32", "u32_after", "u32_diff", "u32_signed", "validate",
 ]

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from protocol.enums import ParamType
+from protocol.timing import FAILSAFE_TIMEOUT_MS
 
 
 @dataclass(frozen=True)
@@ -58,7 +59,7 @@ PARAMS: tuple[ParamDef, ...] = (
              "Dead zone eps: the PID holds its output while |e(k)| <= eps (eq. 14)."),
     ParamDef(8, "gyro_enabled", P.BOOL, "", 0, 0, 1, 1,
              "1: the heading loop uses the gyro; 0: encoders only (the paper's baseline)."),
-    ParamDef(9, "failsafe_timeout", P.INT, "ms", 0, 100, 10_000, 500,
+    ParamDef(9, "failsafe_timeout", P.INT, "ms", 0, 100, 10_000, FAILSAFE_TIMEOUT_MS,
              "Motors stop when no valid host frame arrives for this long."),
     ParamDef(10, "max_speed", P.INT, "mm/s", 0, 10, 2_000, 800,
              "Largest speed a move command may ask for."),

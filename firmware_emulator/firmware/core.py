@@ -53,6 +53,7 @@ from protocol import (
 )
 from protocol.enums import FrameFlags
 from protocol.messages import Hello, SimTruth
+from protocol.timing import U32_MASK
 from protocol.versions import check_minor, encode_frame_at, schema_hash_at, seen_at
 
 from ..errors import DeviceError
@@ -96,7 +97,7 @@ _F_FAILSAFE = int(StatusFlags.FAILSAFE)
 _F_ESTOP = int(StatusFlags.ESTOP)
 _F_DEAD_ZONE = int(StatusFlags.IN_DEAD_ZONE)
 _F_MOVING = int(StatusFlags.MOVING)
-_U32 = 0xFFFFFFFF
+_U32 = U32_MASK
 _EVENT_TEXT = 40
 
 

@@ -7,8 +7,9 @@ from __future__ import annotations
 from collections import OrderedDict
 
 from protocol import Ack, MoveResult
+from protocol.timing import DUPLICATE_MEMORY
 
-DEDUP_DEPTH = 16
+DEDUP_DEPTH = DUPLICATE_MEMORY
 
 
 class DuplicateTable:

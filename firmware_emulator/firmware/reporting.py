@@ -20,13 +20,15 @@ from protocol import (
     Severity,
     Telemetry,
 )
+from protocol.timing import HEARTBEAT_PERIOD_MS, U32_MASK
 
 from .fixedpoint import div_round, sat16, sat32
+from .pid import SERVO_PERIOD_MS
 
 if TYPE_CHECKING:
     from .core import Firmware
 
-HEARTBEAT_PERIODS = 10
+HEARTBEAT_PERIODS = HEARTBEAT_PERIOD_MS // SERVO_PERIOD_MS  # SPEC §7, in servo periods
 STATUS_PERIODS = 100
 STATUS_MIN_PERIODS = 10
 """DEVICE_STATUS every second, and on a change of state or flags at most every 100 ms."""
@@ -42,7 +44,7 @@ in the TX buffer, so the list goes out at the line's pace beside the telemetry i
 filling the buffer (at 115200 baud, 2 per period on top of 100 Hz telemetry did, SPEC 13)."""
 EVENT_MIN_PERIODS = 100
 """Repeated EVENTs of one kind (overruns, overflows, saturation) at most once a second."""
-_U32 = 0xFFFFFFFF
+_U32 = U32_MASK
 
 
 class Reporting:

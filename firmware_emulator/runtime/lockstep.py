@@ -31,17 +31,12 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass
 
-LOCKSTEP_WINDOW_MS: int = 100
-HOST_GONE_S: float = 1.0
+from protocol.timing import LOCKSTEP_HOST_GONE_MS, LOCKSTEP_WINDOW_MS, u32_signed
+
+HOST_GONE_S: float = LOCKSTEP_HOST_GONE_MS / 1000
 """Long enough that a host paused by its own scheduler or garbage collector is waited for, as
 software-in-the-loop simulators wait for their controller; 250 ms mis-fired under CPU load
 (a UI test saw a failsafe at 10x). A host that has really gone is noticed within 1 s."""
-
-
-def _lead_ms(device_ms: int, anchor_ms: int) -> int:
-    """device - anchor, modulo 2^32 as a signed 32-bit value (time_ms wraps, SPEC section 1)."""
-    d = (device_ms - anchor_ms) & 0xFFFFFFFF
-    return d - (1 << 32) if d >= (1 << 31) else d
 
 
 @dataclass
@@ -112,4 +107,4 @@ class Lockstep:
         anchor = echo_ms if echo_ms is not None else self._last_frame_device_ms
         if anchor is None:
             return False
-        return _lead_ms(device_ms, anchor) > self.window_ms
+        return u32_signed(device_ms, anchor) > self.window_ms
