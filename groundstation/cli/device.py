@@ -23,6 +23,7 @@ from protocol import (
     ParamValue,
     ResultCode,
     argtypes,
+    u32_after,
 )
 
 
@@ -238,7 +239,7 @@ def _status_after(link: Link, time_ms: int | None) -> bool:
     st = link.store.status
     if st is None or time_ms is None:
         return st is not None
-    return 0 < ((st.time_ms - time_ms) & 0xFFFFFFFF) < 0x80000000
+    return st.time_ms != time_ms and u32_after(st.time_ms, time_ms)
 
 
 def cmd_status(args: argparse.Namespace) -> int:

@@ -52,6 +52,7 @@ from protocol import (
 from protocol.constants import PROTOCOL_MINOR
 from protocol.framing import encode_raw_frame
 from protocol.messages import clock_ms
+from protocol.timing import U32_HALF, u32_diff
 from protocol.versions import MINORS, schema_hash_at
 
 R = ResultCode
@@ -665,10 +666,10 @@ def lockstep_advertised(ctx: Context) -> str:
         raise CheckFailed("no TELEMETRY")
     t0 = time.monotonic()
     last = ctx.dut.wait_msg(Telemetry, ctx.timeout + 2, where=lambda m: (
-        time.monotonic() - t0 >= 1.0 or ((m.time_ms - first.time_ms) & 0xFFFFFFFF) >= 5000))
+        time.monotonic() - t0 >= 1.0 or u32_diff(m.time_ms, first.time_ms) >= 5000))
     if not isinstance(last, Telemetry):
         raise CheckFailed("TELEMETRY stopped")
-    rate = ((last.time_ms - first.time_ms) & 0xFFFFFFFF) / 1e3 / (time.monotonic() - t0)
+    rate = u32_diff(last.time_ms, first.time_ms) / 1e3 / (time.monotonic() - t0)
     if caps & Capability.LOCKSTEP and rate < 1.5:
         raise CheckFailed(f"LOCKSTEP advertised, but the device clock runs at {rate:.2f}x "
                           "real time: a host would pace a device that is not accelerated")
@@ -712,8 +713,8 @@ def ack_deadline(ctx: Context) -> str:
             raise CheckFailed("PARAM_GET: no ACK")
         if ack.time_ms == 0:
             raise CheckFailed("ACK.time_ms is 0 from a 1.1 device")
-        delays.append((ack.time_ms - seen) & 0xFFFFFFFF)
-    if any(d >= 0x80000000 for d in delays):
+        delays.append(u32_diff(ack.time_ms, seen))
+    if any(d >= U32_HALF for d in delays):
         raise CheckFailed("ACK.time_ms earlier than the device time seen before the command")
     median = statistics.median(delays)
     # 10 ms of deadline, 30 ms for the age of the time seen, the command's way to the UART

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from protocol import StatusFlags
+from protocol import StatusFlags, u32_diff
 
 
 def control_stats(rows: np.ndarray, distance_m: float) -> dict[str, float]:
@@ -31,7 +31,7 @@ def control_stats(rows: np.ndarray, distance_m: float) -> dict[str, float]:
     reversals = int(np.count_nonzero(signs[1:] != signs[:-1])) if signs.size > 1 else 0
     per_m = 1.0 / distance_m if distance_m > 0.05 else float("nan")  # turns: not per metre
     t = rows["time_ms"].astype(np.int64)
-    span = int((t[-1] - t[0]) & 0xFFFFFFFF) if t.size else 0
+    span = u32_diff(int(t[-1]), int(t[0])) if t.size else 0
     err = rows["pid_error_mdeg"].astype(np.float64) / 1e3
     in_dz = (rows["flags"] & int(StatusFlags.IN_DEAD_ZONE)) != 0
     return {

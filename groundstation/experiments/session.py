@@ -22,7 +22,7 @@ from groundstation.experiments.errors import JobFailed
 from groundstation.experiments.plan import Job, MoveTask, RunRecord
 from groundstation.link import Link, open_link
 from groundstation.moves import calibrate, read_param, run_move, wait_status
-from protocol import MoveState
+from protocol import MoveState, u32
 
 SPEEDUP = "max"
 """As fast as the CPU allows; the emulator paces itself on the host's heartbeats (lockstep)."""
@@ -106,7 +106,7 @@ def _set_params(link: Link, params: dict[str, int] | Any) -> None:
 def _settle(link: Link) -> None:
     """Let SETTLE_MS of device time pass (heartbeats keep the emulator's clock going)."""
     now = link.device_time_ms
-    if now is not None and not link.wait_device_time((now + SETTLE_MS) & 0xFFFFFFFF, 30.0):
+    if now is not None and not link.wait_device_time(u32(now + SETTLE_MS), 30.0):
         raise JobFailed(link.port, "the device clock stopped")
 
 

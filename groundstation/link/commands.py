@@ -54,14 +54,23 @@ from protocol import (
     ParamList,
     ParamValue,
     ResultCode,
+    next_request_id,
+    u32_after,
+    u32_diff,
     validate,
 )
+from protocol.timing import (
+    COMMAND_LOST_MS,
+    DUPLICATE_MEMORY,
+    MAX_RETRIES,
+    PROBE_AFTER_MS,
+    RETRY_INTERVAL_MS,
+)
 
-RETRY_INTERVAL_S = 0.25
-MAX_RETRIES = 3
-PROBE_AFTER_S = 1.0
-LOST_AFTER_S = 3.0
-RETRY_HORIZON = 12  # newer commands after which a command is never re-sent (margin below 16)
+RETRY_INTERVAL_S = RETRY_INTERVAL_MS / 1000
+PROBE_AFTER_S = PROBE_AFTER_MS / 1000
+LOST_AFTER_S = COMMAND_LOST_MS / 1000
+RETRY_HORIZON = DUPLICATE_MEMORY - 4  # newer commands after which one is never re-sent (margin)
 
 LONG_COMMANDS: frozenset[int] = frozenset(
     c.MSG_ID for c in (CmdStraight, CmdTurn, CmdPolygon, CmdCalibrate, ParamList))
@@ -216,10 +225,12 @@ class CommandManager:
 
     # --- issuing ------------------------------------------------------------------------------
 
-    def _allocate_id(self) -> int:
-        rid = self._next_id
-        self._next_id = 1 if rid >= 0xFFFF else rid + 1
-        return rid
+    def allocate_id(self) -> int:
+        """The next request id (SPEC §8: 1 … 65535, wrapping to 1)."""
+        with self._lock:
+            rid = self._next_id
+            self._next_id = next_request_id(rid)
+            return rid
 
     def submit(self, msg: Message) -> CommandHandle:
         """Send a command; its ``request_id`` is assigned here (any value in ``msg`` is replaced).
@@ -229,7 +240,7 @@ class CommandManager:
         if not msg.DEF.command:
             raise TypeError(f"{msg.DEF.name} is not a command")
         with self._lock:
-            msg = msg._replace(request_id=self._allocate_id())
+            msg = msg._replace(request_id=self.allocate_id())
             problem = validate(msg)
             if problem is not None:
                 self._next_id = msg.request_id  # id not used
@@ -344,10 +355,9 @@ class CommandManager:
         dev_now = self.device_time_ms
         if since_dev is None or dev_now is None:
             return wall
-        dev = ((dev_now - since_dev) & 0xFFFFFFFF) / 1e3
-        if dev > 0x7FFFFFFF / 1e3:  # the device clock went backwards: ignore it
+        if not u32_after(dev_now, since_dev):  # the device clock went backwards: ignore it
             return wall
-        return max(wall, dev)
+        return max(wall, u32_diff(dev_now, since_dev) / 1e3)
 
     def poll(self) -> None:
         """Retransmit or give up on overdue commands; call often (the link does, at 50 Hz)."""
@@ -387,6 +397,11 @@ class CommandManager:
             return
         if self.on_event is not None:
             self.on_event("retransmit", handle)
+
+    def discard(self, handle: CommandHandle) -> None:
+        """Forget a command whose first send never left (the port failed while writing it)."""
+        with self._lock:
+            self._pending.pop((handle.request_id, handle.msg.MSG_ID), None)
 
     def fail_all(self, error: CommandError | LinkClosed) -> None:
         """End every command in flight with ``error`` (link closed, device rebooted)."""

@@ -1,8 +1,8 @@
-"""The handshake of SPEC §6 and its three distinct failures.
+"""The handshake of SPEC §6 and its three distinct failures, as a state machine without I/O.
 
-The reader thread offers every DEVICE_INFO and every version-error frame carrying id 0x02 to a
-:class:`HandshakeWaiter`; :func:`run_handshake` sends HELLO every 250 ms for a time budget
-(10 s of host time), and turns what came back into a :class:`DeviceInfo` or the matching error:
+:class:`Handshake` is driven by the host session: it says when a HELLO is due (now, then every
+250 ms of host time for a budget of 10 s), takes every DEVICE_INFO and every version-error frame
+carrying id 0x02, and turns what came back into a :class:`DeviceInfo` or the matching error:
 
 * nothing came back: :class:`NoAnswer` (naming the port, whether any bytes or frames came, and
   whether the device runs slower than real time);
@@ -14,9 +14,6 @@ The reader thread offers every DEVICE_INFO and every version-error frame carryin
 
 from __future__ import annotations
 
-import threading
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 from groundstation.errors import NoAnswer, SchemaMismatch, VersionMismatch
@@ -26,20 +23,21 @@ from protocol import (
     SCHEMA_HASH,
     DeviceInfo,
     Hello,
-    Message,
     ProtocolError,
     VersionError,
     decode_payload,
+    u32_after,
+    u32_diff,
 )
+from protocol.timing import HELLO_BUDGET_MS, HELLO_INTERVAL_MS
 from protocol.versions import MINORS, schema_hash_at
 
-HELLO_INTERVAL_S = 0.25
-HELLO_BUDGET_S = 10.0
+HELLO_INTERVAL_S = HELLO_INTERVAL_MS / 1000
+HELLO_BUDGET_S = HELLO_BUDGET_MS / 1000
 """How long HELLO is repeated (SPEC §6 step 3): a budget, not a small count. At 1 % byte loss a
 60-byte DEVICE_INFO gets through about half the time; 40 tries fail about once in 10^12."""
 HELLO_ATTEMPTS: int | None = None  # no cap on the count: the budget decides
 HOST_NAME = "groundstation"
-_POLL_S = 0.02
 
 
 @dataclass(frozen=True)
@@ -50,35 +48,15 @@ class HandshakeAnswer:
     frame_version: int
 
 
-class HandshakeWaiter:
-    """A one-slot mailbox filled by the reader thread."""
-
-    def __init__(self) -> None:
-        self._event = threading.Event()
-        self._answer: HandshakeAnswer | None = None
-
-    def reset(self) -> None:
-        self._answer = None
-        self._event.clear()
-
-    def offer_info(self, info: DeviceInfo) -> None:
-        self._answer = HandshakeAnswer(info, PROTOCOL_MAJOR)
-        self._event.set()
-
-    def offer_version_error(self, err: VersionError) -> None:
-        if err.msg_id != DeviceInfo.MSG_ID:
-            return
-        try:
-            info: DeviceInfo | None = decode_payload(DeviceInfo.MSG_ID, err.payload)
-        except ProtocolError:  # pragma: no cover - the frozen layout always decodes
-            info = None
-        self._answer = HandshakeAnswer(info, err.version)
-        self._event.set()
-
-    def wait(self, timeout: float) -> HandshakeAnswer | None:
-        if self._event.wait(timeout):
-            return self._answer
+def answer_of_version_error(err: VersionError) -> HandshakeAnswer | None:
+    """The answer a version-error frame carries, if it is a DEVICE_INFO (SPEC §6 step 3)."""
+    if err.msg_id != DeviceInfo.MSG_ID:
         return None
+    try:
+        info: DeviceInfo | None = decode_payload(DeviceInfo.MSG_ID, err.payload)
+    except ProtocolError:  # pragma: no cover - the frozen layout always decodes
+        info = None
+    return HandshakeAnswer(info, err.version)
 
 
 def hello(host_name: str = HOST_NAME) -> Hello:
@@ -117,17 +95,13 @@ class _DeviceRate:
     """How fast the device clock seen advances against ours, to tell a device slower than real
     time from one that does not answer (issue 13.14)."""
 
-    def __init__(self, device_ms: Callable[[], int | None], clock: Callable[[], float]) -> None:
-        self._device_ms = device_ms
-        self._clock = clock
+    def __init__(self) -> None:
         self._first: tuple[float, int] | None = None
         self._last: tuple[float, int] | None = None
 
-    def sample(self) -> None:
-        dev = self._device_ms()
+    def sample(self, now: float, dev: int | None) -> None:
         if dev is None:
             return
-        now = self._clock()
         if self._first is None:
             self._first = (now, dev)
         elif self._last is None or self._last[1] != dev:
@@ -138,45 +112,58 @@ class _DeviceRate:
         if self._first is None or self._last is None:
             return None
         (w0, d0), (w1, d1) = self._first, self._last
-        advanced = ((d1 - d0) & 0xFFFFFFFF) / 1e3
-        return None if w1 - w0 < 0.5 or advanced > 0x7FFFFFFF / 1e3 else advanced / (w1 - w0)
+        if w1 - w0 < 0.5 or not u32_after(d1, d0):
+            return None
+        return u32_diff(d1, d0) / 1e3 / (w1 - w0)
 
 
-def run_handshake(port: str, send: Callable[[Message, int], object], waiter: HandshakeWaiter,
-                  progress: Callable[[], tuple[int, int]], *,
-                  attempts: int | None = HELLO_ATTEMPTS, interval: float = HELLO_INTERVAL_S,
-                  budget_s: float = HELLO_BUDGET_S, host_name: str = HOST_NAME,
-                  device_ms: Callable[[], int | None] = lambda: None,
-                  clock: Callable[[], float] = time.monotonic) -> tuple[DeviceInfo, list[str]]:
-    """Send HELLO until answered; return the DEVICE_INFO and any warnings.
+class Handshake:
+    """One run of SPEC §6 step 3: HELLO at once and every ``interval`` s of host time until an
+    answer, for ``budget_s`` s (and at most ``attempts`` HELLOs, if given).
 
-    HELLO goes every ``interval`` of host time until ``budget_s`` has passed (and at most
-    ``attempts`` times, if given). Host time, not device time (SPEC §6 step 3): an accelerated
-    device waits at t = 0 for our first valid frame, so its clock cannot pace our HELLOs.
-    ``device_ms()`` is the latest device time seen (None before any): if the device clock
-    advanced far slower than ours, :class:`NoAnswer` says the device runs slower than real
-    time. ``progress()`` gives (bytes, valid frames) received so far, to tell a silent port
-    from one that talks but never answers.
+    Host time, not device time: an accelerated device waits at t = 0 for our first valid frame,
+    so its clock cannot pace our HELLOs. :meth:`due` says whether to send a HELLO now;
+    :meth:`answered` checks an answer (raising the matching :class:`HandshakeError`);
+    :meth:`expired` builds the :class:`NoAnswer` once the budget is spent.
     """
-    waiter.reset()
-    rate = _DeviceRate(device_ms, clock)
-    t0 = clock()
-    sends = 0
-    while True:
-        send(hello(host_name), 0)
-        sends += 1
-        due = clock() + interval
-        while True:
-            answer = waiter.wait(max(0.0, min(_POLL_S, due - clock())))
-            if answer is not None:
-                warnings = check_answer(port, answer)
-                assert answer.info is not None
-                return answer.info, warnings
-            rate.sample()
-            if clock() >= due:
-                break
-        if clock() - t0 >= budget_s or (attempts is not None and sends >= attempts):
-            break
-    nbytes, frames = progress()
-    raise NoAnswer(port, sends, nbytes, frames, device_rate=rate.rate(),
-                   frames_per_s=frames / max(clock() - t0, 1e-3))
+
+    def __init__(self, port: str, now: float, *, attempts: int | None = HELLO_ATTEMPTS,
+                 interval: float = HELLO_INTERVAL_S, budget_s: float = HELLO_BUDGET_S,
+                 host_name: str = HOST_NAME) -> None:
+        self.port = port
+        self.attempts = attempts
+        self.interval = interval
+        self.budget_s = budget_s
+        self.hello = hello(host_name)
+        self.sends = 0
+        self._t0 = now
+        self._next = now
+        self._rate = _DeviceRate()
+
+    def due(self, now: float, device_ms: int | None) -> bool:
+        """Whether a HELLO goes now (counted as sent). ``device_ms``: the latest device time
+        seen, if any, to say in a :class:`NoAnswer` that the device runs slow."""
+        self._rate.sample(now, device_ms)
+        if now < self._next or self.out_of_budget(now):
+            return False
+        self.sends += 1
+        self._next = now + self.interval
+        return True
+
+    def out_of_budget(self, now: float) -> bool:
+        """The last HELLO's interval has passed and the budget (or the count) is spent."""
+        if self.sends == 0 or now < self._next:
+            return False
+        return now - self._t0 >= self.budget_s or (
+            self.attempts is not None and self.sends >= self.attempts)
+
+    def expired(self, now: float, nbytes: int, frames: int) -> NoAnswer:
+        """The error of a handshake that got no answer, given what was received meanwhile."""
+        return NoAnswer(self.port, self.sends, nbytes, frames, device_rate=self._rate.rate(),
+                        frames_per_s=frames / max(now - self._t0, 1e-3))
+
+    def answered(self, answer: HandshakeAnswer) -> tuple[DeviceInfo, list[str]]:
+        """The DEVICE_INFO and any warnings, or the matching :class:`HandshakeError`."""
+        warnings = check_answer(self.port, answer)
+        assert answer.info is not None
+        return answer.info, warnings

@@ -27,12 +27,12 @@ import threading
 import time
 from collections.abc import Callable
 
-from protocol import Heartbeat, Message
+from protocol import Heartbeat, Message, u32, u32_after, u32_diff
+from protocol.timing import HEARTBEAT_PERIOD_MS, LOCKSTEP_STALL_MS, LOCKSTEP_STEP_MS, U32_HALF
 
-HEARTBEAT_PERIOD_S = 0.1
-LOCKSTEP_STEP_MS = 50
-DEVICE_PERIOD_MS = 100
-STALL_PERIOD_S = 0.02
+HEARTBEAT_PERIOD_S = HEARTBEAT_PERIOD_MS / 1000
+DEVICE_PERIOD_MS = HEARTBEAT_PERIOD_MS
+STALL_PERIOD_S = LOCKSTEP_STALL_MS / 1000
 
 
 class HeartbeatService:
@@ -61,7 +61,7 @@ class HeartbeatService:
         self._first: tuple[float, int] | None = None  # (wall, device ms) of the first time seen
 
     def host_time_ms(self) -> int:
-        return round((self._clock() - self._t0) * 1000) & 0xFFFFFFFF
+        return u32(round((self._clock() - self._t0) * 1000))
 
     @property
     def echo_time_ms(self) -> int:
@@ -94,7 +94,7 @@ class HeartbeatService:
         if advanced is None:
             self.send_now()
             return
-        if advanced >= 0x80000000:  # the clock went backwards (a reboot): start again
+        if advanced >= U32_HALF:  # the clock went backwards (a reboot): start again
             self.send_now()
             return
         if advanced >= DEVICE_PERIOD_MS:  # SPEC §7: every 100 ms of device time seen
@@ -109,7 +109,7 @@ class HeartbeatService:
     def _advanced(self) -> int | None:
         """Device ms seen since the echo of the last heartbeat, modulo 2^32 (None: none sent)."""
         sent = self._echo_sent
-        return None if sent is None else (self._echo - sent) & 0xFFFFFFFF
+        return None if sent is None else u32_diff(self._echo, sent)
 
     def _check_accelerated(self) -> None:
         """Since the first device time seen, has the device clock gained on ours by half as
@@ -120,8 +120,8 @@ class HeartbeatService:
                 self._first = (now, self._echo)
             return
         wall0, echo0 = self._first
-        gained = (self._echo - echo0) & 0xFFFFFFFF
-        if gained < 0x80000000 and gained > 1.5 * (now - wall0) * 1e3 + 200:
+        gained = u32_diff(self._echo, echo0)
+        if u32_after(self._echo, echo0) and gained > 1.5 * (now - wall0) * 1e3 + 200:
             self.accelerated = True
 
     def tick(self) -> None:

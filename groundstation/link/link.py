@@ -1,48 +1,57 @@
-"""The link: one transport, its reader and service threads, and everything that runs on them.
+"""The link: one transport, its reader and service threads, around one host session.
 
-:class:`Link` ties a :class:`Transport` to the protocol: the reader thread feeds each chunk to a
-:class:`protocol.StreamDecoder` and dispatches every frame to the handshake, the command
-manager, the heartbeat clock, the :class:`Store` and then to listeners (a recorder, a UI
-queue). A service thread sends wall-clock heartbeats, runs command retries and notices a lost
-link. Nothing needs asyncio; a UI polls the store or drains a :class:`QueueListener`.
+:class:`Link` ties a :class:`Transport` to a :class:`~groundstation.link.session.HostSession`
+(the protocol without I/O: handshake, commands, heartbeats, device clock): the reader thread
+feeds each chunk to the session and hands every frame it yields to the :class:`Store` and then
+to listeners (a recorder, a UI queue); a service thread runs the session's timers (wall-clock
+heartbeats, command retries, a lost link). Whatever the session queues is written at once,
+under one lock. Nothing needs asyncio; a UI polls the store or drains a :class:`QueueListener`.
 """
 
 from __future__ import annotations
 
 import contextlib
-import enum
+import math
 import queue
 import threading
 import time
 from collections.abc import Callable, Iterable
+from typing import Any
 
 from groundstation.errors import (
-    DeviceRebooted,
     GroundStationError,
-    HandshakeError,
     LinkClosed,
     LinkError,
     ParamError,
 )
-from groundstation.link.commands import CommandHandle, CommandManager
+from groundstation.link.commands import CommandHandle
 from groundstation.link.handshake import (
     HELLO_ATTEMPTS,
     HELLO_BUDGET_S,
     HELLO_INTERVAL_S,
     HOST_NAME,
-    HandshakeWaiter,
-    run_handshake,
 )
-from groundstation.link.heartbeat import HEARTBEAT_PERIOD_S, LOCKSTEP_STEP_MS, HeartbeatService
+from groundstation.link.heartbeat import HEARTBEAT_PERIOD_S, LOCKSTEP_STEP_MS
 from groundstation.link.reader import ReaderThread
-from groundstation.link.stats import LinkStats
+from groundstation.link.session import (
+    LINK_LOST_S,
+    REBOOT_MARGIN_MS,
+    CommandEvent,
+    HandshakeDone,
+    HandshakeFailed,
+    HostSession,
+    LinkLost,
+    LinkRestored,
+    LinkState,
+    Rebooted,
+    SessionEvent,
+    StateChanged,
+)
 from groundstation.link.transport import Transport
 from groundstation.store import Store
 from protocol import (
     PARAMS_BY_ID,
     PARAMS_BY_NAME,
-    Ack,
-    Capability,
     CmdCalibrate,
     CmdClearEstop,
     CmdEstop,
@@ -52,39 +61,19 @@ from protocol import (
     CmdStop,
     CmdStraight,
     CmdTurn,
-    CrcError,
     DeviceInfo,
     Frame,
-    FrameEncoder,
     FrameError,
-    FramingError,
-    Heartbeat,
-    LengthError,
     Message,
-    MoveProgress,
-    MoveResult,
     ParamGet,
     ParamList,
     ParamSet,
-    ParamValue,
     Severity,
-    StreamDecoder,
-    VersionError,
 )
-from protocol.messages import clock_ms
 
-LINK_LOST_S = 0.5
 SERVICE_PERIOD_S = 0.02
-REBOOT_MARGIN_MS = 200  # device time going back by more than this means it rebooted
-_U32 = 0xFFFFFFFF
-
-
-class LinkState(enum.StrEnum):
-    CLOSED = "closed"
-    CONNECTING = "connecting"
-    CONNECTED = "connected"
-    LOST = "lost"  # nothing valid for 500 ms; recovers by itself when frames return
-    FAILED = "failed"  # the port went away
+__all__ = ["LINK_LOST_S", "REBOOT_MARGIN_MS", "SERVICE_PERIOD_S", "Link", "LinkListener",
+           "LinkState", "QueueListener"]
 
 
 class LinkListener:
@@ -150,6 +139,20 @@ class QueueListener(LinkListener):
         return out
 
 
+
+class _SessionAttr:
+    """A setting of the Link that is its session's (the session holds it, once)."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+
+    def __get__(self, link: Link | None, owner: type | None = None) -> Any:
+        return self if link is None else getattr(link.session, self.name)
+
+    def __set__(self, link: Link, value: object) -> None:
+        setattr(link.session, self.name, value)
+
+
 class Link:
     """A session with one device over one transport. Use as a context manager or open/close."""
 
@@ -164,42 +167,57 @@ class Link:
                  command_options: dict[str, float] | None = None) -> None:
         self.transport = transport
         self.store = store if store is not None else Store()
-        self.host_name = host_name
-        self.lost_after_s = lost_after_s
-        self.handshake_attempts = handshake_attempts
-        self.handshake_budget_s = handshake_budget_s
-        self.handshake_interval_s = handshake_interval_s
         self._listeners: list[LinkListener] = list(listeners)
-        self._decoder = StreamDecoder()
-        self._encoder = FrameEncoder()
-        self._tx_lock = threading.Lock()
-        self.stats = LinkStats(self._decoder.stats)
-        self.heartbeat = HeartbeatService(self.send, period_s=heartbeat_period_s,
-                                          lockstep_step_ms=lockstep_step_ms)
-        self.commands = CommandManager(self.send, self.stats, **(command_options or {}))
-        self.commands.on_event = self._command_event
-        self._waiter = HandshakeWaiter()
+        self.session = HostSession(
+            port=transport.name, host_name=host_name, now=time.monotonic(),
+            lost_after_s=lost_after_s, heartbeat_period_s=heartbeat_period_s,
+            lockstep_step_ms=lockstep_step_ms, handshake_attempts=handshake_attempts,
+            handshake_budget_s=handshake_budget_s, handshake_interval_s=handshake_interval_s,
+            command_options=command_options)
+        # one lock around every session call and the write of what it queued, so frames
+        # leave in the order the session built them (heartbeats in the order of their echoes)
+        self._lock = threading.RLock()
+        self.stats = self.session.stats
+        self.heartbeat = self.session.heartbeat
+        self.commands = self.session.commands
         self._reader: ReaderThread | None = None
         self._service: threading.Thread | None = None
         self._stop = threading.Event()
-        self.state = LinkState.CLOSED
-        self.device_info: DeviceInfo | None = None
-        self.warnings: list[str] = []
         self.error: BaseException | None = None
-        self._last_valid = 0.0
-        self._lost_since = 0.0
-        self._device_time: int | None = None
-        self._rehandshake = False
         self._listener_errors = 0
-        self._synced = False  # the first run after opening may be the tail of a frame
-        self._rebase = False
-        self.startup_fragments = 0
+        self._handshake_signal = threading.Event()
+        self._handshake_result: DeviceInfo | BaseException | None = None
 
-    # --- lifecycle ----------------------------------------------------------------------------
+    # --- the session's settings and state -----------------------------------------------------
+
+    # settings a caller may change between handshakes
+    host_name = _SessionAttr("host_name")
+    lost_after_s = _SessionAttr("lost_after_s")
+    handshake_attempts = _SessionAttr("handshake_attempts")
+    handshake_budget_s = _SessionAttr("handshake_budget_s")
+    handshake_interval_s = _SessionAttr("handshake_interval_s")
+
+    @property
+    def state(self) -> LinkState:
+        return self.session.state
+
+    @property
+    def device_info(self) -> DeviceInfo | None:
+        return self.session.device_info
+
+    @property
+    def warnings(self) -> list[str]:
+        return self.session.warnings
+
+    @property
+    def startup_fragments(self) -> int:
+        return self.session.startup_fragments
 
     @property
     def port(self) -> str:
         return self.transport.name
+
+    # --- lifecycle ----------------------------------------------------------------------------
 
     def __enter__(self) -> Link:
         if self.state == LinkState.CLOSED:
@@ -221,9 +239,9 @@ class Link:
             self._set_state(LinkState.CLOSED, "port not opened")
             raise
         self.transport.discard_input()
-        self._synced = False
+        with self._lock:
+            self._dispatch(self.session.opened(time.monotonic()))
         self._stop.clear()
-        self._last_valid = time.monotonic()
         self._reader = ReaderThread(self.transport, self)
         self._reader.start()
         self._service = threading.Thread(target=self._service_loop, name="gs-service",
@@ -239,30 +257,29 @@ class Link:
             raise
 
     def handshake(self) -> DeviceInfo:
-        """Run SPEC §6 (HELLO until DEVICE_INFO), then start heartbeats."""
-        with self._tx_lock:
-            self.transport.write(b"\x00")  # ends any partial frame the device holds (SPEC §3)
-        stats = self.stats.rx
-        info, warnings = run_handshake(
-            self.port, self.send, self._waiter, lambda: (stats.bytes, stats.frames),
-            attempts=self.handshake_attempts, interval=self.handshake_interval_s,
-            budget_s=self.handshake_budget_s, host_name=self.host_name,
-            device_ms=lambda: self._device_time)
-        self.device_info = info
-        self.warnings = warnings
-        # 1.1 advertises LOCKSTEP exactly when it is in force (SPEC §7); 1.0 always did
-        self.heartbeat.lockstep_possible = bool(
-            info.proto_minor < 1 or info.capabilities & Capability.LOCKSTEP)
-        for text in warnings:
-            self.store.note(Severity.WARNING, "SCHEMA", text)
-        self.heartbeat.enabled = True
-        self.heartbeat.send_now()
-        self._last_valid = time.monotonic()
-        self.store.note(Severity.INFO, "HANDSHAKE",
-                        f"{info.firmware_name} {info.fw_major}.{info.fw_minor}.{info.fw_patch} "
-                        f"on {info.board}, protocol {info.proto_major}.{info.proto_minor}")
-        self._set_state(LinkState.CONNECTED, "handshake done")
-        return info
+        """Run SPEC §6 (HELLO until DEVICE_INFO), then start heartbeats.
+
+        The session repeats HELLO on its timers; this thread waits for its answer, running
+        the timers itself meanwhile (so a busy service thread cannot delay a HELLO).
+        """
+        with self._lock:
+            self._handshake_signal.clear()
+            self._handshake_result = None
+            self._dispatch(self.session.start_handshake(time.monotonic()))
+            self._flush()
+        while not self._handshake_signal.wait(SERVICE_PERIOD_S):
+            if self.state in (LinkState.CLOSED, LinkState.FAILED):
+                if isinstance(self.error, LinkError):
+                    raise self.error
+                raise LinkClosed(f"{self.port}: link closed during the handshake")
+            with self._lock:
+                self._dispatch(self.session.poll(time.monotonic()))
+                self._flush()
+        result = self._handshake_result
+        if isinstance(result, BaseException):
+            raise result
+        assert result is not None
+        return result
 
     def close(self) -> None:
         """Stop the threads, close the port and fail commands still in flight."""
@@ -277,8 +294,8 @@ class Link:
             if thread is not None and thread is not threading.current_thread():
                 thread.join(2.0)
         self._reader = self._service = None
-        self.commands.fail_all(LinkClosed(f"{self.port}: link closed"))
-        self._set_state(LinkState.CLOSED, "closed")
+        with self._lock:
+            self._dispatch(self.session.closed(LinkClosed(f"{self.port}: link closed")))
 
     # --- listeners ----------------------------------------------------------------------------
 
@@ -294,182 +311,121 @@ class Link:
             self.store.note(Severity.ERROR, "LISTENER", f"listener error: {exc!r}")
 
     def _set_state(self, state: LinkState, reason: str) -> None:
-        if state == self.state:
-            return
-        self.state = state
-        self.store.set_link_state(state.value)
-        for listener in self._listeners:
-            try:
-                listener.on_state(state, reason)
-            except Exception as exc:  # a listener's bug must not stop the link
-                self._listener_failed(exc)
+        with self._lock:
+            self._dispatch(self.session.set_state(state, reason))
+
+    # --- the session's events (under the lock) ------------------------------------------------
+
+    def _dispatch(self, events: Iterable[SessionEvent], t_ns: int = 0) -> None:
+        """Hand what the session yields to the store, the listeners and a waiting handshake."""
+        listeners = self._listeners
+        store = self.store
+        for ev in events:
+            if isinstance(ev, Frame):
+                store.ingest(ev, t_ns)
+                for listener in listeners:
+                    try:
+                        listener.on_frame(ev, t_ns)
+                    except Exception as exc:  # a listener's bug must not stop the link
+                        self._listener_failed(exc)
+            elif isinstance(ev, FrameError):
+                for listener in listeners:
+                    try:
+                        listener.on_error(ev, t_ns)
+                    except Exception as exc:  # a listener's bug must not stop the link
+                        self._listener_failed(exc)
+            else:
+                self._session_event(ev)
+
+    def _session_event(self, ev: SessionEvent) -> None:
+        store = self.store
+        if isinstance(ev, StateChanged):
+            store.set_link_state(ev.state.value)
+            for listener in self._listeners:
+                try:
+                    listener.on_state(ev.state, ev.reason)
+                except Exception as exc:  # a listener's bug must not stop the link
+                    self._listener_failed(exc)
+        elif isinstance(ev, HandshakeDone):
+            info = ev.info
+            for text in ev.warnings:
+                store.note(Severity.WARNING, "SCHEMA", text)
+            store.note(Severity.INFO, "HANDSHAKE",
+                       f"{info.firmware_name} {info.fw_major}.{info.fw_minor}.{info.fw_patch} "
+                       f"on {info.board}, protocol {info.proto_major}.{info.proto_minor}")
+            if ev.requested:
+                self._handshake_result = info
+                self._handshake_signal.set()
+        elif isinstance(ev, HandshakeFailed):
+            if ev.requested:
+                self._handshake_result = ev.error
+                self._handshake_signal.set()
+            else:
+                store.note(Severity.ERROR, "HANDSHAKE", str(ev.error))
+        elif isinstance(ev, Rebooted):
+            store.note(Severity.WARNING, "REBOOT",
+                       f"device rebooted (clock {ev.previous_ms} ms -> {ev.time_ms} ms): "
+                       "handshaking again")
+        elif isinstance(ev, LinkLost):
+            store.note(Severity.WARNING, "LINK",
+                       f"link lost: nothing valid for {self.lost_after_s * 1e3:.0f} ms")
+        elif isinstance(ev, LinkRestored):
+            store.note(Severity.INFO, "LINK", f"link restored after {ev.gap_s:.1f} s")
+        elif (isinstance(ev, CommandEvent) and ev.kind == "error"
+              and ev.handle.error is not None):
+            store.note(Severity.WARNING, "COMMAND", str(ev.handle.error))
 
     # --- sending ------------------------------------------------------------------------------
 
+    def _flush(self) -> None:
+        """Write what the session queued (under the lock), telling the listeners."""
+        for out in self.session.frames_to_send():
+            self.transport.write(out.wire)
+            if out.msg is not None and self._listeners:
+                t_ns = time.time_ns()
+                for listener in self._listeners:
+                    try:
+                        listener.on_tx(out.msg, out.wire, out.flags, t_ns)
+                    except Exception as exc:  # a listener's bug must not stop the link
+                        self._listener_failed(exc)
+
     def send(self, msg: Message, flags: int = 0) -> bytes:
         """Encode and write one frame; returns its wire bytes. Thread-safe."""
-        with self._tx_lock:
-            wire = self._encoder.encode(msg, flags)
-            self.transport.write(wire)
-            t_ns = time.time_ns()
-            self.stats.count_tx(msg.DEF.name, len(wire), bool(flags & 0x02))
-            for listener in self._listeners:
-                try:
-                    listener.on_tx(msg, wire, flags, t_ns)
-                except Exception as exc:  # a listener's bug must not stop the link
-                    self._listener_failed(exc)
+        with self._lock:
+            wire = self.session.send(msg, flags)
+            self._flush()
         return wire
 
     # --- receiving (reader thread) ------------------------------------------------------------
 
     def data_received(self, data: bytes, t_ns: int) -> None:
-        items = self._decoder.feed(data)
-        if not self._synced and items:
-            self._synced = True
-            first = items[0]
-            if isinstance(first, CrcError | FramingError | LengthError):
-                # we opened the port in the middle of a frame: its tail is not a line error
-                self._uncount(first)
-                items = items[1:]
-        listeners = self._listeners
-        store_ingest = self.store.ingest
-        count_rx = self.stats.count_rx
-        got_valid = False
-        for item in items:
-            if isinstance(item, Frame):
-                got_valid = True
-                msg = item.msg
-                count_rx(msg.DEF.name)
-                time_ms = clock_ms(msg)  # the device clock (not ACK.time_ms: 0 from 1.0)
-                if time_ms is not None:
-                    self._device_clock(time_ms)
-                self._route(msg)
-                store_ingest(item, t_ns)
-                for listener in listeners:
-                    try:
-                        listener.on_frame(item, t_ns)
-                    except Exception as exc:  # a listener's bug must not stop the link
-                        self._listener_failed(exc)
-            else:
-                if isinstance(item, VersionError):
-                    self._waiter.offer_version_error(item)
-                for listener in listeners:
-                    try:
-                        listener.on_error(item, t_ns)
-                    except Exception as exc:  # a listener's bug must not stop the link
-                        self._listener_failed(exc)
-        if got_valid:
-            self._last_valid = time.monotonic()
-            if self.state == LinkState.LOST:
-                gap = self._last_valid - self._lost_since
-                self.store.note(Severity.INFO, "LINK", f"link restored after {gap:.1f} s")
-                self._set_state(LinkState.CONNECTED, "frames returned")
-        if self._rebase:
-            self._rebase = False
-            self.stats.rebase()
-        with contextlib.suppress(LinkError):  # the port is going away: connection_lost follows
-            self.heartbeat.after_chunk()
-            if self.commands.has_pending:
-                # an accelerated device's clock moves a lot between two service ticks: check
-                # device-time timeouts as soon as its time is seen
-                self.commands.poll()
-
-    def _uncount(self, err: FrameError) -> None:
-        stats = self._decoder.stats
-        name = {"crc": "crc_errors", "framing": "framing_errors",
-                "length": "length_errors"}.get(err.kind)
-        if name is not None and getattr(stats, name) > 0:
-            setattr(stats, name, getattr(stats, name) - 1)
-        self.startup_fragments += 1
-
-    def _route(self, msg: Message) -> None:
-        commands = self.commands
-        if isinstance(msg, Ack):
-            commands.on_ack(msg)
-        elif isinstance(msg, MoveProgress):
-            commands.on_move_progress(msg)
-        elif isinstance(msg, MoveResult):
-            commands.on_move_result(msg)
-        elif isinstance(msg, ParamValue):
-            commands.on_param_value(msg)
-        elif isinstance(msg, Heartbeat):
-            if msg.echo_time_ms:
-                rtt = (self.heartbeat.host_time_ms() - msg.echo_time_ms) & _U32
-                if rtt < 60_000:
-                    self.stats.add_heartbeat_rtt(float(rtt))
-        elif isinstance(msg, DeviceInfo):
-            if self.state == LinkState.CONNECTING:
-                self._rebase = True  # the session starts here (after this chunk)
-            self._waiter.offer_info(msg)
-            if self.state in (LinkState.CONNECTED, LinkState.LOST):
-                self.device_info = msg
-
-    def _device_clock(self, time_ms: int) -> None:
-        prev = self._device_time
-        if prev is not None:
-            back = (prev - time_ms) & _U32
-            if REBOOT_MARGIN_MS < back < 0x80000000 and self.heartbeat.enabled:
-                self._rebooted(prev, time_ms)
-        self._device_time = time_ms
-        self.heartbeat.device_time(time_ms)
-        self.commands.device_time_ms = time_ms
-
-    def _rebooted(self, prev: int, now: int) -> None:
-        self.stats.reboots += 1
-        self._decoder.reset_sequence()
-        self.heartbeat.reset_device_time()
-        self.commands.fail_all(DeviceRebooted(
-            f"{self.port}: device rebooted (clock went from {prev} ms to {now} ms)"))
-        self.store.note(Severity.WARNING, "REBOOT",
-                        f"device rebooted (clock {prev} ms -> {now} ms): handshaking again")
-        self._rehandshake = True
+        with self._lock:
+            self._dispatch(self.session.receive(data, time.monotonic()), t_ns)
+            with contextlib.suppress(LinkError):  # the port is going away: connection_lost follows
+                self._flush()
 
     def connection_lost(self, exc: BaseException | None) -> None:
         if exc is None or self._stop.is_set():
             return
         self.error = exc
-        self.heartbeat.enabled = False
         text = str(exc) if isinstance(exc, GroundStationError) else repr(exc)
         self.store.note(Severity.ERROR, "PORT", text)
-        self.commands.fail_all(LinkClosed(text))
-        self._set_state(LinkState.FAILED, text)
+        with self._lock:
+            self._dispatch(self.session.closed(LinkClosed(text), LinkState.FAILED, text))
 
     # --- service thread -----------------------------------------------------------------------
 
     def _service_loop(self) -> None:
-        next_rates = 0.0
         while not self._stop.wait(SERVICE_PERIOD_S):
             try:
-                self._service_once()
-                now = time.monotonic()
-                if now >= next_rates:
-                    self.stats.sample_rates(now)
-                    next_rates = now + 0.25
+                with self._lock:
+                    self._dispatch(self.session.poll(time.monotonic()))
+                    self._flush()
             except LinkError:
                 if self._stop.is_set():
                     return
             except Exception as exc:  # pragma: no cover - keep servicing; report once
                 self._listener_failed(exc)
-
-    def _service_once(self) -> None:
-        if self.state in (LinkState.FAILED, LinkState.CLOSED):
-            return
-        self.heartbeat.tick()
-        self.commands.poll()
-        now = time.monotonic()
-        if self.state == LinkState.CONNECTED and now - self._last_valid > self.lost_after_s:
-            self._lost_since = self._last_valid
-            self.stats.link_lost_events += 1
-            self.store.note(Severity.WARNING, "LINK",
-                            f"link lost: nothing valid for {self.lost_after_s * 1e3:.0f} ms")
-            self._set_state(LinkState.LOST, "no valid frame")
-        if self._rehandshake:
-            self._rehandshake = False
-            try:
-                self.handshake()
-            except HandshakeError as exc:
-                self.store.note(Severity.ERROR, "HANDSHAKE", str(exc))
-                self._rehandshake = True  # keep trying while the device is there
 
     # --- waiting ------------------------------------------------------------------------------
 
@@ -479,38 +435,39 @@ class Link:
 
     def wait_device_time(self, time_ms: int, timeout: float) -> bool:
         """Block until the device clock seen has reached ``time_ms``."""
-        def reached() -> bool:
-            now = self._device_time
-            return now is not None and ((now - time_ms) & _U32) < 0x80000000
-        return self.store.wait_for(reached, timeout)
+        return self.store.wait_for(lambda: self.session.reached(time_ms), timeout)
 
     @property
     def device_time_ms(self) -> int | None:
-        return self._device_time
-
-    def _command_event(self, kind: str, handle: CommandHandle) -> None:
-        if kind == "error" and handle.error is not None:
-            self.store.note(Severity.WARNING, "COMMAND", str(handle.error))
+        return self.session.device_time_ms
 
     # --- commands (each returns a CommandHandle at once; .wait() for the result) --------------
 
     def command(self, msg: Message) -> CommandHandle:
         """Send any command message; its ``request_id`` is assigned."""
-        return self.commands.submit(msg)
+        with self._lock:
+            handle = self.session.submit(msg, time.monotonic())
+            try:
+                self._flush()
+            except BaseException:
+                self.commands.discard(handle)
+                raise
+        return handle
+
+    def _command_si(self, cls: type[Message], **si: float | int) -> CommandHandle:
+        """A command from values in SI units (the message table converts and rounds)."""
+        return self.command(cls.from_si(request_id=0, **si))
 
     def straight(self, distance_m: float, speed_m_s: float) -> CommandHandle:
-        return self.command(CmdStraight(request_id=0, distance_mm=round(distance_m * 1e3),
-                                        speed_mm_s=round(speed_m_s * 1e3)))
+        return self._command_si(CmdStraight, distance=distance_m, speed=speed_m_s)
 
     def turn(self, angle_deg: float, speed_m_s: float) -> CommandHandle:
-        return self.command(CmdTurn(request_id=0, angle_mdeg=round(angle_deg * 1e3),
-                                    speed_mm_s=round(speed_m_s * 1e3)))
+        return self._command_si(CmdTurn, angle=math.radians(angle_deg), speed=speed_m_s)
 
     def polygon(self, sides: int, side_m: float, speed_m_s: float, *, closure: bool = True,
                 clockwise: bool = False) -> CommandHandle:
-        return self.command(CmdPolygon(request_id=0, sides=sides, side_mm=round(side_m * 1e3),
-                                       speed_mm_s=round(speed_m_s * 1e3), closure=int(closure),
-                                       clockwise=int(clockwise)))
+        return self._command_si(CmdPolygon, sides=sides, side=side_m, speed=speed_m_s,
+                                closure=int(closure), clockwise=int(clockwise))
 
     def stop(self) -> CommandHandle:
         return self.command(CmdStop(request_id=0))
@@ -522,7 +479,7 @@ class Link:
         return self.command(CmdClearEstop(request_id=0))
 
     def calibrate(self, duration_s: float = 1.0) -> CommandHandle:
-        return self.command(CmdCalibrate(request_id=0, duration_ms=round(duration_s * 1e3)))
+        return self._command_si(CmdCalibrate, duration=duration_s)
 
     def reset_pose(self) -> CommandHandle:
         return self.command(CmdResetPose(request_id=0))

@@ -49,12 +49,9 @@ def test_no_answer_on_a_silent_pty_names_the_port() -> None:
 
 
 def test_no_answer_from_a_device_slower_than_real_time_says_so() -> None:
-    wall = [0.0]
-    dev = [1000]
-    rate = _DeviceRate(lambda: dev[0], lambda: wall[0])
-    rate.sample()
-    wall[0], dev[0] = 10.0, 1010  # 10 ms of device time in 10 s: --speedup 0.001
-    rate.sample()
+    rate = _DeviceRate()
+    rate.sample(0.0, 1000)
+    rate.sample(10.0, 1010)  # 10 ms of device time in 10 s: --speedup 0.001
     err = NoAnswer("/dev/x", 40, 500, 3, device_rate=rate.rate(), frames_per_s=0.3)
     assert "runs slower than real time" in str(err) and "0.001 s per second" in str(err)
     err = NoAnswer("/dev/x", 40, 500, 3, frames_per_s=0.3)  # one device time seen: by rate
