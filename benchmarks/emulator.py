@@ -39,17 +39,16 @@ from benchmarks.timing import progress
 from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.device import Device
 from groundstation.link import Link, SerialTransport
+from groundstation.link.handshake import hello
+from groundstation.link.session import HostSession
 from protocol import (
-    PROTOCOL_MAJOR,
-    PROTOCOL_MINOR,
-    SCHEMA_HASH,
     CmdCalibrate,
     CmdStop,
     CmdStraight,
-    FrameEncoder,
     Heartbeat,
-    Hello,
     Message,
+    u32,
+    u32_diff,
 )
 
 TARGET_RTF = 100.0
@@ -73,17 +72,21 @@ class Driver:
             self.dev = Device(EmulatorConfig(seed=seed, transport=transport,
                                              firmware=firmware))
         self.wire = transport == "wire"
-        self.enc = FrameEncoder()
+        # the ground station's session numbers and encodes what the host sends; what the
+        # device sends is thrown away undecoded (the host is not measured)
+        self.session = HostSession(port="bench")
         self.periods = 0
-        self._request = 1
         self.move_started_ms = 0
-        self._send(Hello(PROTOCOL_MAJOR, PROTOCOL_MINOR, SCHEMA_HASH, "bench"))
+        self._send(hello("bench"))
 
     def _send(self, msg: Message) -> None:
+        session = self.session
+        session.send(msg)
         if self.wire:
-            self.dev.receive(self.enc.encode(msg))
+            self.dev.receive(session.data_to_send())
         else:
-            self.dev.submit(msg)
+            for out in session.frames_to_send():
+                self.dev.submit(out.msg)
 
     def step(self, periods: int) -> None:
         dev = self.dev
@@ -95,18 +98,17 @@ class Driver:
             else:
                 dev.drain_messages()
             if self.periods % 10 == 0:  # the host's HEARTBEAT every 100 ms
-                now = dev.time_ms
-                self._send(Heartbeat(now & 0xFFFFFFFF, now & 0xFFFFFFFF, 0, 0))
+                now = u32(dev.time_ms)
+                self._send(Heartbeat(now, now, 0, 0))
 
     def start_move(self, calibrate_ms: int = 1000) -> None:
         self.step(5)
-        self._send(CmdCalibrate(1, calibrate_ms))
+        self._send(CmdCalibrate(self.session.request_id(), calibrate_ms))
         self.step(calibrate_ms // 10 + 20)
         self._straight()
 
     def _straight(self) -> None:
-        self._request += 1
-        self._send(CmdStraight(self._request, MOVE_MM, MOVE_SPEED))
+        self._send(CmdStraight(self.session.request_id(), MOVE_MM, MOVE_SPEED))
         self.step(50)  # past the speed ramp
         self.move_started_ms = self.dev.time_ms
         if not self.moving:
@@ -118,8 +120,7 @@ class Driver:
         left_s = MOVE_MM / MOVE_SPEED - (self.dev.time_ms - self.move_started_ms) / 1e3
         if left_s > RESTART_BELOW_S and self.moving:
             return
-        self._request += 1
-        self._send(CmdStop(self._request))
+        self._send(CmdStop(self.session.request_id()))
         self.step(100)
         while self.dev.truth.left_m_s > 0.001 or self.dev.truth.right_m_s > 0.001:
             self.step(10)
@@ -212,7 +213,7 @@ def _served(quick: bool) -> dict[str, Any]:
             link.stop().wait(10)
         finally:
             link.close()
-    dev_s = ((d1 - d0) & 0xFFFFFFFF) / 1e3
+    dev_s = u32_diff(d1, d0) / 1e3
     return {"rtf": dev_s / (t1 - t0), "device_s": dev_s, "wall_s": t1 - t0,
             "lockstep_stalls": s1["lockstep"]["stalls"] - s0["lockstep"]["stalls"],
             "server_rtf_since_start": s1["real_time_factor"], "state_at_end": state}
@@ -374,7 +375,7 @@ def _served_arm(window: float) -> dict[str, Any]:
     finally:
         proc.terminate()
         proc.wait(10)
-    dev_s = ((d1 - d0) & 0xFFFFFFFF) / 1e3
+    dev_s = u32_diff(d1, d0) / 1e3
     return {"rtf": dev_s / (t1 - t0), "device_s": dev_s, "wall_s": t1 - t0,
             "rtf_cpu": dev_s / max(c1 - c0, 1e-9)}
 

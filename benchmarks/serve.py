@@ -27,7 +27,7 @@ from typing import Any
 from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.device import Device
 from firmware_emulator.server import EmulatorServer
-from protocol import Telemetry
+from protocol import Telemetry, u32
 
 
 class FillingDevice(Device):
@@ -45,7 +45,7 @@ class FillingDevice(Device):
             return
         fw = self.firmware
         tx = fw.tx
-        template = Telemetry(time_ms=self.time_ms & 0xFFFFFFFF)
+        template = Telemetry(time_ms=u32(self.time_ms))
         size = 51  # a TELEMETRY frame on the wire: 5 + 42 + 2 bytes, +1 for COBS, +1 delimiter
         while tx.pending < self.fill_bytes and tx.fits(size, True):
             if not fw._send(template):  # the firmware's own path: its seq, queue, counters

@@ -41,7 +41,10 @@ from protocol import (
     Message,
     MoveResult,
     ResultCode,
+    next_request_id,
+    u32,
 )
+from protocol.timing import HEARTBEAT_PERIOD_MS
 
 from .config import EmulatorConfig, add_error_model_args, config_from_args
 from .device import Device
@@ -51,14 +54,19 @@ DEFAULT_CALIBRATE_MS = 2000
 """Calibration at rest before each run (an operator's short wait; the paper gives no figure)."""
 TRACK_POINTS = 400
 """Polygon tracks are downsampled to about this many points."""
-_HEARTBEAT_PERIODS = 10
+_HEARTBEAT_PERIODS = HEARTBEAT_PERIOD_MS // 10  # in servo periods of 10 ms
 _RAD2DEG = 180.0 / math.pi
 
 
 class InProcessHost:
     """The host side of an in-process session: numbered commands, a HEARTBEAT every 100 ms
     of device time (echoing the device clock, so failsafe never triggers), and the messages
-    the device emitted. Also a convenient driver for tests."""
+    the device emitted. Also a convenient driver for tests.
+
+    It speaks messages, not bytes, and paces itself on the device it holds, with the SPEC's
+    rules from :mod:`protocol.timing`; it does not drive the ground station's host session,
+    which would make the emulator import the ground station (the layers are protocol <-
+    emulator and protocol <- ground station)."""
 
     def __init__(self, device: Device, *, heartbeats: bool = True) -> None:
         self.device = device
@@ -70,20 +78,25 @@ class InProcessHost:
 
     def next_request_id(self) -> int:
         rid = self._next_id
-        self._next_id = rid % 0xFFFF + 1
+        self._next_id = next_request_id(rid)
         return rid
 
     def command(self, cls: type[Message], **fields: Any) -> int:
         """Send a command with the next request_id; returns that id."""
+        return self.submit(cls(request_id=0, **fields))
+
+    def submit(self, msg: Message) -> int:
+        """Send a command message with the next request_id (replacing its own); returns it."""
         rid = self.next_request_id()
-        self.send(cls(request_id=rid, **fields))
+        self.send(msg._replace(request_id=rid))
         return rid
 
     def step(self) -> list[Message]:
         """One servo period (with a heartbeat when one is due); the messages it produced."""
         dev = self.device
         if self.heartbeats and (dev.tick // 100) % _HEARTBEAT_PERIODS == 0:
-            self.send(Heartbeat(dev.time_ms & 0xFFFFFFFF, dev.time_ms & 0xFFFFFFFF, 0, 0))
+            now = u32(dev.time_ms)
+            self.send(Heartbeat(now, now, 0, 0))
         dev.advance()
         return dev.drain_messages()
 
@@ -154,10 +167,11 @@ def _boot(cfg: EmulatorConfig, gyro: bool, calibrate_ms: int) -> tuple[Device, I
 
 
 def _run_move(dev: Device, host: InProcessHost, cls: type[Message], budget_s: float,
-              **fields: Any) -> tuple[Ack, MoveResult, _Track, int]:
+              **si: Any) -> tuple[Ack, MoveResult, _Track, int]:
+    """Run a move given in SI units (the message table converts them)."""
     track = _Track(dev)
     start_tick = dev.tick
-    rid = host.command(cls, **fields)
+    rid = host.submit(cls.from_si(request_id=0, **si))
     ack, result = host.run_until_final(rid, int(budget_s * 100) + 1000, track)
     if result is None:
         raise SimulationError(f"{cls.__name__} ended {ResultCode(ack.result).name} "
@@ -198,8 +212,7 @@ def run_straight(distance_m: float, speed_m_s: float, *, gyro: bool = True, seed
     dev, host = _boot(cfg, gyro, calibrate_ms)
     budget = abs(distance_m) / max(speed_m_s, 1e-3) * 2 + 30
     _, result, track, ticks = _run_move(
-        dev, host, CmdStraight, budget, distance_mm=round(distance_m * 1000),
-        speed_mm_s=round(speed_m_s * 1000))
+        dev, host, CmdStraight, budget, distance=distance_m, speed=speed_m_s)
     marks = list(range(1, math.floor(abs(distance_m)) + 1))
     sign = -1.0 if distance_m < 0 else 1.0
     out = _common(dev, cfg, "straight", seed, gyro, calibrate_ms, ticks, result, track)
@@ -242,8 +255,7 @@ def run_turn(angle_deg: float, speed_m_s: float = 0.32, *, gyro: bool = True, se
     dev, host = _boot(cfg, gyro, calibrate_ms)
     budget = abs(angle_deg) / 180 * math.pi * 0.2 / max(speed_m_s, 1e-3) * 2 + 30
     _, result, track, ticks = _run_move(
-        dev, host, CmdTurn, budget, angle_mdeg=round(angle_deg * 1000),
-        speed_mm_s=round(speed_m_s * 1000))
+        dev, host, CmdTurn, budget, angle=math.radians(angle_deg), speed=speed_m_s)
     x, y, th = track.final
     out = _common(dev, cfg, "turn", seed, gyro, calibrate_ms, ticks, result, track)
     actual = th * _RAD2DEG
@@ -268,8 +280,8 @@ def run_polygon(sides: int, side_m: float, speed_m_s: float = 0.32, closure: boo
     budget = sides * (side_m / max(speed_m_s, 1e-3) + 2 * math.pi * 0.2 / sides
                       / max(speed_m_s, 1e-3)) * 2 + 60
     _, result, track, ticks = _run_move(
-        dev, host, CmdPolygon, budget, sides=sides, side_mm=round(side_m * 1000),
-        speed_mm_s=round(speed_m_s * 1000), closure=int(closure), clockwise=int(clockwise))
+        dev, host, CmdPolygon, budget, sides=sides, side=side_m, speed=speed_m_s,
+        closure=int(closure), clockwise=int(clockwise))
     x, y, th = track.final
     full = -360.0 if clockwise else 360.0
     step = max(1, -(-len(track.points) // TRACK_POINTS))  # ceil: at most TRACK_POINTS + 1

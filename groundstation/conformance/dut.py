@@ -1,7 +1,10 @@
 """The device under test: a raw protocol client on a transport, with a reader thread.
 
 Everything the device sends is kept (bounded) with the host's receive time, so checks can wait
-for a condition on the stream with a timeout instead of sleeping.
+for a condition on the stream with a timeout instead of sleeping. The protocol side is the
+ground station's own :class:`HostSession` (its decoder, encoder, request ids and heartbeat
+schedule); the checks drive the handshake and commands by hand, so they never use its
+handshake or command manager.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from groundstation.errors import LinkError
-from groundstation.link.heartbeat import HeartbeatService
+from groundstation.link.session import HostSession
 from groundstation.link.transport import Transport
 from protocol import (
     PROTOCOL_MAJOR,
@@ -26,10 +29,8 @@ from protocol import (
     Hello,
     Message,
     ResultCode,
-    StreamDecoder,
     encode_frame,
 )
-from protocol.messages import clock_ms
 
 #: Most frames a DUT keeps; a check needs seconds of history, not hours.
 HISTORY = 20_000
@@ -53,20 +54,25 @@ class DeviceUnderTest:
 
     def __init__(self, transport: Transport) -> None:
         self.transport = transport
-        self.decoder = StreamDecoder()
-        self._seq = 0
-        self._next_request = 1
+        self.session = HostSession(port=transport.name, host_name="conformance",
+                                   now=time.monotonic())
+        self.decoder = self.session.decoder
         self._history: collections.deque[Received] = collections.deque(maxlen=HISTORY)
         self._count = 0
         self._cond = threading.Condition()
         self._stop = threading.Event()
         self._reader: threading.Thread | None = None
         self._beater: threading.Thread | None = None
-        self.device_time_ms = 0
         self.write_lock = threading.RLock()
         # the ground station's own scheduler (SPEC §7): per 100 ms of wall time and per step
         # of device time seen; disabled until a check turns it on, off while testing silence
-        self.heartbeat = HeartbeatService(self._send_heartbeat)
+        self.heartbeat = self.session.heartbeat
+
+    @property
+    def device_time_ms(self) -> int:
+        """The latest device clock seen (0 before any)."""
+        t = self.session.device_time_ms
+        return 0 if t is None else t
 
     # --- lifecycle -------------------------------------------------------------------------
     def start(self) -> None:
@@ -94,27 +100,34 @@ class DeviceUnderTest:
 
     # --- sending ---------------------------------------------------------------------------
     def request_id(self) -> int:
-        rid = self._next_request
-        self._next_request = rid % 0xFFFF + 1
-        return rid
+        return self.session.request_id()
 
     def next_seq(self) -> int:
         """Take the next sequence number (for a frame built by hand)."""
         with self.write_lock:
-            seq = self._seq
-            self._seq = (seq + 1) & 0xFF
+            encoder = self.session.encoder
+            seq = encoder.seq
+            encoder.seq = (seq + 1) & 0xFF
             return seq
+
+    def _flush(self) -> None:
+        """Write what the session queued (under the write lock)."""
+        data = self.session.data_to_send()
+        if data:
+            self.transport.write(data)
 
     def send_raw(self, data: bytes) -> None:
         with self.write_lock:
-            self.transport.write(data)
+            self.session.send_raw(data)
+            self._flush()
 
     def send(self, msg: Message, *, seq: int | None = None, flags: int = 0) -> None:
         with self.write_lock:
             if seq is None:
-                seq = self._seq
-                self._seq = (self._seq + 1) & 0xFF
-            self.transport.write(encode_frame(msg, seq, flags))
+                self.session.send(msg, flags)
+            else:  # a sequence number of the check's choosing: ours does not advance
+                self.session.send_raw(encode_frame(msg, seq, flags))
+            self._flush()
 
     def beating(self, on: bool) -> None:
         """Send heartbeats, or go silent; under the write lock, so none is mid-write after."""
@@ -173,26 +186,26 @@ class DeviceUnderTest:
             if not chunk:
                 continue
             now = time.monotonic()
-            items = self.decoder.feed(chunk)
+            # under the write lock: the heartbeat the chunk may call for is sent from here, so
+            # an emulator in lockstep is answered without a thread hop
+            with self.write_lock:
+                items = [e for e in self.session.feed(chunk, now)
+                         if isinstance(e, Frame | FrameError)]
+                self._flush_quietly()
             with self._cond:
                 for item in items:
-                    if isinstance(item, Frame):
-                        t = clock_ms(item.msg)
-                        if t is not None:
-                            self.device_time_ms = t
-                            self.heartbeat.device_time(t)
                     self._history.append(Received(self._count, now, item))
                     self._count += 1
                 self._cond.notify_all()
-            # sent from the reader, so an emulator in lockstep is answered without a thread hop
-            self.heartbeat.after_chunk()
 
-    def _send_heartbeat(self, msg: Message, flags: int) -> None:
+    def _flush_quietly(self) -> None:
         # a dead port: the reader notices it, and the checks time out
-        with contextlib.suppress(Exception):
-            self.send(msg, flags=flags)
+        with contextlib.suppress(LinkError, OSError):
+            self._flush()
 
     def _beat_loop(self) -> None:
         # The wall-clock half of SPEC §7: every 100 ms even when the device is silent.
         while not self._stop.wait(0.02):
-            self.heartbeat.tick()
+            with self.write_lock:
+                self.session.poll(time.monotonic())
+                self._flush_quietly()

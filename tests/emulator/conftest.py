@@ -17,6 +17,8 @@ import pytest
 import serial
 
 from firmware_emulator.runtime import EmulatorServer
+from groundstation.link.handshake import hello as handshake_hello
+from groundstation.link.session import HostSession
 from protocol import (
     PROTOCOL_MAJOR,
     PROTOCOL_MINOR,
@@ -29,6 +31,7 @@ from protocol import (
     EventCode,
     Frame,
     FrameEncoder,
+    FrameError,
     Heartbeat,
     Hello,
     Message,
@@ -192,9 +195,11 @@ class FakeDevice:
 
 
 class Host:
-    """A pyserial client of the emulator: a reader thread that decodes every frame and sends
-    heartbeats that echo the device time it has seen (every ``echo_step_ms`` of device time
-    seen, and every 100 ms of wall time), as an accelerated emulator's host should."""
+    """A pyserial client of the emulator on the ground station's :class:`HostSession`: a
+    reader thread feeds it every chunk (keeping each frame and error) and runs its timers, so
+    heartbeats echo the device time seen, per step of it and every 100 ms of wall time, as an
+    accelerated emulator's host should. The handshake is done by hand (HELLO until
+    DEVICE_INFO), so the session never starts one of its own (say after a reboot)."""
 
     def __init__(
         self,
@@ -206,68 +211,64 @@ class Host:
         name: str = "pytest",
     ) -> None:
         self.ser = serial.serial_for_url(url, baudrate=baud, timeout=0.02)
-        self.enc = FrameEncoder()
-        self.dec = StreamDecoder()
+        self.session = HostSession(port=url, host_name=name, now=time.monotonic(),
+                                   lockstep_step_ms=echo_step_ms)
+        self.enc = self.session.encoder
+        self.dec = self.session.decoder
         self.name = name
         self.frames: list[Frame] = []
         self.errors: list[Exception] = []
         self.cond = threading.Condition()
-        self.wlock = threading.Lock()
+        self.wlock = threading.RLock()
         self.echo_step_ms = echo_step_ms
         self.heartbeats = threading.Event()
         if heartbeats:
             self.heartbeats.set()
-        self.seen_ms: int | None = None
-        self._last_echo: int | None = None
-        self._last_hb_wall = 0.0
+        self._beating = False  # from the handshake's first heartbeat on
         self.bytes_read = 0
         self.bytes_written = 0
-        self._t0 = time.monotonic()
         self._closed = False
         self._thread = threading.Thread(target=self._reader, name="host-reader", daemon=True)
         self._thread.start()
 
-    # writing
+    @property
+    def seen_ms(self) -> int | None:
+        """The latest device clock seen (None before any)."""
+        return self.session.device_time_ms
+
+    # writing (under wlock: the session's outbox, written at once)
+
+    def _flush(self) -> None:
+        data = self.session.data_to_send()
+        if data:
+            self.ser.write(data)
+            self.bytes_written += len(data)
 
     def write(self, data: bytes) -> None:
         with self.wlock:
-            self.ser.write(data)
-            self.bytes_written += len(data)
+            self.session.send_raw(data)
+            self._flush()
 
     def send(self, msg: Message, flags: int = 0) -> bytes:
         with self.wlock:
-            data = self.enc.encode(msg, flags)
-            self.ser.write(data)
-            self.bytes_written += len(data)
+            data = self.session.send(msg, flags)
+            self._flush()
         return data
 
     def heartbeat(self) -> None:
-        echo = self.seen_ms or 0
-        self._last_echo = echo
-        self._last_hb_wall = time.monotonic()
-        self.send(
-            Heartbeat(
-                time_ms=int((time.monotonic() - self._t0) * 1000) & 0xFFFFFFFF,
-                echo_time_ms=echo,
-                state=0,
-                flags=0,
-            )
-        )
+        with self.wlock:
+            self._beating = True
+            self.session.heartbeat.send_now()
+            self._flush()
 
     def handshake(self, timeout: float = 5.0) -> DeviceInfo:
         """SPEC section 6: 0x00, HELLO, repeated every 250 ms until DEVICE_INFO."""
         mark = self.mark()
         self.write(b"\x00")
         deadline = time.monotonic() + timeout
+        hello = handshake_hello(self.name)
         while time.monotonic() < deadline:
-            self.send(
-                Hello(
-                    proto_major=PROTOCOL_MAJOR,
-                    proto_minor=PROTOCOL_MINOR,
-                    schema_hash=SCHEMA_HASH,
-                    host_name=self.name,
-                )
-            )
+            self.send(hello)
             f = self.wait_msg(DeviceInfo, since=mark, timeout=0.25)
             if f is not None:
                 self.heartbeat()
@@ -277,6 +278,7 @@ class Host:
     # reading
 
     def _reader(self) -> None:
+        session = self.session
         while not self._closed:
             try:
                 data = self.ser.read(max(1, self.ser.in_waiting))
@@ -284,31 +286,26 @@ class Host:
                 if self._closed:
                     return
                 raise
+            with self.wlock:
+                session.heartbeat.enabled = self._beating and self.heartbeats.is_set()
+                now = time.monotonic()
+                events = session.feed(data, now) if data else []
+                session.poll(now)
+                try:
+                    self._flush()
+                except (serial.SerialException, OSError):
+                    if self._closed:
+                        return
+                    raise
             if data:
                 self.bytes_read += len(data)
-                items = self.dec.feed(data)
                 with self.cond:
-                    for item in items:
+                    for item in events:
                         if isinstance(item, Frame):
                             self.frames.append(item)
-                            t = getattr(item.msg, "time_ms", None)
-                            if t is not None:  # every device message with a time is its clock
-                                self.seen_ms = t
-                        else:
+                        elif isinstance(item, FrameError):
                             self.errors.append(item)
                     self.cond.notify_all()
-            if self.heartbeats.is_set() and self._last_echo is not None:
-                seen = self.seen_ms or 0
-                if (
-                    seen - self._last_echo >= self.echo_step_ms
-                    or time.monotonic() - self._last_hb_wall >= 0.1
-                ):
-                    try:
-                        self.heartbeat()
-                    except (serial.SerialException, OSError):
-                        if self._closed:
-                            return
-                        raise
 
     def mark(self) -> int:
         with self.cond:

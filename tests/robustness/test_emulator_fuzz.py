@@ -12,26 +12,32 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from firmware_emulator.server import EmulatorServer
-from protocol import Ack, Frame, ParamGet, ResultCode, StreamDecoder, encode_frame
+from groundstation.link.session import HostSession
+from protocol import Ack, Frame, ParamGet, ResultCode
 from protocol.fuzz import mutate, seed_frames
 
 
 class Client:
+    """A PARAM_GET client on the ground station's session (its ids, encoder and decoder);
+    sent by hand, not through the command manager, so nothing is retried: one answer or none."""
+
     def __init__(self, port: serial.Serial) -> None:
         self.port = port
-        self.decoder = StreamDecoder()
-        self.rid = 0
+        self.session = HostSession(port=port.name, now=time.monotonic())
 
     def round_trip(self, timeout: float = 3.0) -> bool:
         """A PARAM_GET answered by its ACK: the device still understands us."""
-        self.rid = self.rid % 0xFFFF + 1
-        self.port.write(b"\x00" + encode_frame(ParamGet(self.rid, 1), self.rid & 0xFF))
+        session = self.session
+        rid = session.request_id()
+        session.send_raw(b"\x00")  # ends whatever the garbage left open
+        session.send(ParamGet(rid, 1))
+        self.port.write(session.data_to_send())
         self.port.timeout = 0.05
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            for item in self.decoder.feed(self.port.read(4096)):
+            for item in session.feed(self.port.read(4096), time.monotonic()):
                 if (isinstance(item, Frame) and isinstance(item.msg, Ack)
-                        and item.msg.request_id == self.rid):
+                        and item.msg.request_id == rid):
                     return item.msg.result == ResultCode.COMPLETED
         return False
 
