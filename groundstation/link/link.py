@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
+import protocol
 from groundstation.errors import (
     GroundStationError,
     LinkClosed,
@@ -49,27 +50,7 @@ from groundstation.link.session import (
 )
 from groundstation.link.transport import Transport
 from groundstation.store import Store
-from protocol import (
-    PARAMS_BY_ID,
-    PARAMS_BY_NAME,
-    CmdCalibrate,
-    CmdClearEstop,
-    CmdEstop,
-    CmdPolygon,
-    CmdResetPose,
-    CmdSetTelemetryRate,
-    CmdStop,
-    CmdStraight,
-    CmdTurn,
-    DeviceInfo,
-    Frame,
-    FrameError,
-    Message,
-    ParamGet,
-    ParamList,
-    ParamSet,
-    Severity,
-)
+from protocol import DeviceInfo, Frame, FrameError, Message, Severity
 
 SERVICE_PERIOD_S = 0.02
 __all__ = ["LINK_LOST_S", "REBOOT_MARGIN_MS", "SERVICE_PERIOD_S", "Link", "LinkListener",
@@ -318,34 +299,28 @@ class Link:
 
     def _dispatch(self, events: Iterable[SessionEvent], t_ns: int = 0) -> None:
         """Hand what the session yields to the store, the listeners and a waiting handshake."""
-        listeners = self._listeners
-        store = self.store
         for ev in events:
             if isinstance(ev, Frame):
-                store.ingest(ev, t_ns)
-                for listener in listeners:
-                    try:
-                        listener.on_frame(ev, t_ns)
-                    except Exception as exc:  # a listener's bug must not stop the link
-                        self._listener_failed(exc)
+                self.store.ingest(ev, t_ns)
+                self._tell("on_frame", ev, t_ns)
             elif isinstance(ev, FrameError):
-                for listener in listeners:
-                    try:
-                        listener.on_error(ev, t_ns)
-                    except Exception as exc:  # a listener's bug must not stop the link
-                        self._listener_failed(exc)
+                self._tell("on_error", ev, t_ns)
             else:
                 self._session_event(ev)
+
+    def _tell(self, method: str, *args: object) -> None:
+        """Call one method of every listener; a listener's bug must not stop the link."""
+        for listener in self._listeners:
+            try:
+                getattr(listener, method)(*args)
+            except Exception as exc:
+                self._listener_failed(exc)
 
     def _session_event(self, ev: SessionEvent) -> None:
         store = self.store
         if isinstance(ev, StateChanged):
             store.set_link_state(ev.state.value)
-            for listener in self._listeners:
-                try:
-                    listener.on_state(ev.state, ev.reason)
-                except Exception as exc:  # a listener's bug must not stop the link
-                    self._listener_failed(exc)
+            self._tell("on_state", ev.state, ev.reason)
         elif isinstance(ev, HandshakeDone):
             info = ev.info
             for text in ev.warnings:
@@ -382,12 +357,7 @@ class Link:
         for out in self.session.frames_to_send():
             self.transport.write(out.wire)
             if out.msg is not None and self._listeners:
-                t_ns = time.time_ns()
-                for listener in self._listeners:
-                    try:
-                        listener.on_tx(out.msg, out.wire, out.flags, t_ns)
-                    except Exception as exc:  # a listener's bug must not stop the link
-                        self._listener_failed(exc)
+                self._tell("on_tx", out.msg, out.wire, out.flags, time.time_ns())
 
     def send(self, msg: Message, flags: int = 0) -> bytes:
         """Encode and write one frame; returns its wire bytes. Thread-safe."""
@@ -455,40 +425,41 @@ class Link:
         return handle
 
     def _command_si(self, cls: type[Message], **si: float | int) -> CommandHandle:
-        """A command from values in SI units (the message table converts and rounds)."""
+        """A command from values in SI units, by their names without unit suffix (the
+        message table converts and rounds; counts, enums and raw values pass as they are)."""
         return self.command(cls.from_si(request_id=0, **si))
 
     def straight(self, distance_m: float, speed_m_s: float) -> CommandHandle:
-        return self._command_si(CmdStraight, distance=distance_m, speed=speed_m_s)
+        return self._command_si(protocol.CmdStraight, distance=distance_m, speed=speed_m_s)
 
     def turn(self, angle_deg: float, speed_m_s: float) -> CommandHandle:
-        return self._command_si(CmdTurn, angle=math.radians(angle_deg), speed=speed_m_s)
+        return self._command_si(protocol.CmdTurn, angle=math.radians(angle_deg), speed=speed_m_s)
 
     def polygon(self, sides: int, side_m: float, speed_m_s: float, *, closure: bool = True,
                 clockwise: bool = False) -> CommandHandle:
-        return self._command_si(CmdPolygon, sides=sides, side=side_m, speed=speed_m_s,
+        return self._command_si(protocol.CmdPolygon, sides=sides, side=side_m, speed=speed_m_s,
                                 closure=int(closure), clockwise=int(clockwise))
 
     def stop(self) -> CommandHandle:
-        return self.command(CmdStop(request_id=0))
+        return self._command_si(protocol.CmdStop)
 
     def estop(self) -> CommandHandle:
-        return self.command(CmdEstop(request_id=0))
+        return self._command_si(protocol.CmdEstop)
 
     def clear_estop(self) -> CommandHandle:
-        return self.command(CmdClearEstop(request_id=0))
+        return self._command_si(protocol.CmdClearEstop)
 
     def calibrate(self, duration_s: float = 1.0) -> CommandHandle:
-        return self._command_si(CmdCalibrate, duration=duration_s)
+        return self._command_si(protocol.CmdCalibrate, duration=duration_s)
 
     def reset_pose(self) -> CommandHandle:
-        return self.command(CmdResetPose(request_id=0))
+        return self._command_si(protocol.CmdResetPose)
 
     def set_telemetry_rate(self, rate_hz: int) -> CommandHandle:
-        return self.command(CmdSetTelemetryRate(request_id=0, rate_hz=rate_hz))
+        return self._command_si(protocol.CmdSetTelemetryRate, rate_hz=rate_hz)
 
     def param_list(self) -> CommandHandle:
-        return self.command(ParamList(request_id=0))
+        return self._command_si(protocol.ParamList)
 
     def param_id(self, name: str | int) -> int:
         """A parameter id from its name (the device's list first, then the protocol table)."""
@@ -499,16 +470,16 @@ class Link:
         state = self.store.params.get(name)
         if state is not None:
             return state.msg.param_id
-        pdef = PARAMS_BY_NAME.get(name)
+        pdef = protocol.PARAMS_BY_NAME.get(name)
         if pdef is None:
             raise ParamError(f"unknown parameter {name!r}")
         return pdef.param_id
 
     def param_get(self, name: str | int) -> CommandHandle:
-        return self.command(ParamGet(request_id=0, param_id=self.param_id(name)))
+        return self._command_si(protocol.ParamGet, param_id=self.param_id(name))
 
     def param_set_raw(self, name: str | int, raw: int) -> CommandHandle:
-        return self.command(ParamSet(request_id=0, param_id=self.param_id(name), value=raw))
+        return self._command_si(protocol.ParamSet, param_id=self.param_id(name), value=raw)
 
     def param_set(self, name: str | int, value: float) -> CommandHandle:
         """Set a parameter from a value in its unit (converted with its ``scale_exp``)."""
@@ -516,8 +487,8 @@ class Link:
         state = self.store.params_by_id.get(pid)
         if state is not None:
             scale_exp = state.msg.scale_exp
-        elif pid in PARAMS_BY_ID:
-            scale_exp = PARAMS_BY_ID[pid].scale_exp
+        elif pid in protocol.PARAMS_BY_ID:
+            scale_exp = protocol.PARAMS_BY_ID[pid].scale_exp
         else:
             raise ParamError(f"unknown parameter {name!r}")
         raw = round(value / 10.0 ** scale_exp)

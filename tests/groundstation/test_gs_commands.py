@@ -13,8 +13,11 @@ from groundstation.link import CommandState, Link, MemoryTransport
 from groundstation.link.commands import RETRY_HORIZON, CommandManager
 from protocol import (
     Ack,
+    CmdCalibrate,
+    CmdPolygon,
     CmdStop,
     CmdStraight,
+    CmdTurn,
     FrameFlags,
     Message,
     ParamGet,
@@ -213,3 +216,17 @@ def test_random_loss_both_ways_never_executes_twice() -> None:
     finally:
         link.close()
         dev.stop()
+
+
+def test_convenience_methods_convert_si_units_through_the_message_table(
+        memory_link: tuple[Link, FakeDevice]) -> None:
+    link, _ = memory_link
+    sent = [link.straight(-2.5, 0.48).msg, link.turn(-90.0, 0.32).msg,
+            link.polygon(4, 1.25, 0.3, closure=False, clockwise=True).msg,
+            link.calibrate(0.75).msg]
+    assert all(m.request_id != 0 for m in sent)
+    straight, turn, polygon, calibrate = (m._replace(request_id=0) for m in sent)
+    assert straight == CmdStraight(0, -2500, 480)
+    assert turn == CmdTurn(0, -90_000, 320)
+    assert polygon == CmdPolygon(0, 4, 1250, 300, 0, 1)
+    assert calibrate == CmdCalibrate(0, 750)

@@ -7,41 +7,14 @@ from itertools import pairwise
 import pytest
 from gs_fakedevice import device_info
 
+import protocol as p
 from groundstation.errors import CommandTimeout, DeviceRebooted, NoAnswer
+from groundstation.link import session as hs
 from groundstation.link.commands import CommandState
-from groundstation.link.session import (
-    CommandEvent,
-    HandshakeDone,
-    HandshakeFailed,
-    HostSession,
-    LinkLost,
-    LinkRestored,
-    LinkState,
-    Rebooted,
-    SessionEvent,
-    StateChanged,
-)
-from protocol import (
-    Ack,
-    CmdStop,
-    CmdStraight,
-    Frame,
-    FrameEncoder,
-    FrameFlags,
-    Heartbeat,
-    Hello,
-    Message,
-    MoveKind,
-    MoveResult,
-    ResultCode,
-    StreamDecoder,
-    Telemetry,
-    next_request_id,
-    u32,
-    u32_after,
-    u32_diff,
-    u32_signed,
-)
+from protocol import Ack, CmdStop, CmdStraight, Frame, FrameFlags, Heartbeat, Hello, Telemetry
+
+LinkState = hs.LinkState
+HostSession = hs.HostSession
 
 
 class Device:
@@ -49,10 +22,10 @@ class Device:
     and decodes what the session wrote."""
 
     def __init__(self) -> None:
-        self.enc = FrameEncoder()
-        self.dec = StreamDecoder()
+        self.enc = p.FrameEncoder()
+        self.dec = p.StreamDecoder()
 
-    def frames(self, *msgs: Message, flags: int = 0) -> bytes:
+    def frames(self, *msgs: p.Message, flags: int = 0) -> bytes:
         return b"".join(self.enc.encode(m, flags) for m in msgs)
 
     def heard(self, session: HostSession) -> list[Frame]:
@@ -60,7 +33,7 @@ class Device:
         return [f for f in self.dec.feed(session.data_to_send()) if isinstance(f, Frame)]
 
 
-def _kinds(events: list[SessionEvent], cls: type) -> list:
+def _kinds(events: list[hs.SessionEvent], cls: type) -> list:
     return [e for e in events if isinstance(e, cls)]
 
 
@@ -71,7 +44,7 @@ def _connected(t: float = 0.0) -> tuple[HostSession, Device]:
     session.start_handshake(t)
     assert [type(f.msg) for f in device.heard(session)] == [Hello]
     events = session.feed(device.frames(device_info()), t + 0.01)
-    assert _kinds(events, HandshakeDone)
+    assert _kinds(events, hs.HandshakeDone)
     device.heard(session)  # the first heartbeat
     return session, device
 
@@ -88,9 +61,9 @@ def test_handshake_repeats_hello_on_the_host_clock_until_device_info() -> None:
     session.poll(10.25)
     assert [type(f.msg) for f in device.heard(session)] == [Hello]
     events = session.feed(device.frames(device_info(firmware_name="fw")), 10.3)
-    done = _kinds(events, HandshakeDone)
+    done = _kinds(events, hs.HandshakeDone)
     assert len(done) == 1 and done[0].info.firmware_name == "fw" and done[0].requested
-    assert StateChanged(LinkState.CONNECTED, "handshake done") in events
+    assert hs.StateChanged(LinkState.CONNECTED, "handshake done") in events
     assert session.state == LinkState.CONNECTED and session.heartbeat.enabled
     assert [type(f.msg) for f in device.heard(session)] == [Heartbeat]  # heartbeats start
 
@@ -100,11 +73,11 @@ def test_handshake_without_answer_fails_after_its_budget() -> None:
     device = Device()
     session.set_state(LinkState.CONNECTING, "opening")
     session.start_handshake(0.0)
-    events: list[SessionEvent] = []
+    events: list[hs.SessionEvent] = []
     for i in range(1, 11):
         events += session.poll(i * 0.125)
     hellos = [f for f in device.heard(session) if isinstance(f.msg, Hello)]
-    failed = _kinds(events, HandshakeFailed)
+    failed = _kinds(events, hs.HandshakeFailed)
     assert len(hellos) == 4 and len(failed) == 1  # at 0, 0.25, 0.5, 0.75 s; failed at 1 s
     assert isinstance(failed[0].error, NoAnswer) and failed[0].error.attempts == 4
     assert not session.handshaking
@@ -120,7 +93,7 @@ def test_heartbeats_every_100_ms_echo_the_latest_device_time() -> None:
         beats += [f.msg for f in device.heard(session) if isinstance(f.msg, Heartbeat)]
     assert 10 <= len(beats) <= 11
     assert beats[-1].echo_time_ms >= 1900
-    assert all(u32_diff(b.time_ms, a.time_ms) >= 90 for a, b in pairwise(beats))
+    assert all(p.u32_diff(b.time_ms, a.time_ms) >= 90 for a, b in pairwise(beats))
 
 
 def test_an_unanswered_command_is_retransmitted_then_times_out() -> None:
@@ -137,7 +110,7 @@ def test_an_unanswered_command_is_retransmitted_then_times_out() -> None:
     assert len(sends) == 4  # 3 retransmissions (SPEC §8), same id, flag RETRANSMIT
     assert all(f.msg == first.msg and f.flags & FrameFlags.RETRANSMIT for f in sends[1:])
     assert handle.state == CommandState.ERROR and isinstance(handle.error, CommandTimeout)
-    assert [e.kind for e in _kinds(events, CommandEvent)] == ["error"]
+    assert [e.kind for e in _kinds(events, hs.CommandEvent)] == ["error"]
 
 
 def test_a_lost_final_ack_is_recovered_from_the_device_memory() -> None:
@@ -145,7 +118,7 @@ def test_a_lost_final_ack_is_recovered_from_the_device_memory() -> None:
     handle = session.submit(CmdStraight(request_id=0, distance_mm=1000, speed_mm_s=200), 1.0)
     rid, cid = handle.request_id, CmdStraight.MSG_ID
     device.heard(session)
-    session.feed(device.frames(Ack(rid, cid, ResultCode.ACCEPTED, 0, 255, 0)), 1.01)
+    session.feed(device.frames(Ack(rid, cid, p.ResultCode.ACCEPTED, 0, 255, 0)), 1.01)
     assert handle.state == CommandState.RUNNING
     # the move ends, but its MOVE_RESULT and final ACK are lost: after 1 s of silence the
     # session probes with the same command, flag RETRANSMIT
@@ -155,9 +128,9 @@ def test_a_lost_final_ack_is_recovered_from_the_device_memory() -> None:
     probes = [f for f in device.heard(session) if isinstance(f.msg, CmdStraight)]
     assert len(probes) == 1 and probes[0].msg.request_id == rid
     assert probes[0].flags & FrameFlags.RETRANSMIT
-    memory = device.frames(MoveResult(request_id=rid, kind=MoveKind.STRAIGHT,
-                                      result=ResultCode.COMPLETED, distance_mm=1000),
-                           Ack(rid, cid, ResultCode.COMPLETED, 100, 255, 0),
+    memory = device.frames(p.MoveResult(request_id=rid, kind=p.MoveKind.STRAIGHT,
+                                      result=p.ResultCode.COMPLETED, distance_mm=1000),
+                           Ack(rid, cid, p.ResultCode.COMPLETED, 100, 255, 0),
                            flags=int(FrameFlags.RETRANSMIT))
     session.feed(memory, 2.03)
     result = handle.wait(0)
@@ -171,12 +144,12 @@ def test_a_device_clock_going_back_is_a_reboot_and_repeats_the_handshake() -> No
     handle = session.submit(CmdStop(request_id=0), 0.1)
     device.heard(session)
     events = session.feed(device.frames(Telemetry(time_ms=20)), 0.2)
-    assert [(e.previous_ms, e.time_ms) for e in _kinds(events, Rebooted)] == [(50_000, 20)]
+    assert [(e.previous_ms, e.time_ms) for e in _kinds(events, hs.Rebooted)] == [(50_000, 20)]
     assert isinstance(handle.error, DeviceRebooted)
     assert session.stats.reboots == 1
     assert Hello in [type(f.msg) for f in device.heard(session)]
     events = session.feed(device.frames(device_info()), 0.25)
-    done = _kinds(events, HandshakeDone)
+    done = _kinds(events, hs.HandshakeDone)
     assert len(done) == 1 and not done[0].requested
     assert session.state == LinkState.CONNECTED
 
@@ -187,11 +160,11 @@ def test_lost_link_after_500_ms_of_silence_and_restored_by_frames() -> None:
     session.poll(1.5)
     assert session.state == LinkState.CONNECTED
     events = session.poll(1.51)
-    assert _kinds(events, LinkLost) and session.state == LinkState.LOST
-    assert StateChanged(LinkState.LOST, "no valid frame") in events
+    assert _kinds(events, hs.LinkLost) and session.state == LinkState.LOST
+    assert hs.StateChanged(LinkState.LOST, "no valid frame") in events
     assert session.stats.link_lost_events == 1
     events = session.feed(device.frames(Telemetry(time_ms=3100)), 3.0)
-    (restored,) = _kinds(events, LinkRestored)
+    (restored,) = _kinds(events, hs.LinkRestored)
     assert restored.gap_s == pytest.approx(2.0)
     assert session.state == LinkState.CONNECTED
 
@@ -199,10 +172,10 @@ def test_lost_link_after_500_ms_of_silence_and_restored_by_frames() -> None:
 def test_feed_yields_each_frame_after_what_it_caused() -> None:
     session, device = _connected(0.0)
     handle = session.submit(CmdStop(request_id=0), 0.5)
-    ack = Ack(handle.request_id, CmdStop.MSG_ID, ResultCode.COMPLETED, 100, 255, 0)
+    ack = Ack(handle.request_id, CmdStop.MSG_ID, p.ResultCode.COMPLETED, 100, 255, 0)
     events = session.feed(device.frames(Telemetry(time_ms=5), ack), 0.51)
     kinds = [type(e.msg) if isinstance(e, Frame) else type(e) for e in events]
-    assert kinds == [Telemetry, CommandEvent, Ack]
+    assert kinds == [Telemetry, hs.CommandEvent, Ack]
     assert handle.done() and handle.wait(0).ok
 
 
@@ -210,7 +183,7 @@ def test_decoded_messages_are_handled_as_frames_are() -> None:
     session, _ = _connected(0.0)
     handle = session.submit(CmdStop(request_id=0), 0.5)
     assert [o.msg for o in session.frames_to_send()] == [handle.msg]  # messages, not bytes
-    ack = Ack(handle.request_id, CmdStop.MSG_ID, ResultCode.COMPLETED, 100, 255, 0)
+    ack = Ack(handle.request_id, CmdStop.MSG_ID, p.ResultCode.COMPLETED, 100, 255, 0)
     events = session.receive_messages([Telemetry(time_ms=700), ack], 0.51)
     assert handle.wait(0).ok and session.device_time_ms == 700
     assert [e.msg for e in events if isinstance(e, Frame)] == [Telemetry(time_ms=700), ack]
@@ -222,12 +195,12 @@ def test_request_ids_run_1_to_65535_and_wrap_to_1() -> None:
     session, _ = _connected(0.0)
     ids = [session.submit(CmdStop(request_id=0), 1.0).request_id for _ in range(3)]
     assert ids == [1, 2, 3]
-    assert next_request_id(65535) == 1 and next_request_id(0) == 1
-    assert next_request_id(1) == 2
+    assert p.next_request_id(65535) == 1 and p.next_request_id(0) == 1
+    assert p.next_request_id(1) == 2
 
 
 def test_u32_clock_arithmetic_wraps() -> None:
-    assert u32(-1) == 0xFFFFFFFF and u32(1 << 32) == 0
-    assert u32_diff(5, 0xFFFFFFFB) == 10 and u32_signed(0xFFFFFFFB, 5) == -10
-    assert u32_after(5, 0xFFFFFFFB) and not u32_after(0xFFFFFFFB, 5)
-    assert u32_after(7, 7)
+    assert p.u32(-1) == 0xFFFFFFFF and p.u32(1 << 32) == 0
+    assert p.u32_diff(5, 0xFFFFFFFB) == 10 and p.u32_signed(0xFFFFFFFB, 5) == -10
+    assert p.u32_after(5, 0xFFFFFFFB) and not p.u32_after(0xFFFFFFFB, 5)
+    assert p.u32_after(7, 7)
