@@ -1,4 +1,4 @@
-"""The link layer: transports, the reader thread, handshake, heartbeats, commands and stats.
+"""The link layer: the sans-I/O host session, transports, the threads around them, stats.
 
 Typical use (the UI and the CLI do exactly this)::
 
@@ -16,6 +16,7 @@ from collections.abc import Iterable, Sequence
 from groundstation.link.commands import CommandHandle, CommandManager, CommandResult, CommandState
 from groundstation.link.embedded import EmbeddedEmulator, EmbeddedTransport
 from groundstation.link.link import Link, LinkListener, LinkState, QueueListener
+from groundstation.link.session import HostSession
 from groundstation.link.stats import LinkStats, RttSummary
 from groundstation.link.transport import (
     DEFAULT_BAUD,
@@ -51,7 +52,7 @@ def open_link(port: str | None = None, baud: int = DEFAULT_BAUD, *, speedup: flo
 
 __all__ = [
     "DEFAULT_BAUD", "CommandHandle", "CommandManager", "CommandResult", "CommandState",
-    "EmbeddedEmulator", "EmbeddedTransport", "Link", "LinkListener", "LinkState", "LinkStats",
-    "MemoryTransport", "QueueListener", "RttSummary", "SerialTransport", "Store", "Transport",
-    "make_transport", "open_link",
+    "EmbeddedEmulator", "EmbeddedTransport", "HostSession", "Link", "LinkListener", "LinkState",
+    "LinkStats", "MemoryTransport", "QueueListener", "RttSummary", "SerialTransport", "Store",
+    "Transport", "make_transport", "open_link",
 ]
