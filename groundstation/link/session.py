@@ -172,6 +172,7 @@ class HostSession:
         self._out: list[Outgoing] = []
         self._events: list[SessionEvent] = []
         self._handshake: Handshake | None = None
+        self._handshake_retry_at: float | None = None
         self._requested = False
         self._rebase_on_answer = False
         self._rebase = False
@@ -241,7 +242,7 @@ class HostSession:
                reason: str = "closed") -> list[SessionEvent]:
         """The port closed (or failed): no more heartbeats, every command in flight fails."""
         self.heartbeat.enabled = False
-        self._handshake = None
+        self._handshake = self._handshake_retry_at = None
         self.commands.fail_all(error)
         self._set_state(state, reason)
         return self._take_events()
@@ -269,6 +270,7 @@ class HostSession:
         return self._take_events()
 
     def _begin_handshake(self, delimiter: bool = True) -> None:
+        self._handshake_retry_at = None
         if delimiter:
             self.send_raw(b"\x00")
         self._handshake = Handshake(self.port, self._now, attempts=self.handshake_attempts,
@@ -281,6 +283,10 @@ class HostSession:
         return self._handshake is not None
 
     def _poll_handshake(self) -> None:
+        retry_at = self._handshake_retry_at
+        if retry_at is not None and self._now >= retry_at:
+            self._begin_handshake()
+            return
         hs = self._handshake
         if hs is None:
             return
@@ -312,14 +318,17 @@ class HostSession:
             self._rebase_on_answer = False
             self._rebase = True  # after this chunk
         self._events.append(HandshakeDone(info, tuple(warnings), self._requested))
-        self._set_state(LinkState.CONNECTED, "handshake done")
+        if self.state != LinkState.LOST:  # a lost link is restored at the end of the chunk
+            self._set_state(LinkState.CONNECTED, "handshake done")
 
     def _handshake_failed(self, error: HandshakeError) -> None:
         requested = self._requested
         self._handshake = None
         self._events.append(HandshakeFailed(error, requested))
         if not requested:
-            self._begin_handshake()  # after a reboot: keep trying while the device is there
+            # after a reboot: keep trying while the device is there, a HELLO interval apart
+            # (a device that answers at once with a refused DEVICE_INFO must not set the pace)
+            self._handshake_retry_at = self._now + self.handshake_interval_s
 
     # --- receiving ----------------------------------------------------------------------------
 

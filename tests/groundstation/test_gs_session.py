@@ -204,3 +204,20 @@ def test_u32_clock_arithmetic_wraps() -> None:
     assert p.u32_diff(5, 0xFFFFFFFB) == 10 and p.u32_signed(0xFFFFFFFB, 5) == -10
     assert p.u32_after(5, 0xFFFFFFFB) and not p.u32_after(0xFFFFFFFB, 5)
     assert p.u32_after(7, 7)
+
+
+def test_a_refused_handshake_after_a_reboot_is_retried_a_hello_interval_later() -> None:
+    session, device = _connected(0.0)
+    session.feed(device.frames(Telemetry(time_ms=50_000)), 0.1)
+    session.feed(device.frames(Telemetry(time_ms=20)), 0.2)  # rebooted: HELLO again
+    assert Hello in [type(f.msg) for f in device.heard(session)]
+    wrong = device_info(schema_hash=p.SCHEMA_HASH ^ 1)  # same minor: a schema mismatch
+    events = session.feed(device.frames(wrong), 0.21)
+    (failed,) = _kinds(events, hs.HandshakeFailed)
+    assert not failed.requested and not session.handshaking
+    assert device.heard(session) == []  # not at once: the device would set the pace
+    session.poll(0.45)
+    assert Hello not in [type(f.msg) for f in device.heard(session)]
+    session.poll(0.46)
+    assert Hello in [type(f.msg) for f in device.heard(session)]
+    assert session.handshaking
