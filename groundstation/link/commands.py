@@ -267,7 +267,7 @@ class CommandManager:
             handle.heard_wall, handle.heard_dev = now, self.device_time_ms
         self._send(handle.msg, flags)
 
-    # --- answers (reader thread) --------------------------------------------------------------
+    # --- answers (the session's feed) ---------------------------------------------------------
 
     def on_ack(self, ack: Ack) -> bool:
         """Route an ACK; ``False`` if no command in flight matches it (a late duplicate)."""
@@ -347,7 +347,7 @@ class CommandManager:
         if self.on_event is not None:
             self.on_event("done" if error is None else "error", handle)
 
-    # --- timers (service thread) --------------------------------------------------------------
+    # --- timers (the session's poll) ----------------------------------------------------------
 
     def _elapsed(self, since_wall: float, since_dev: int | None, now: float) -> float:
         """Seconds since an instant, on the faster of wall time and device time seen."""

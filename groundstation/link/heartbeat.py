@@ -2,9 +2,10 @@
 
 ``time_ms`` is the host's own clock (ms since the link opened); ``echo_time_ms`` the latest
 device ``time_ms`` seen. An accelerated emulator (capability LOCKSTEP) may not run its clock
-more than 100 ms ahead of the latest echo, so the echo paces the emulator: the reader thread
-calls :meth:`HeartbeatService.after_chunk` so a heartbeat leaves as soon as the device clock
-has advanced a step, without a thread hop. Besides the SPEC's heartbeat per 100 ms of device
+more than 100 ms ahead of the latest echo, so the echo paces the emulator: the host session
+calls :meth:`HeartbeatService.after_chunk` at the end of each chunk fed to it (on the Link's
+reader thread) so a heartbeat leaves as soon as the device clock has advanced a step, without
+a thread hop. Besides the SPEC's heartbeat per 100 ms of device
 time, an accelerated device gets one per 50 ms: the echo then never lags the device's 100 ms
 allowance by a whole round trip (measured against the emulator at ``--speedup max``: about
 30-45x real time with 50 ms, 28-36x with 100 ms). A real-time device gets no extra frames.
@@ -68,7 +69,7 @@ class HeartbeatService:
         return self._echo
 
     def device_time(self, time_ms: int) -> None:
-        """Record a device time seen on the link (reader thread)."""
+        """Record a device time seen on the link."""
         self._echo = time_ms
 
     def reset_device_time(self) -> None:
