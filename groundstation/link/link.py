@@ -156,7 +156,9 @@ class Link:
             handshake_budget_s=handshake_budget_s, handshake_interval_s=handshake_interval_s,
             command_options=command_options)
         # one lock around every session call and the write of what it queued, so frames
-        # leave in the order the session built them (heartbeats in the order of their echoes)
+        # leave in the order the session built them (heartbeats in the order of their echoes);
+        # the store and the listeners get the events outside it, so a slow listener (a
+        # recorder) never holds up the heartbeats of another thread
         self._lock = threading.RLock()
         self.stats = self.session.stats
         self.heartbeat = self.session.heartbeat
@@ -220,8 +222,7 @@ class Link:
             self._set_state(LinkState.CLOSED, "port not opened")
             raise
         self.transport.discard_input()
-        with self._lock:
-            self._dispatch(self.session.opened(time.monotonic()))
+        self._run(lambda: self.session.opened(time.monotonic()))
         self._stop.clear()
         self._reader = ReaderThread(self.transport, self)
         self._reader.start()
@@ -246,16 +247,13 @@ class Link:
         with self._lock:
             self._handshake_signal.clear()
             self._handshake_result = None
-            self._dispatch(self.session.start_handshake(time.monotonic()))
-            self._flush()
+            self._run(lambda: self.session.start_handshake(time.monotonic()))
         while not self._handshake_signal.wait(SERVICE_PERIOD_S):
             if self.state in (LinkState.CLOSED, LinkState.FAILED):
                 if isinstance(self.error, LinkError):
                     raise self.error
                 raise LinkClosed(f"{self.port}: link closed during the handshake")
-            with self._lock:
-                self._dispatch(self.session.poll(time.monotonic()))
-                self._flush()
+            self._run(lambda: self.session.poll(time.monotonic()))
         result = self._handshake_result
         if isinstance(result, BaseException):
             raise result
@@ -275,8 +273,8 @@ class Link:
             if thread is not None and thread is not threading.current_thread():
                 thread.join(2.0)
         self._reader = self._service = None
-        with self._lock:
-            self._dispatch(self.session.closed(LinkClosed(f"{self.port}: link closed")))
+        error = LinkClosed(f"{self.port}: link closed")
+        self._run(lambda: self.session.closed(error), flush=False)
 
     # --- listeners ----------------------------------------------------------------------------
 
@@ -292,21 +290,29 @@ class Link:
             self.store.note(Severity.ERROR, "LISTENER", f"listener error: {exc!r}")
 
     def _set_state(self, state: LinkState, reason: str) -> None:
-        with self._lock:
-            self._dispatch(self.session.set_state(state, reason))
+        self._run(lambda: self.session.set_state(state, reason), flush=False)
 
     # --- the session's events (under the lock) ------------------------------------------------
 
-    def _dispatch(self, events: Iterable[SessionEvent], t_ns: int = 0) -> None:
-        """Hand what the session yields to the store, the listeners and a waiting handshake."""
+    def _run(self, call: Callable[[], list[SessionEvent]], *, flush: bool = True) -> None:
+        """One session call under the lock (and the write of what it queued), then its events
+        to the store and the listeners outside it."""
+        with self._lock:
+            events = call()
+            if flush:
+                self._flush()
         for ev in events:
-            if isinstance(ev, Frame):
-                self.store.ingest(ev, t_ns)
-                self._tell("on_frame", ev, t_ns)
-            elif isinstance(ev, FrameError):
-                self._tell("on_error", ev, t_ns)
-            else:
-                self._session_event(ev)
+            self._dispatch(ev)
+
+    def _dispatch(self, ev: SessionEvent, t_ns: int = 0) -> None:
+        """Hand one event to the store, the listeners or a waiting handshake."""
+        if isinstance(ev, Frame):
+            self.store.ingest(ev, t_ns)
+            self._tell("on_frame", ev, t_ns)
+        elif isinstance(ev, FrameError):
+            self._tell("on_error", ev, t_ns)
+        else:
+            self._session_event(ev)
 
     def _tell(self, method: str, *args: object) -> None:
         """Call one method of every listener; a listener's bug must not stop the link."""
@@ -369,10 +375,18 @@ class Link:
     # --- receiving (reader thread) ------------------------------------------------------------
 
     def data_received(self, data: bytes, t_ns: int) -> None:
-        with self._lock:
-            self._dispatch(self.session.receive(data, time.monotonic()), t_ns)
-            with contextlib.suppress(LinkError):  # the port is going away: connection_lost follows
-                self._flush()
+        # one item at a time under the lock, each handed on outside it before the next: a
+        # command's final ACK ends its handle only after the frames before it are stored
+        events = self.session.receive(data, time.monotonic())
+        lock = self._lock
+        while True:
+            with lock:
+                ev = next(events, None)
+                if ev is None:
+                    with contextlib.suppress(LinkError):  # the port is going away:
+                        self._flush()  # connection_lost follows
+                    return
+            self._dispatch(ev, t_ns)
 
     def connection_lost(self, exc: BaseException | None) -> None:
         if exc is None or self._stop.is_set():
@@ -380,17 +394,15 @@ class Link:
         self.error = exc
         text = str(exc) if isinstance(exc, GroundStationError) else repr(exc)
         self.store.note(Severity.ERROR, "PORT", text)
-        with self._lock:
-            self._dispatch(self.session.closed(LinkClosed(text), LinkState.FAILED, text))
+        self._run(lambda: self.session.closed(LinkClosed(text), LinkState.FAILED, text),
+                  flush=False)
 
     # --- service thread -----------------------------------------------------------------------
 
     def _service_loop(self) -> None:
         while not self._stop.wait(SERVICE_PERIOD_S):
             try:
-                with self._lock:
-                    self._dispatch(self.session.poll(time.monotonic()))
-                    self._flush()
+                self._run(lambda: self.session.poll(time.monotonic()))
             except LinkError:
                 if self._stop.is_set():
                     return
