@@ -240,7 +240,9 @@ class HostSession:
 
     def closed(self, error: LinkClosed, state: LinkState = LinkState.CLOSED,
                reason: str = "closed") -> list[SessionEvent]:
-        """The port closed (or failed): no more heartbeats, every command in flight fails."""
+        """The port closed (or failed): no more heartbeats, every command in flight fails, and
+        what was still queued is dropped (a port opened again must not send it)."""
+        self._out.clear()
         self.heartbeat.enabled = False
         self._handshake = self._handshake_retry_at = None
         self.commands.fail_all(error)
