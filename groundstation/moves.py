@@ -27,7 +27,7 @@ from groundstation.errors import (
 from groundstation.link import CommandHandle as Handle
 from groundstation.link import CommandResult, Link
 from groundstation.link.link import LinkState
-from protocol import Capability, ParamValue, ResultCode, StatusFlags
+from protocol import Capability, ParamValue, ResultCode, StatusFlags, u32_after, u32_signed
 from protocol.procedures import DEFAULT_CALIBRATION_S
 
 ProgressFn = Callable[[float, str], None]
@@ -275,8 +275,8 @@ def _catch_up(link: Link) -> None:
         return
     since = link.device_time_ms
     if since is not None:
-        link.wait_for(lambda: link.store.status is not None and 0 < (
-            (link.store.status.time_ms - since) & 0xFFFFFFFF) < 0x80000000, 1.5)
+        link.wait_for(lambda: link.store.status is not None
+                      and 0 < u32_signed(link.store.status.time_ms, since), 1.5)
 
 
 def _wait(handle: Handle) -> CommandResult | CommandLost:
@@ -290,7 +290,7 @@ def _wait(handle: Handle) -> CommandResult | CommandLost:
 
 def _truth_after(store: Any, time_ms: int) -> bool:
     last = store.truth.last()
-    return last is not None and ((int(last["time_ms"]) - time_ms) & 0xFFFFFFFF) < 0x80000000
+    return last is not None and u32_after(int(last["time_ms"]), time_ms)
 
 
 EndErrorFn = Callable[[dict[str, Any]], float]

@@ -30,6 +30,7 @@ from protocol import (
     ParamValue,
     ResultCode,
     argtypes,
+    u32_after,
 )
 from protocol.procedures import DEFAULT_CALIBRATION_S
 from protocol.scalecal import MAX_TURNS, ScaleCalibrationError
@@ -312,7 +313,7 @@ def _status_after(link: Link, time_ms: int | None) -> bool:
     st = link.store.status
     if st is None or time_ms is None:
         return st is not None
-    return 0 < ((st.time_ms - time_ms) & 0xFFFFFFFF) < 0x80000000
+    return st.time_ms != time_ms and u32_after(st.time_ms, time_ms)
 
 
 def cmd_status(args: argparse.Namespace) -> int:
