@@ -276,7 +276,7 @@ def _catch_up(link: Link) -> None:
     since = link.device_time_ms
     if since is not None:
         link.wait_for(lambda: link.store.status is not None
-                      and 0 < u32_signed(link.store.status.time_ms, since), 1.5)
+                      and u32_signed(link.store.status.time_ms, since) > 0, 1.5)
 
 
 def _wait(handle: Handle) -> CommandResult | CommandLost:
