@@ -283,8 +283,8 @@ def run_scale_calibration(turns: int = 2, speed_m_s: float = 0.32, *, seed: int 
     dev, host = _boot(cfg, True, calibrate_ms)
     old = dev.firmware.params["gyro_scale"]
     budget = abs(turns) * 2 * math.pi * 0.2 / max(speed_m_s, 1e-3) * 2 + 30
-    _, result, track, _ = _run_move(dev, host, CmdTurn, budget, angle_mdeg=turns * 360_000,
-                                    speed_mm_s=round(speed_m_s * 1000))
+    _, result, track, _ = _run_move(dev, host, CmdTurn, budget, angle=turns * 2 * math.pi,
+                                    speed=speed_m_s)
     true_deg = track.final[2] * _RAD2DEG
     error = (true_deg - 360.0 * turns + 180.0) % 360.0 - 180.0
     new = new_gyro_scale_ppm(old, turns, result.yaw_mdeg / 1000, error)
