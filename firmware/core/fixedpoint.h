@@ -26,6 +26,15 @@ static inline int64_t fx_rshift_round(int64_t x, unsigned s)
 static inline int64_t fx_div_round(int64_t n, int64_t d)
 {
     int64_t half = d >> 1;
+    /* The same quotient in 32 bits when it fits: the ARM7 has no divide instruction, and
+     * compiler-rt's 64-bit division costs about 300 instructions to its 32-bit one's 50
+     * (on the path to the wheel command, firmware/README.md "Interrupts"). */
+    if (d > 0 && d <= (int64_t)UINT32_MAX) {
+        if (n >= 0 && n <= (int64_t)UINT32_MAX - half)
+            return (int64_t)((uint32_t)(n + half) / (uint32_t)d);
+        if (n < 0 && n >= half - (int64_t)UINT32_MAX)
+            return -(int64_t)((uint32_t)(half - n) / (uint32_t)d);
+    }
     return n >= 0 ? (n + half) / d : -((half - n) / d);
 }
 

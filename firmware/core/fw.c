@@ -557,16 +557,38 @@ static void control(fw_t *fw)
 
 /* ---- the servo period ---------------------------------------------------------------------- */
 
+/* The wheel command first, the link's encoding after it: the frames sent while the commands
+ * are handled (ACKs, events) are held as payloads and encoded (CRC, COBS: about 1,400
+ * instructions a frame on the ARM7) once the command is out, in the order they were sent,
+ * so the bytes on the line are the model's while the actuation latency on the chip is that
+ * of the control work alone (firmware/README.md, "Interrupts"). */
+static bool encode_frame(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
+                         uint8_t flags);
+
+static void release_tx(fw_t *fw)
+{
+    uint32_t at = 0;
+    fw->tx_hold = false;
+    while (at < fw->held_used) {
+        const uint8_t *rec = &fw->held[at];
+        (void)encode_frame(fw, rec[0], &rec[3], rec[2], rec[1]);
+        at += 3u + rec[2];
+    }
+    fw->held_used = 0;
+}
+
 void fw_period(fw_t *fw, const fw_sense_t *s)
 {
     fw->time_ms = fw->period_index * 10u;
     if (s != NULL)
         sense(fw, s);
+    fw->tx_hold = true;
     receive(fw);
     if (!fw->failsafe
         && (uint32_t)(fw->time_ms - fw->last_rx_ms) >= (uint32_t)fw_param(fw, GP_PARAM_IDX_FAILSAFE_TIMEOUT))
         enter_failsafe(fw);
     control(fw);
+    release_tx(fw);
     fw_report(fw);
     fw->period_index++;
 }
@@ -668,8 +690,31 @@ bool fw_event(fw_t *fw, uint16_t code, uint8_t severity, int32_t value, const ch
     return FW_SEND(fw, event, EVENT, &m);
 }
 
+/* While held, a frame's fate (queued or overflowed) is not known yet: true is returned, and
+ * no caller before the wheel command looks at it (reporting's, after it, does). */
 bool fw_send_payload(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
                      uint8_t flags)
+{
+    if (fw->tx_hold) {
+        if (3u + n > FW_HELD_BYTES - fw->held_used) {
+            release_tx(fw); /* full: encode what is held, in order, and hold on after it */
+            fw->tx_hold = true;
+        }
+        if (3u + n <= FW_HELD_BYTES - fw->held_used) {
+            uint8_t *rec = &fw->held[fw->held_used];
+            rec[0] = msg_id;
+            rec[1] = flags;
+            rec[2] = (uint8_t)n;
+            memcpy(&rec[3], payload, n);
+            fw->held_used = (uint16_t)(fw->held_used + 3u + n);
+            return true;
+        }
+    }
+    return encode_frame(fw, msg_id, payload, n, flags);
+}
+
+static bool encode_frame(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
+                         uint8_t flags)
 {
     uint8_t frame[FW_MAX_WIRE];
     bool bulk = msg_id == GP_MSG_TELEMETRY || msg_id == GP_MSG_SIM_TRUTH;

@@ -25,6 +25,9 @@
  * and device->host messages from a host are only counted. Checked in fw.c. */
 #define FW_RX_PAYLOAD_MAX 24
 #define FW_EVENT_CODES 16 /* EventCode values are below this */
+/* Payloads held while the period's work runs up to the wheel command (fw.c, hold_tx): the
+ * answers of a period's commands, a few frames; more are encoded early, in order. */
+#define FW_HELD_BYTES 320
 
 enum fw_rx_kind {
     FW_RX_FRAME = 0,      /* a valid frame */
@@ -92,6 +95,9 @@ struct fw {
     txqueue_t tx;
     uint8_t seq;
     uint8_t scratch[GP_MAX_MSG_SIZE]; /* one payload being encoded */
+    bool tx_hold;      /* frames are held, not encoded, until the wheel command is out */
+    uint16_t held_used;
+    uint8_t held[FW_HELD_BYTES]; /* (msg_id, flags, n, payload[n]) records, in send order */
     /* reporting */
     uint32_t telemetry_k;
     uint8_t job_first, job_count;

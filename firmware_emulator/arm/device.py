@@ -78,6 +78,13 @@ PIN_ADS_CS, PIN_MOTOR_CUT, PIN_ADS_DRDY = 7, 10, 16
 BOOT_LIMIT_S = 2.0
 """Reset to Timer0 start: longer is reported as a hang."""
 DEFAULT_HANG_MS = 500
+RX_LEAD = UNITS_PER_TICK * 10
+"""How long before a period's boundary the chip stops in :meth:`ArmDevice.advance`: host
+bytes the runtime puts on the line during a period (:meth:`ArmDevice.receive`, between two
+advances) reach UART0 1 ms before its end, and the main loop, which wakes every tick,
+decodes them then, as a board decodes them while they arrive; the boundary's work is then
+the board's (the wheel command inside the period's first tick), not a whole period's
+decoding at once. 1 ms decodes the 115 bytes 10 ms carry at 115200 baud several times."""
 _MDEG_PER_RAD = 180e3 / math.pi
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_ELF = REPO / "firmware" / "build" / "lpc2294" / "gyrobot.elf"
@@ -226,6 +233,8 @@ class ArmDevice:
         for _ in range(periods):
             assert self.origin is not None
             start = self.origin + self.tick * UNITS_PER_TICK
+            if self.now < start:  # the last RX_LEAD of the period before, host bytes in
+                self._run_until(start)
             self._host_echo = self._echo_next if self._echo_next is not None else \
                 self._host_echo
             if self.tick > 0:  # the controller's status of the period that just ended
@@ -240,7 +249,7 @@ class ArmDevice:
             self._boundary_truth = self.plant.truth
             if self.now < start:
                 self.now = start
-            self._run_until(start + UNITS_PER_PERIOD)
+            self._run_until(start + UNITS_PER_PERIOD - RX_LEAD)
             self.tick += TICKS_PER_PERIOD
             self._ensure_plant(self.tick)
             self._trim_blocks()

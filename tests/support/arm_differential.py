@@ -24,11 +24,17 @@ from firmware_emulator.config import EmulatorConfig
 from protocol import DeviceInfo, FrameEncoder, Heartbeat, Message
 
 BY_DESIGN = ("board", "serial_number")
+DRAIN_PERIODS = 25
+"""Enough for a full TX buffer (2048 bytes) to leave UART0 after the script."""
 
 
 def run_arm(script: Iterable[tuple[int, Action]], periods: int, *,
             config: EmulatorConfig | None = None, elf: Path | None = None,
-            heartbeat_every: int = 10, silent: range | None = None) -> Trace:
+            heartbeat_every: int = 10, silent: range | None = None,
+            drain: int = DRAIN_PERIODS) -> Trace:
+    """``periods`` of the script, then ``drain`` more (heartbeats only) whose host bytes are
+    kept and whose motor events are not: what UART0 still had to send at the script's end
+    (at 115200 baud a period carries 113 bytes; the native run hands its bytes over at once)."""
     cfg = replace(config or EmulatorConfig(), firmware="model")
     dev = ArmDevice(cfg, elf=elf)
     trace = Trace("arm")
@@ -50,7 +56,7 @@ def run_arm(script: Iterable[tuple[int, Action]], periods: int, *,
     for k, action in script:
         by_period.setdefault(k, []).append(action)
     enc = FrameEncoder()
-    for k in range(periods):
+    for k in range(periods + drain):
         for action in by_period.get(k, ()):
             if isinstance(action, Overruns):
                 dev.note_uart_overruns(action.n)
@@ -62,7 +68,8 @@ def run_arm(script: Iterable[tuple[int, Action]], periods: int, *,
             dev.receive(enc.encode(Heartbeat(dev.time_ms & 0xFFFFFFFF, 0, 0, 0)))
         dev.advance()
         trace.host.append(dev.take_tx(1 << 20))
-        trace.motor.append(list(events))
+        if k < periods:
+            trace.motor.append(list(events))
         events.clear()
     trace.device = dev
     return trace
@@ -79,12 +86,12 @@ def first_difference(native: Trace, arm: Trace) -> str | None:
     build id) and the same wheel commands with the same ticks on the motor link."""
     fn = _frames(b"".join(native.host))
     fa = _frames(b"".join(arm.host))
-    # the arm run's last frames may still be in UART0 when the run ends
+    # the arm run drained UART0 for a few periods more: its first len(fn) frames count
     for i, (x, y) in enumerate(zip(fn, fa, strict=False)):
         if _normalise(x) != _normalise(y):
             return (f"host line, frame {i}: {_field_diff(x, y, ('native', 'arm'))}\n"
                     f"  native: {x!r}\n  arm:    {y!r}")
-    if len(fa) < len(fn) - 3:
+    if len(fa) < len(fn):
         return f"host line: arm sent {len(fa)} frames, native {len(fn)}"
     mn = [e for period in native.motor for e in period]
     ma = [e for period in arm.motor for e in period]
