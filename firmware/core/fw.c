@@ -209,8 +209,12 @@ static void sense(fw_t *fw, const fw_sense_t *s)
     else if (fw->still_periods < UINT32_MAX)
         fw->still_periods++;
     bool g = use_gyro(fw);
-    pose_advance(&fw->pose, ds, g ? gyro_acc_to_mdeg(fw->gyro.acc)
-                                  : odometry_heading_mdeg(odo, &fw->geometry));
+    /* the poses are integrated after the wheel command (settle_poses): control does not
+     * read them, and their sine and products are a third of a moving period's work */
+    fw->pose_ds = ds;
+    fw->pose_theta = g ? gyro_acc_to_mdeg(fw->gyro.acc) : odometry_heading_mdeg(odo, &fw->geometry);
+    fw->pose_pending = true;
+    fw->move_pose_pending = fw->has_move;
     if (fw->has_move) {
         /* move-relative heading from the raw accumulators: exact whatever came before */
         if (g) {
@@ -220,7 +224,21 @@ static void sense(fw_t *fw, const fw_sense_t *s)
             fw->psi_rel = fx_mul_rshift_round(diff, fw->geometry.enc_mdeg_per_count_q32, 32);
         }
         fw->s_rel = odo->s_um - fw->move_s0;
-        pose_advance(&fw->move_pose, ds, fw->psi_rel);
+        fw->move_pose_theta = fw->psi_rel;
+    }
+}
+
+/* The pose steps sense() left pending, done before anything reads or resets a pose (a move's
+ * start or end, a pose reset) and after the wheel command: the same poses as at once. */
+static void settle_poses(fw_t *fw)
+{
+    if (fw->pose_pending) {
+        fw->pose_pending = false;
+        pose_advance(&fw->pose, fw->pose_ds, fw->pose_theta);
+    }
+    if (fw->move_pose_pending) {
+        fw->move_pose_pending = false;
+        pose_advance(&fw->move_pose, fw->pose_ds, fw->move_pose_theta);
     }
 }
 
@@ -447,6 +465,7 @@ void fw_begin_move(fw_t *fw)
     fw->move_s0 = fw->odometry.s_um;
     fw->psi_rel = 0;
     fw->s_rel = 0;
+    settle_poses(fw);
     pose_reset(&fw->move_pose);
     if (fw->board.on_epoch != NULL)
         fw->board.on_epoch(fw->board.ctx, fw->move.kind);
@@ -464,6 +483,7 @@ void fw_finish_move(fw_t *fw, uint8_t code)
     if (!fw->has_move)
         return;
     fw->has_move = false;
+    settle_poses(fw);
     const move_t *mv = &fw->move;
     const pose_t *mp = &fw->move_pose;
     int64_t psi = fw->psi_rel;
@@ -500,6 +520,7 @@ void fw_finish_calibration(fw_t *fw, uint8_t code)
 
 void fw_reset_pose(fw_t *fw)
 {
+    settle_poses(fw);
     fw->gyro.acc = 0;
     odometry_reset(&fw->odometry);
     pose_reset(&fw->pose);
@@ -588,6 +609,7 @@ void fw_period(fw_t *fw, const fw_sense_t *s)
         && (uint32_t)(fw->time_ms - fw->last_rx_ms) >= (uint32_t)fw_param(fw, GP_PARAM_IDX_FAILSAFE_TIMEOUT))
         enter_failsafe(fw);
     control(fw);
+    settle_poses(fw);
     release_tx(fw);
     fw_report(fw);
     fw->period_index++;
@@ -690,6 +712,15 @@ bool fw_event(fw_t *fw, uint16_t code, uint8_t severity, int32_t value, const ch
     return FW_SEND(fw, event, EVENT, &m);
 }
 
+/* Where FW_SEND encodes a payload: straight into the held records while the frames are held
+ * (no copy), else the scratch buffer. */
+uint8_t *fw_out_area(fw_t *fw)
+{
+    if (fw->tx_hold && FW_HELD_BYTES - fw->held_used >= 3u + GP_MAX_MSG_SIZE)
+        return &fw->held[fw->held_used + 3u];
+    return fw->scratch;
+}
+
 /* While held, a frame's fate (queued or overflowed) is not known yet: true is returned, and
  * no caller before the wheel command looks at it (reporting's, after it, does). */
 bool fw_send_payload(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
@@ -705,7 +736,8 @@ bool fw_send_payload(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t 
             rec[0] = msg_id;
             rec[1] = flags;
             rec[2] = (uint8_t)n;
-            memcpy(&rec[3], payload, n);
+            if (payload != &rec[3])
+                memcpy(&rec[3], payload, n);
             fw->held_used = (uint16_t)(fw->held_used + 3u + n);
             return true;
         }

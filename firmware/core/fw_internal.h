@@ -30,8 +30,8 @@
 
 /* encode a message struct and queue its frame: FW_SEND(fw, ack, ACK, &msg) */
 #define FW_SEND(fw, name, NAME, m) \
-    fw_send_payload((fw), GP_MSG_##NAME, (fw)->scratch, \
-                    (uint32_t)gp_encode_##name((m), (fw)->scratch), 0)
+    fw_send_payload((fw), GP_MSG_##NAME, fw_out_area(fw), \
+                    (uint32_t)gp_encode_##name((m), fw_out_area(fw)), 0)
 
 /* C99 has no _Static_assert: a negative array size fails the build instead */
 #define FW_STATIC_ASSERT(cond, name) typedef char fw_static_assert_##name[(cond) ? 1 : -1]
@@ -62,6 +62,7 @@ void fw_ack(fw_t *fw, uint16_t request_id, uint8_t command_id, uint8_t result, u
             uint8_t field, int32_t detail);
 void fw_resend_from_memory(fw_t *fw, const dedup_entry_t *e);
 bool fw_event(fw_t *fw, uint16_t code, uint8_t severity, int32_t value, const char *text);
+uint8_t *fw_out_area(fw_t *fw);
 bool fw_send_payload(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
                      uint8_t flags);
 void fw_text(char *dst, size_t size, const char *src);

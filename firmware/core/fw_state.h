@@ -80,6 +80,8 @@ struct fw {
     int64_t residue_left, residue_right; /* um/s carried by the error-feedback rounding */
     bool pid_active;
     int64_t move_acc0, move_enc0, move_s0, psi_rel, s_rel;
+    bool pose_pending, move_pose_pending; /* the period's pose steps, done after the command */
+    int64_t pose_ds, pose_theta, move_pose_theta;
     /* safety */
     bool estop, failsafe;
     uint32_t failsafe_events, last_rx_ms;

@@ -48,7 +48,10 @@ static int64_t profile(const segment_t *s, int64_t target_um_s, int64_t remainin
         int64_t r = v - s->accel_step;
         return r < 0 ? 0 : r;
     }
-    int64_t ahead = remaining_um - v / 100; /* v >= 0: / is floor */
+    /* v >= 0: / is floor; in 32 bits when it fits (a 64-bit division costs the ARM7 ~300
+     * instructions on the way to the wheel command) */
+    int64_t ahead = remaining_um - (v <= (int64_t)UINT32_MAX ? (int64_t)((uint32_t)v / 100u)
+                                                            : v / 100);
     int64_t v_allow = ahead > 0
         ? (int64_t)fx_isqrt64((uint64_t)(2 * (int64_t)s->accel_um_s2 * ahead)) : 0;
     int64_t r = target_um_s;

@@ -1,12 +1,16 @@
 """The ARM image on the emulated LPC2294 against the native build of the same C: identical
-frames on the host line (but DEVICE_INFO's board and build id) and identical wheel commands,
-with their ticks, on the motor link (tests/support/arm_differential.py).
+frames on the host line (but the fields that differ by design, see
+tests/support/arm_differential.py) and identical wheel commands, with their ticks, on the motor
+link, moves included.
 
-Moves are the known exception, and the test says why: in a period that handles a command the
-C firmware executes about 7,100 instructions from the timer match to its wheel command
-(decoding the frames, encoding the ACK, starting the move), 178 us at the assumed 1.5 cycles
-per instruction: on the chip the motor frame starts one 100 us tick later than the model's
-"commands leave at the period's start", and the emulated plant sees that.
+Moves are identical because on the chip the wheel command leaves inside the servo period's
+first 100 us tick, where the model puts it ("commands leave at the period's start"): the core
+sends it before it encodes the period's answers and integrates the poses, the divisions on the
+way to it are 32-bit ones, and host bytes reach UART0 while the main loop has idle ticks to
+decode them (firmware/README.md, "Interrupts"). The heaviest command period of these scripts
+reaches the command about 3,800 instructions after the tick, of the 4,000 that fit it at the
+assumed 1.5 cycles per instruction; a period whose work took longer would show here as a
+command one tick late, named with its period.
 """
 
 from __future__ import annotations
@@ -23,21 +27,40 @@ from protocol import (
     SCHEMA_HASH,
     Ack,
     CmdCalibrate,
+    CmdClearEstop,
+    CmdEstop,
+    CmdPolygon,
+    CmdResetPose,
     CmdSetTelemetryRate,
+    CmdStop,
     CmdStraight,
+    CmdTurn,
     DeviceInfo,
     Hello,
+    MoveResult,
     ParamGet,
     ParamSet,
     ResultCode,
+    SimTruth,
 )
 from protocol.framing import encode_raw_frame
 
 HELLO = Hello(PROTOCOL_MAJOR, 0, SCHEMA_HASH, "arm-diff")
 BOOT = [(0, HELLO), (2, CmdCalibrate(1, 500))]
+R = ResultCode
 
 pytestmark = pytest.mark.skipif(not DEFAULT_ELF.exists(),
                                 reason="no ARM image: `make firmware` builds it")
+
+
+def _results(trace: object, rid: int) -> list[int]:
+    return [m.result for m in arm_messages(trace) if isinstance(m, Ack) and m.request_id == rid]
+
+
+def _move_result(trace: object, rid: int) -> MoveResult:
+    found = [m for m in arm_messages(trace) if isinstance(m, MoveResult) and m.request_id == rid]
+    assert len(found) == 1, found
+    return found[0]
 
 
 def test_device_info_names_the_board_and_build() -> None:
@@ -60,32 +83,60 @@ def test_calibration_params_and_bad_frames() -> None:
     assert acks[5] == ResultCode.COMPLETED and acks[8] != ResultCode.COMPLETED
 
 
-@pytest.mark.xfail(strict=True, reason="the command period's work outlasts the first tick on "
-                                       "the chip: the motor frame starts a tick late (see "
-                                       "the module docstring)")
-def test_straight() -> None:
-    assert_same_as_native([*BOOT, (60, CmdStraight(2, 300, 400))], 120,
-                          config=EmulatorConfig(seed=1))
+def test_straight_and_its_first_wheel_command_in_the_periods_first_tick() -> None:
+    _, arm = assert_same_as_native([*BOOT, (60, CmdStraight(2, 300, 400))], 120,
+                                   config=EmulatorConfig(seed=1))
+    first = next(e for period in arm.motor for e in period)
+    assert first[:2] == ("command", 6000)  # period 60's first tick, as the model's
+    stats = arm.device.stats()
+    # nothing reached the plant after its block was stepped: no rewind, nothing late
+    assert stats["rewinds"] == 0 and stats["late_commands"] == 0
 
 
-def test_straight_differs_only_by_the_command_tick() -> None:
-    """What the xfail above is about, pinned down: everything is identical until the move's
-    first wheel command, which starts one tick later on the chip."""
-    script = [*BOOT, (60, CmdStraight(2, 300, 400))]
-    cfg = EmulatorConfig(seed=1)
-    native = run_device("native", script, 62, config=cfg)
-    arm = run_arm(script, 62, config=cfg)
-    mn = [e for p in native.motor for e in p]
-    ma = [e for p in arm.motor for e in p]
-    assert mn[0][:2] == ("command", 6000)
-    assert ma[0] == (mn[0][0], 6001, *mn[0][2:])  # the same command, at its true tick
+def test_turn_estop_clear_straight_stop_and_pose_reset() -> None:
+    script = [*BOOT, (60, CmdTurn(2, 90_000, 300)), (100, CmdEstop(3)),
+              (105, CmdStraight(4, 100, 100)), (110, CmdClearEstop(5)),
+              (115, CmdSetTelemetryRate(6, 100)), (120, CmdStraight(7, 2000, 400)),
+              (150, CmdStop(8)), (190, CmdResetPose(9))]
+    native, _ = assert_same_as_native(script, 220, config=EmulatorConfig(seed=8))
+    assert _move_result(native, 2).result == R.ABORTED_ESTOP
+    assert _results(native, 4) == [R.DENIED_ESTOP]
+    assert _move_result(native, 7).result == R.ABORTED_STOP
+    assert _results(native, 9)  # answered (busy or done, the same on both)
+
+
+@pytest.mark.slow
+def test_polygon_and_failsafe_during_a_move() -> None:
+    script = [*BOOT, (60, CmdPolygon(2, 3, 300, 400, 1, 1)), (900, CmdStraight(3, 3000, 500))]
+    native, _ = assert_same_as_native(script, 1100, config=EmulatorConfig(seed=9),
+                                      silent=range(950, 1050))
+    assert _move_result(native, 2).result == R.COMPLETED
+    assert _move_result(native, 3).result == R.ABORTED_FAILSAFE
+
+
+@pytest.mark.slow
+def test_the_papers_10_m_straight_at_0_48_m_s_deviates_as_on_native() -> None:
+    """The paper's headline run (10 m at 0.48 m/s, calibrated 1 s): the same move result and
+    the same ground truth at the end, so the same deviation from the line, as native."""
+    script = [(0, HELLO), (2, CmdCalibrate(1, 1000)), (110, CmdStraight(2, 10_000, 480))]
+    native, arm = assert_same_as_native(script, 2350, config=EmulatorConfig(seed=1))
+    done = _move_result(native, 2)
+    assert done.result == R.COMPLETED and abs(done.distance_mm - 10_000) < 20
+    assert _move_result(arm, 2) == done
+
+    def truth_after(trace: object) -> SimTruth:  # the ground truth once the move is over
+        return next(m for m in arm_messages(trace) if isinstance(m, SimTruth)
+                    and m.time_ms > done.duration_ms + 1200)
+
+    end = truth_after(native)
+    assert truth_after(arm) == end
+    assert 5_000 < abs(end.y_um) < 200_000  # tens of mm off the line, as the paper's 55 mm
+
+
+def test_a_difference_is_named_with_its_period_frame_and_field() -> None:
+    script = [*BOOT]
+    native = run_device("native", script, 5, config=EmulatorConfig(seed=1))
+    arm = run_arm(script, 5, config=EmulatorConfig(seed=2), drain=5)  # another plant
     diff = first_difference(native, arm)
     assert diff is not None
-    # the host line is the same up to the move's first period
-    fn = [m for m in arm_messages(native) if getattr(m, "time_ms", 0) < 600]
-    fa = [m for m in arm_messages(arm) if getattr(m, "time_ms", 0) < 600]
-    assert [_norm(m) for m in fn] == [_norm(m) for m in fa]
-
-
-def _norm(m: object) -> object:
-    return m._replace(board="", serial_number=0) if isinstance(m, DeviceInfo) else m
+    assert "period" in diff and "SIM_TRUTH." in diff, diff

@@ -6,7 +6,9 @@ exactly as ``differential.run`` drives a Device (same host encoder, heartbeats, 
 records the host-line bytes and every wheel command and cut with its tick. The host line is
 compared as a stream of frames, not per period: UART0 sends at its own baud through a 16-byte
 FIFO, so a frame may reach the host a period later than the native firmware's, which hands its
-bytes over at once. DEVICE_INFO's board and serial_number (the build id) differ by design.
+bytes over at once. DEVICE_INFO's board and serial_number (the build id) differ by design, and
+so does DEVICE_STATUS.bytes_tx, the bytes the firmware has handed to its UART so far: on the
+chip as the 16-byte TX FIFO empties at 115200 baud, natively all of them at once.
 """
 
 from __future__ import annotations
@@ -21,9 +23,10 @@ from differential import run as run_device
 
 from firmware_emulator.arm import ArmDevice
 from firmware_emulator.config import EmulatorConfig
-from protocol import DeviceInfo, FrameEncoder, Heartbeat, Message
+from protocol import DeviceInfo, DeviceStatus, FrameEncoder, Heartbeat, Message, StreamDecoder
+from protocol import Frame as ProtoFrame
 
-BY_DESIGN = ("board", "serial_number")
+BY_DESIGN = ("board", "serial_number", "bytes_tx")
 DRAIN_PERIODS = 25
 """Enough for a full TX buffer (2048 bytes) to leave UART0 after the script."""
 
@@ -78,26 +81,41 @@ def run_arm(script: Iterable[tuple[int, Action]], periods: int, *,
 def _normalise(msg: Any) -> Any:
     if isinstance(msg, DeviceInfo):
         return msg._replace(board="", serial_number=0)
+    if isinstance(msg, DeviceStatus):
+        return msg._replace(bytes_tx=0)
     return msg
 
 
+def _timed_frames(trace: Trace) -> list[tuple[int, Any]]:
+    """(period in which it reached the host, frame) for every frame of the host line."""
+    dec = StreamDecoder()
+    out = []
+    for k, chunk in enumerate(trace.host):
+        out += [(k, item.msg if isinstance(item, ProtoFrame) else item)
+                for item in dec.feed(chunk)]
+    return out
+
+
 def first_difference(native: Trace, arm: Trace) -> str | None:
-    """None when both put the same frames on the host line (up to DEVICE_INFO's board and
-    build id) and the same wheel commands with the same ticks on the motor link."""
-    fn = _frames(b"".join(native.host))
-    fa = _frames(b"".join(arm.host))
+    """None when both put the same frames on the host line (up to the BY_DESIGN fields) and
+    the same wheel commands with the same ticks on the motor link; else the first difference:
+    the frame (with the period each run sent it in) and field, or the motor event and its
+    period."""
+    fn = _timed_frames(native)
+    fa = _timed_frames(arm)
     # the arm run drained UART0 for a few periods more: its first len(fn) frames count
-    for i, (x, y) in enumerate(zip(fn, fa, strict=False)):
+    for i, ((kn, x), (ka, y)) in enumerate(zip(fn, fa, strict=False)):
         if _normalise(x) != _normalise(y):
-            return (f"host line, frame {i}: {_field_diff(x, y, ('native', 'arm'))}\n"
+            return (f"host line, frame {i} (native period {kn}, arm period {ka}): "
+                    f"{_field_diff(x, y, ('native', 'arm'))}\n"
                     f"  native: {x!r}\n  arm:    {y!r}")
     if len(fa) < len(fn):
         return f"host line: arm sent {len(fa)} frames, native {len(fn)}"
-    mn = [e for period in native.motor for e in period]
-    ma = [e for period in arm.motor for e in period]
-    for i, (x, y) in enumerate(zip(mn, ma, strict=False)):
+    mn = [(k, e) for k, period in enumerate(native.motor) for e in period]
+    ma = [(k, e) for k, period in enumerate(arm.motor) for e in period]
+    for i, ((kn, x), (ka, y)) in enumerate(zip(mn, ma, strict=False)):
         if x != y:
-            return f"motor link, event {i}: native {x}, arm {y}"
+            return f"motor link, event {i}: native {x} in period {kn}, arm {y} in period {ka}"
     if len(mn) != len(ma):
         return f"motor link: native {len(mn)} events, arm {len(ma)}"
     return None
