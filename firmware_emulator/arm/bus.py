@@ -18,7 +18,14 @@ import struct
 from collections.abc import Callable
 from typing import IO, Any, Protocol
 
-from unicorn import UC_HOOK_MEM_READ, UC_HOOK_MEM_WRITE, UC_PROT_READ, UC_PROT_WRITE, Uc
+from unicorn import UC_HOOK_MEM_READ, UC_HOOK_MEM_WRITE, UC_PROT_READ, UC_PROT_WRITE, Uc, UcError
+from unicorn.unicorn_py3.unicorn import (
+    HOOK_MEM_ACCESS_CFUNC,
+    MMIO_READ_CFUNC,
+    MMIO_WRITE_CFUNC,
+    uc_hook_h,
+    uclib,
+)
 
 from .memmap import PERIPH_PAGE
 
@@ -28,6 +35,11 @@ class Peripheral(Protocol):
 
     def read(self, off: int) -> int: ...
     def write(self, off: int, value: int) -> bool: ...
+
+
+def _check(status: int) -> None:
+    if status != 0:
+        raise UcError(status)
 
 
 class Bus:
@@ -67,40 +79,52 @@ class Bus:
         read = self._reader(base, dev)
         write = self._writer(base, dev)
         if not mirrors:
-            def rd(uc: Uc, off: int, sz: int, _ud: object) -> int:
+            def rd(_h: object, off: int, sz: int, _ud: object) -> int:
                 return read(off, sz)
 
-            def wr(uc: Uc, off: int, sz: int, value: int, _ud: object) -> None:
+            def wr(_h: object, off: int, sz: int, value: int, _ud: object) -> None:
                 write(off, value)
 
-            self._keep += [rd, wr]
-            self._uc.mmio_map(base, size, rd, None, wr, None)
+            rd_c, wr_c = MMIO_READ_CFUNC(rd), MMIO_WRITE_CFUNC(wr)
+            self._keep += [rd_c, wr_c]
+            _check(uclib.uc_mmio_map(self._uc._uch, base, size, rd_c, None, wr_c, None))  # noqa: SLF001
             return
         buf = ctypes.create_string_buffer(size)
         self._pages.append((base, buf))
         self._uc.mem_map_ptr(base, size, UC_PROT_READ | UC_PROT_WRITE, ctypes.addressof(buf))
         pack = struct.pack_into
 
-        def hrd(uc: Uc, access: int, addr: int, sz: int, value: int, _ud: object) -> None:
+        def hrd(_h: object, access: int, addr: int, sz: int, value: int, _ud: object) -> None:
             off = addr - base
             pack("<I", buf, off & ~3, read(off & ~3, 4))
 
         mirrored = frozenset(base + m for m in mirrors)
 
-        def hwr(uc: Uc, access: int, addr: int, sz: int, value: int, _ud: object) -> None:
+        def hwr(_h: object, access: int, addr: int, sz: int, value: int, _ud: object) -> None:
             write(addr - base, value & ((1 << (8 * sz)) - 1))
             if addr & ~3 in mirrored:  # the store will overwrite the mirror: poke it again
                 self._stale.add(addr & ~3)
 
-        self._keep += [hrd, hwr, buf]
+        self._keep.append(buf)
         lo = 0
         for m in sorted(mirrors):
             if m > lo:
-                self._uc.hook_add(UC_HOOK_MEM_READ, hrd, begin=base + lo, end=base + m - 1)
+                self._hook(UC_HOOK_MEM_READ, hrd, base + lo, base + m - 1)
             lo = m + 4
-        self._uc.hook_add(UC_HOOK_MEM_READ, hrd, begin=base + lo, end=base + size - 1)
-        self._uc.hook_add(UC_HOOK_MEM_WRITE, hwr, begin=base, end=base + size - 1)
+        self._hook(UC_HOOK_MEM_READ, hrd, base + lo, base + size - 1)
+        self._hook(UC_HOOK_MEM_WRITE, hwr, base, base + size - 1)
         self._bufs[base] = buf
+
+    def _hook(self, kind: int, fn: Callable[..., None], begin: int, end: int) -> None:
+        """A memory hook straight on the C API: the binding's own hook_add wraps each call in
+        two more Python frames (an exception guard and an argument shim), a third of a
+        callback's cost here. The bus's callbacks catch their exceptions themselves."""
+        c_fn = HOOK_MEM_ACCESS_CFUNC(fn)
+        handle = uc_hook_h()
+        _check(uclib.uc_hook_add(self._uc._uch, ctypes.byref(handle), kind,  # noqa: SLF001
+                                 ctypes.cast(c_fn, ctypes.c_void_p), None,
+                                 ctypes.c_uint64(begin), ctypes.c_uint64(end)))
+        self._keep.append(c_fn)
 
     def mirror(self, addr: int) -> Callable[[int], None]:
         """A setter for the mirrored register at ``addr`` that pokes only on a change."""

@@ -64,6 +64,7 @@ from unicorn.arm_const import (
     UC_ARM_REG_SPSR,
     UC_CPU_ARM_926,
 )
+from unicorn.unicorn_py3.unicorn import uclib
 
 from .bus import Bus
 from .faults import FaultReport, TraceLine, disassemble
@@ -87,6 +88,35 @@ _ACCESS = {
     UC_MEM_WRITE_PROT: ("data abort", "write to"),
     UC_MEM_FETCH_PROT: ("prefetch abort", "instruction fetch from"),
 }
+
+
+class _RegBatch:
+    """uc_reg_read_batch / uc_reg_write_batch on fixed registers with arrays made once: the
+    binding's batch calls build them (and look up each register's class) per call, which is
+    most of what an IRQ entry costs."""
+
+    def __init__(self, uc: Uc, regs: tuple[int, ...]) -> None:
+        n = len(regs)
+        self._uch = uc._uch  # noqa: SLF001 - the C API's handle
+        self._ids = (ctypes.c_int * n)(*regs)
+        self._vals = (ctypes.c_uint32 * n)()
+        self._ptrs = (ctypes.c_void_p * n)(*(ctypes.addressof(self._vals) + 4 * i
+                                             for i in range(n)))
+        self._n = n
+
+    def read(self) -> list[int]:
+        status = uclib.uc_reg_read_batch(self._uch, self._ids, self._ptrs, self._n)
+        if status:
+            raise UcError(status)
+        return list(self._vals)
+
+    def write(self, *values: int) -> None:
+        vals = self._vals
+        for i, v in enumerate(values):
+            vals[i] = v & 0xFFFF_FFFF
+        status = uclib.uc_reg_write_batch(self._uch, self._ids, self._ptrs, self._n)
+        if status:
+            raise UcError(status)
 
 
 class Cpu:
@@ -114,6 +144,12 @@ class Cpu:
         self.instructions = 0
         self.slices = 0
         self.last_n = 0
+        self._pc_cpsr = _RegBatch(uc, _PC_CPSR)
+        # the IRQ entry in one batch: CPSR first (the mode switch banks SP and LR), then the
+        # IRQ mode's SPSR and LR, then PC
+        self._irq_entry = _RegBatch(uc, (UC_ARM_REG_CPSR, UC_ARM_REG_SPSR, UC_ARM_REG_LR,
+                                         UC_ARM_REG_PC))
+        self._resume: tuple[int, int] | None = None  # (PC, CPSR) after an idle slice
         uc.hook_add(UC_HOOK_MEM_INVALID, self._on_invalid)
         uc.hook_add(UC_HOOK_INTR, self._on_intr)
         guard = (image.symbol("__stack_guard_start"), image.symbol("__stack_guard_end"))
@@ -139,18 +175,17 @@ class Cpu:
         return not self.cpsr & I_BIT
 
     def pc_cpsr(self) -> tuple[int, int]:
-        pc, cpsr = self.uc.reg_read_batch(_PC_CPSR)
-        return int(pc), int(cpsr)
+        if self._resume is not None:  # known since the idle slice ended: no register read
+            return self._resume
+        pc, cpsr = self._pc_cpsr.read()
+        return pc, cpsr
 
     def enter_irq(self, pc: int | None = None, cpsr: int | None = None) -> None:
         """Take the IRQ exception (the caller checked that CPSR.I is clear)."""
-        uc = self.uc
         if pc is None or cpsr is None:
             pc, cpsr = self.pc_cpsr()
-        # the mode switch first: it banks SP and LR; then the IRQ mode's SPSR and LR
-        uc.reg_write(UC_ARM_REG_CPSR, (cpsr & ~0x3F & ~T_BIT) | MODE_IRQ | I_BIT)
-        uc.reg_write_batch(((UC_ARM_REG_SPSR, cpsr), (UC_ARM_REG_LR, (pc + 4) & 0xFFFF_FFFF),
-                            (UC_ARM_REG_PC, 0x18)))
+        self._resume = None
+        self._irq_entry.write((cpsr & ~0x3F & ~T_BIT) | MODE_IRQ | I_BIT, cpsr, pc + 4, 0x18)
 
     # ---- hooks --------------------------------------------------------------------------
 
@@ -221,8 +256,9 @@ class Cpu:
         :attr:`pending`."""
         uc = self.uc
         if begin is None:  # else the caller knows it (0x18 after an IRQ entry, ARM state)
-            pc, cpsr = uc.reg_read_batch(_PC_CPSR)
+            pc, cpsr = self.pc_cpsr()
             begin = pc | (1 if cpsr & T_BIT else 0)
+        self._resume = None
         # the slice's starting state, for an exact replay if it faults: the registers into a
         # context reused from slice to slice, SRAM into a buffer of ours (one memcpy)
         if self._ctx is None:
@@ -256,7 +292,7 @@ class Cpu:
         return n
 
     def _skip_idle_store(self) -> None:
-        pc = self.pc
+        pc, cpsr = self._pc_cpsr.read()
         ok = self._idle_ok.get(pc)
         if ok is None:
             code = bytes(self.uc.mem_read(pc, 4))
@@ -269,6 +305,7 @@ class Cpu:
             self.pending = self._report(None, 0)
             return
         self.uc.reg_write(UC_ARM_REG_PC, pc + 4)
+        self._resume = (pc + 4, cpsr)
 
     # ---- reports ------------------------------------------------------------------------
 

@@ -149,7 +149,7 @@ class ArmDevice:
         self.pinsel = PinSel()
         self.gpio = Gpio(self.pinsel)
         self.timer = Timer(now, pclk, model_fault)
-        self.syscon.on_clock_change = self.timer.rebase_clock
+        self.syscon.on_clock_change = self._clock_changed
         self.timer.on_start = cpu.stop_early  # the next match must bound the running slice
         self.uart0 = Uart("UART0", now, pclk, lambda: self.pinsel.connected("UART0"),
                           self._host_byte)
@@ -198,6 +198,17 @@ class ArmDevice:
         period = self.image.symbol("fw_period")
         if period is not None:
             cpu.uc.hook_add(UC_HOOK_CODE, self._on_period, begin=period, end=period)
+        # the core's reporting starts after its wheel command, cut and epoch: the period
+        # can no longer change the plant, so a block stepped from then on is not speculative
+        # (no snapshot of the plant to rewind to: it costs a deep copy)
+        report = self.image.symbol("fw_report")
+        if report is not None:
+            cpu.uc.hook_add(UC_HOOK_CODE, self._on_report, begin=report, end=report)
+
+    def _clock_changed(self) -> None:
+        self.timer.rebase_clock()
+        self.uart0.clock_changed()
+        self.uart1.clock_changed()
 
     def _time_s(self) -> float:
         return (self.now - (self.origin or 0)) / UNITS_PER_S
@@ -210,6 +221,10 @@ class ArmDevice:
             self._last_period_at = self.now
             self.periods_entered += 1
             self._period_busy = True
+
+    def _on_report(self, uc: object, addr: int, size: int, _ud: object) -> None:
+        if not self.cpu.bus.replaying:
+            self._period_busy = False
 
     # ---- running ------------------------------------------------------------------------
 

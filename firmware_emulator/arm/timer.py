@@ -14,6 +14,8 @@ from collections.abc import Callable
 
 from .clock import UNITS_PER_S
 
+_UNKNOWN = -1  # next_match() not cached (device times are never negative)
+
 
 class Timer:
     NAME = "Timer0"
@@ -36,6 +38,7 @@ class Timer:
         self.started_at: int | None = None
         """Device time of the first enable (the board's time origin)."""
         self.on_change: Callable[[], None] | None = None
+        self._nm: int | None = _UNKNOWN  # next_match()'s cached answer
         self.on_start: Callable[[], None] | None = None
         """Called when the counter starts: the emulator ends the CPU's slice there."""
 
@@ -60,6 +63,7 @@ class Timer:
         return tc & 0xFFFF_FFFF
 
     def _rebase(self) -> None:
+        self._nm = _UNKNOWN
         now = self._now()
         self._tc0 = self.tc(now)
         self._t0 = now
@@ -69,7 +73,17 @@ class Timer:
         self._rebase()
 
     def next_match(self) -> int | None:
-        """Device time of the next MR0 match not yet fired, None if none will come."""
+        """Device time of the next MR0 match not yet fired, None if none will come (cached
+        until a register write, a fired match or a clock change: it is asked several times a
+        tick)."""
+        nm = self._nm
+        if nm != _UNKNOWN:
+            return nm
+        nm = self._next_match()
+        self._nm = nm
+        return nm
+
+    def _next_match(self) -> int | None:
         if not self.running or not (self.mcr & 7):
             return None
         now = self._now()
@@ -93,6 +107,7 @@ class Timer:
 
     def fire_match(self) -> bool:
         """MR0 matches now: apply MCR. Returns True when an interrupt was requested."""
+        self._nm = _UNKNOWN
         self._last_fired = self._now()
         irq = bool(self.mcr & 1)
         if irq:
@@ -133,6 +148,7 @@ class Timer:
 
     def write(self, off: int, value: int) -> bool:
         value &= 0xFFFF_FFFF
+        self._nm = _UNKNOWN
         if off == 0x00:
             self.ir &= ~value
         elif off == 0x04:

@@ -56,6 +56,9 @@ class Uart:
         LSR clears on the chip, then shows until the next refresh after it was set."""
         self._oe_shown = False
         self.early_sink = False
+        self._fu: int | None = None  # frame time in device units, None: recompute
+        self._frame: Frame | None = None
+        self._dirty = True  # LSR may differ from the mirror without a time step
         """Hand each byte to the sink when it is written (with its start time) instead of
         when its frame has been sent: for a far end that models the line's timing itself."""
 
@@ -72,13 +75,23 @@ class Uart:
 
     @property
     def frame(self) -> Frame:
-        return frame_from_lcr(self.baud, self.lcr & 0x3F)
+        if self._frame is None:  # cached: LCR, the divisor and PCLK change at set-up only
+            self._frame = frame_from_lcr(self.baud, self.lcr & 0x3F)
+        return self._frame
+
+    def clock_changed(self) -> None:
+        """PCLK, LCR or the divisor changed: the baud and the frame time with them."""
+        self._fu = None
+        self._frame = None
 
     def _frame_units(self) -> int:
-        d = self.divisor
-        if d == 0:
-            return 1 << 62  # a zero divisor stops the UART
-        return self.frame.bits * 16 * d * UNITS_PER_S // self._pclk_hz()
+        fu = self._fu
+        if fu is None:
+            d = self.divisor
+            fu = 1 << 62 if d == 0 else (  # a zero divisor stops the UART
+                self.frame.bits * 16 * d * UNITS_PER_S // self._pclk_hz())
+            self._fu = fu
+        return fu
 
     # ---- far end ------------------------------------------------------------------------
 
@@ -116,6 +129,7 @@ class Uart:
             return
         fu = self._frame_units()
         while tx and tx[0][0] + fu <= now:
+            self._dirty = True  # TEMT may follow: the next refresh must look
             start, byte = tx.popleft()
             self.stats["tx_bytes"] += 1
             if self._connected() and not self.early_sink:
@@ -153,6 +167,9 @@ class Uart:
                 self._oe = self._oe_shown = False
             elif self._oe:
                 self._oe_shown = True
+            elif not self._tx and not self._dirty:
+                return  # nothing that follows time: the pushes on each event keep it current
+            self._dirty = False
             self.mirror(self._lsr_value())
 
     def irq(self) -> bool:
@@ -209,11 +226,13 @@ class Uart:
         if off == 0x00:
             if dlab:
                 self.dll = value
+                self.clock_changed()
             else:
                 self._thr(value)
         elif off == 0x04:
             if dlab:
                 self.dlm = value
+                self.clock_changed()
             else:
                 self.ier = value & 0x07
         elif off == 0x08:
@@ -227,6 +246,7 @@ class Uart:
                 self._tx_last_start = self._tx[-1][0] if self._tx else -(1 << 62)
         elif off == 0x0C:
             self.lcr = value
+            self.clock_changed()
         elif off == 0x10:
             self.mcr = value
         elif off == 0x1C:

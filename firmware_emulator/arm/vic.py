@@ -50,13 +50,19 @@ class Vic:
         return self._active[-1] if self._active else 17
 
     def irq_pending(self) -> bool:
-        """An IRQ the priority logic lets through to the core now."""
-        status = self.irq_status()
-        if not status:
+        """An IRQ the priority logic lets through to the core now (asked once or twice a
+        tick: only the enabled channels' sources are evaluated)."""
+        enable = self.enable
+        raw = self.soft & enable
+        for ch, src in self.sources.items():
+            if enable >> ch & 1 and src():
+                raw |= 1 << ch
+        if not raw:
             return False
-        if self.raw() & self.enable & self.select:
+        if raw & self.select:
             self._on_fault("an FIQ source is enabled: FIQ is not modelled")
-        return self._best(status) < self._ceiling()
+        status = raw & ~self.select
+        return bool(status) and self._best(status) < self._ceiling()
 
     def _best(self, status: int) -> int:
         for slot in range(16):
