@@ -150,6 +150,7 @@ class Cpu:
         self._irq_entry = _RegBatch(uc, (UC_ARM_REG_CPSR, UC_ARM_REG_SPSR, UC_ARM_REG_LR,
                                          UC_ARM_REG_PC))
         self._resume: tuple[int, int] | None = None  # (PC, CPSR) after an idle slice
+        self._set_pc = _RegBatch(uc, (UC_ARM_REG_PC,))
         uc.hook_add(UC_HOOK_MEM_INVALID, self._on_invalid)
         uc.hook_add(UC_HOOK_INTR, self._on_intr)
         guard = (image.symbol("__stack_guard_start"), image.symbol("__stack_guard_end"))
@@ -304,7 +305,7 @@ class Cpu:
                                            f"cannot skip at 0x{pc:08x}")
             self.pending = self._report(None, 0)
             return
-        self.uc.reg_write(UC_ARM_REG_PC, pc + 4)
+        self._set_pc.write(pc + 4)
         self._resume = (pc + 4, cpsr)
 
     # ---- reports ------------------------------------------------------------------------

@@ -148,7 +148,8 @@ class Timer:
 
     def write(self, off: int, value: int) -> bool:
         value &= 0xFFFF_FFFF
-        self._nm = _UNKNOWN
+        if off:  # anything but IR's clear (each tick) may move the next match
+            self._nm = _UNKNOWN
         if off == 0x00:
             self.ir &= ~value
         elif off == 0x04:
