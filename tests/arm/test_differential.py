@@ -107,11 +107,12 @@ def test_turn_estop_clear_straight_stop_and_pose_reset() -> None:
 
 @pytest.mark.slow
 def test_polygon_and_failsafe_during_a_move() -> None:
-    script = [*BOOT, (60, CmdPolygon(2, 3, 300, 400, 1, 1)), (900, CmdStraight(3, 3000, 500))]
+    script = [*BOOT, (60, CmdPolygon(2, 3, 300, 400, 1, 1)), (900, CmdStraight(3, 300, 400))]
     native, _ = assert_same_as_native(script, 1100, config=EmulatorConfig(seed=9),
-                                      silent=range(950, 1050))
-    assert _move_result(native, 2).result == R.COMPLETED
-    assert _move_result(native, 3).result == R.ABORTED_FAILSAFE
+                                      silent=range(600, 700))  # no heartbeat: failsafe
+    polygon = _move_result(native, 2)
+    assert polygon.result == R.ABORTED_FAILSAFE and polygon.segments_done >= 2
+    assert _move_result(native, 3).result == R.COMPLETED
 
 
 @pytest.mark.slow
