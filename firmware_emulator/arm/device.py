@@ -14,18 +14,23 @@ ISR reads the period's last sample, and the main loop runs the core's fw_period(
 
 Between events the core runs in slices of the instructions that fit until the next event
 (CPI 1.5), or, once it has written PCON.IDL, the clock jumps to the next event: the timer's
-next match or the period's end. Host bytes the runtime delivers after a period are in UART0's
-RX FIFO before the next period starts, as the model parses them at its next period; bytes
+next match or the period's end. :meth:`ArmDevice.advance` stops the chip ``RX_LEAD`` (1 ms)
+before the period's end and runs that last millisecond at the next call, after
+:meth:`ArmDevice.receive`: host bytes the runtime put on the line during a period reach UART0
+then, and the main loop decodes them in its idle ticks before the boundary, as a board decodes
+bytes while they arrive; the model parses them at the next period, and so does the chip. Bytes
 UART0 has finished sending go to the runtime's TX line through :meth:`take_tx`.
 
 The plant is stepped one 100-tick block at a time, when the ADS1256 is first asked for a
-conversion of the block or at the period's end. The period's work often outlasts its first
-tick (a command period takes about 7,000 instructions before its wheel command), so a block
-stepped while the work is still running is speculative: a wheel command, cut or epoch that
-comes later in the same period rewinds the plant to the block's start and steps it again with
-the event at its true tick (``stats()["rewinds"]``). Commands cannot affect the samples already
-read (the motor link takes 42 ticks); an epoch's restarted noise can, for the one or two
-samples read before it, which is what the chip's timing means here.
+conversion of the block or at the period's end. The firmware sends its wheel command inside
+the period's first tick (firmware/README.md, "Actuation inside the first tick"), before the
+block is needed; but its reporting often outlasts that tick, and a period whose commands take
+longer would send the command later: a block stepped while the period's work (fw_period
+entered, fw_report not yet) is still running is therefore speculative, and a wheel command,
+cut or epoch that comes later in the same period rewinds the plant to the block's start and
+steps it again with the event at its true tick (``stats()["rewinds"]``). Commands cannot
+affect the samples already read (the motor link takes 42 ticks); an epoch's restarted noise
+can, for the one or two samples read before it, which is what the chip's timing means then.
 """
 
 from __future__ import annotations
