@@ -219,8 +219,12 @@ static void sense(fw_t *fw, const fw_sense_t *s)
     else if (fw->still_periods < UINT32_MAX)
         fw->still_periods++;
     bool g = use_gyro(fw);
-    pose_advance(&fw->pose, ds, g ? gyro_acc_to_mdeg(fw->gyro.acc)
-                                  : odometry_heading_mdeg(odo, &fw->geometry));
+    /* the poses are integrated after the wheel command (settle_poses): control does not
+     * read them, and their sine and products are a third of a moving period's work */
+    fw->pose_ds = ds;
+    fw->pose_theta = g ? gyro_acc_to_mdeg(fw->gyro.acc) : odometry_heading_mdeg(odo, &fw->geometry);
+    fw->pose_pending = true;
+    fw->move_pose_pending = fw->has_move;
     if (fw->has_move) {
         /* move-relative heading from the raw accumulators: exact whatever came before */
         if (g) {
@@ -230,7 +234,21 @@ static void sense(fw_t *fw, const fw_sense_t *s)
             fw->psi_rel = fx_mul_rshift_round(diff, fw->geometry.enc_mdeg_per_count_q32, 32);
         }
         fw->s_rel = odo->s_um - fw->move_s0;
-        pose_advance(&fw->move_pose, ds, fw->psi_rel);
+        fw->move_pose_theta = fw->psi_rel;
+    }
+}
+
+/* The pose steps sense() left pending, done before anything reads or resets a pose (a move's
+ * start or end, a pose reset) and after the wheel command: the same poses as at once. */
+static void settle_poses(fw_t *fw)
+{
+    if (fw->pose_pending) {
+        fw->pose_pending = false;
+        pose_advance(&fw->pose, fw->pose_ds, fw->pose_theta);
+    }
+    if (fw->move_pose_pending) {
+        fw->move_pose_pending = false;
+        pose_advance(&fw->move_pose, fw->pose_ds, fw->move_pose_theta);
     }
 }
 
@@ -457,6 +475,7 @@ void fw_begin_move(fw_t *fw)
     fw->move_s0 = fw->odometry.s_um;
     fw->psi_rel = 0;
     fw->s_rel = 0;
+    settle_poses(fw);
     pose_reset(&fw->move_pose);
     if (fw->board.on_epoch != NULL)
         fw->board.on_epoch(fw->board.ctx, fw->move.kind);
@@ -474,6 +493,7 @@ void fw_finish_move(fw_t *fw, uint8_t code)
     if (!fw->has_move)
         return;
     fw->has_move = false;
+    settle_poses(fw);
     const move_t *mv = &fw->move;
     const pose_t *mp = &fw->move_pose;
     int64_t psi = fw->psi_rel;
@@ -510,6 +530,7 @@ void fw_finish_calibration(fw_t *fw, uint8_t code)
 
 void fw_reset_pose(fw_t *fw)
 {
+    settle_poses(fw);
     fw->gyro.acc = 0;
     odometry_reset(&fw->odometry);
     pose_reset(&fw->pose);
@@ -568,16 +589,39 @@ static void control(fw_t *fw)
 
 /* ---- the servo period ---------------------------------------------------------------------- */
 
+/* The wheel command first, the link's encoding after it: the frames sent while the commands
+ * are handled (ACKs, events) are held as payloads and encoded (CRC, COBS: about 1,400
+ * instructions a frame on the ARM7) once the command is out, in the order they were sent,
+ * so the bytes on the line are the model's while the actuation latency on the chip is that
+ * of the control work alone (firmware/README.md, "Interrupts"). */
+static bool encode_frame(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
+                         uint8_t flags);
+
+static void release_tx(fw_t *fw)
+{
+    uint32_t at = 0;
+    fw->tx_hold = false;
+    while (at < fw->held_used) {
+        const uint8_t *rec = &fw->held[at];
+        (void)encode_frame(fw, rec[0], &rec[3], rec[2], rec[1]);
+        at += 3u + rec[2];
+    }
+    fw->held_used = 0;
+}
+
 void fw_period(fw_t *fw, const fw_sense_t *s)
 {
     fw->time_ms = fw->period_index * 10u;
     if (s != NULL)
         sense(fw, s);
+    fw->tx_hold = true;
     receive(fw);
     if (!fw->failsafe
         && (uint32_t)(fw->time_ms - fw->last_rx_ms) >= (uint32_t)fw_param(fw, GP_PARAM_IDX_FAILSAFE_TIMEOUT))
         enter_failsafe(fw);
     control(fw);
+    settle_poses(fw);
+    release_tx(fw);
     fw_report(fw);
     fw->period_index++;
 }
@@ -679,8 +723,41 @@ bool fw_event(fw_t *fw, uint16_t code, uint8_t severity, int32_t value, const ch
     return FW_SEND(fw, event, EVENT, &m);
 }
 
+/* Where FW_SEND encodes a payload: straight into the held records while the frames are held
+ * (no copy), else the scratch buffer. */
+uint8_t *fw_out_area(fw_t *fw)
+{
+    if (fw->tx_hold && FW_HELD_BYTES - fw->held_used >= 3u + GP_MAX_MSG_SIZE)
+        return &fw->held[fw->held_used + 3u];
+    return fw->scratch;
+}
+
+/* While held, a frame's fate (queued or overflowed) is not known yet: true is returned, and
+ * no caller before the wheel command looks at it (reporting's, after it, does). */
 bool fw_send_payload(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
                      uint8_t flags)
+{
+    if (fw->tx_hold) {
+        if (3u + n > FW_HELD_BYTES - fw->held_used) {
+            release_tx(fw); /* full: encode what is held, in order, and hold on after it */
+            fw->tx_hold = true;
+        }
+        if (3u + n <= FW_HELD_BYTES - fw->held_used) {
+            uint8_t *rec = &fw->held[fw->held_used];
+            rec[0] = msg_id;
+            rec[1] = flags;
+            rec[2] = (uint8_t)n;
+            if (payload != &rec[3])
+                memcpy(&rec[3], payload, n);
+            fw->held_used = (uint16_t)(fw->held_used + 3u + n);
+            return true;
+        }
+    }
+    return encode_frame(fw, msg_id, payload, n, flags);
+}
+
+static bool encode_frame(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
+                         uint8_t flags)
 {
     uint8_t frame[FW_MAX_WIRE];
     bool bulk = msg_id == GP_MSG_TELEMETRY || msg_id == GP_MSG_SIM_TRUTH;

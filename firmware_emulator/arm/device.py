@@ -14,18 +14,23 @@ ISR reads the period's last sample, and the main loop runs the core's fw_period(
 
 Between events the core runs in slices of the instructions that fit until the next event
 (CPI 1.5), or, once it has written PCON.IDL, the clock jumps to the next event: the timer's
-next match or the period's end. Host bytes the runtime delivers after a period are in UART0's
-RX FIFO before the next period starts, as the model parses them at its next period; bytes
+next match or the period's end. :meth:`ArmDevice.advance` stops the chip ``RX_LEAD`` (1 ms)
+before the period's end and runs that last millisecond at the next call, after
+:meth:`ArmDevice.receive`: host bytes the runtime put on the line during a period reach UART0
+then, and the main loop decodes them in its idle ticks before the boundary, as a board decodes
+bytes while they arrive; the model parses them at the next period, and so does the chip. Bytes
 UART0 has finished sending go to the runtime's TX line through :meth:`take_tx`.
 
 The plant is stepped one 100-tick block at a time, when the ADS1256 is first asked for a
-conversion of the block or at the period's end. The period's work often outlasts its first
-tick (a command period takes about 7,000 instructions before its wheel command), so a block
-stepped while the work is still running is speculative: a wheel command, cut or epoch that
-comes later in the same period rewinds the plant to the block's start and steps it again with
-the event at its true tick (``stats()["rewinds"]``). Commands cannot affect the samples already
-read (the motor link takes 42 ticks); an epoch's restarted noise can, for the one or two
-samples read before it, which is what the chip's timing means here.
+conversion of the block or at the period's end. The firmware sends its wheel command inside
+the period's first tick (firmware/README.md, "Actuation inside the first tick"), before the
+block is needed; but its reporting often outlasts that tick, and a period whose commands take
+longer would send the command later: a block stepped while the period's work (fw_period
+entered, fw_report not yet) is still running is therefore speculative, and a wheel command,
+cut or epoch that comes later in the same period rewinds the plant to the block's start and
+steps it again with the event at its true tick (``stats()["rewinds"]``). Commands cannot
+affect the samples already read (the motor link takes 42 ticks); an epoch's restarted noise
+can, for the one or two samples read before it, which is what the chip's timing means then.
 
 The plant, its ground truth and the epoch rule (the slow states' rest between activities) are
 Device's (:class:`~firmware_emulator.device.PlantSide`): the board's sim port reports the
@@ -81,6 +86,13 @@ PIN_ADS_CS, PIN_MOTOR_CUT, PIN_ADS_DRDY = 7, 10, 16
 BOOT_LIMIT_S = 2.0
 """Reset to Timer0 start: longer is reported as a hang."""
 DEFAULT_HANG_MS = 500
+RX_LEAD = UNITS_PER_TICK * 10
+"""How long before a period's boundary the chip stops in :meth:`ArmDevice.advance`: host
+bytes the runtime puts on the line during a period (:meth:`ArmDevice.receive`, between two
+advances) reach UART0 1 ms before its end, and the main loop, which wakes every tick,
+decodes them then, as a board decodes them while they arrive; the boundary's work is then
+the board's (the wheel command inside the period's first tick), not a whole period's
+decoding at once. 1 ms decodes the 115 bytes 10 ms carry at 115200 baud several times."""
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_ELF = REPO / "firmware" / "build" / "lpc2294" / "gyrobot.elf"
 
@@ -142,7 +154,7 @@ class ArmDevice(PlantSide):
         self.pinsel = PinSel()
         self.gpio = Gpio(self.pinsel)
         self.timer = Timer(now, pclk, model_fault)
-        self.syscon.on_clock_change = self.timer.rebase_clock
+        self.syscon.on_clock_change = self._clock_changed
         self.timer.on_start = cpu.stop_early  # the next match must bound the running slice
         self.uart0 = Uart("UART0", now, pclk, lambda: self.pinsel.connected("UART0"),
                           self._host_byte)
@@ -192,6 +204,17 @@ class ArmDevice(PlantSide):
         period = self.image.symbol("fw_period")
         if period is not None:
             cpu.uc.hook_add(UC_HOOK_CODE, self._on_period, begin=period, end=period)
+        # the core's reporting starts after its wheel command, cut and epoch: the period
+        # can no longer change the plant, so a block stepped from then on is not speculative
+        # (no snapshot of the plant to rewind to: it costs a deep copy)
+        report = self.image.symbol("fw_report")
+        if report is not None:
+            cpu.uc.hook_add(UC_HOOK_CODE, self._on_report, begin=report, end=report)
+
+    def _clock_changed(self) -> None:
+        self.timer.rebase_clock()
+        self.uart0.clock_changed()
+        self.uart1.clock_changed()
 
     def _time_s(self) -> float:
         return (self.now - (self.origin or 0)) / UNITS_PER_S
@@ -204,6 +227,10 @@ class ArmDevice(PlantSide):
             self._last_period_at = self.now
             self.periods_entered += 1
             self._period_busy = True
+
+    def _on_report(self, uc: object, addr: int, size: int, _ud: object) -> None:
+        if not self.cpu.bus.replaying:
+            self._period_busy = False
 
     # ---- running ------------------------------------------------------------------------
 
@@ -227,6 +254,8 @@ class ArmDevice(PlantSide):
         for _ in range(periods):
             assert self.origin is not None
             start = self.origin + self.tick * UNITS_PER_TICK
+            if self.now < start:  # the last RX_LEAD of the period before, host bytes in
+                self._run_until(start)
             self._host_echo = self._echo_next if self._echo_next is not None else \
                 self._host_echo
             if self.tick > 0:  # the controller's status of the period that just ended
@@ -241,7 +270,7 @@ class ArmDevice(PlantSide):
             self._mark_boundary()
             if self.now < start:
                 self.now = start
-            self._run_until(start + UNITS_PER_PERIOD)
+            self._run_until(start + UNITS_PER_PERIOD - RX_LEAD)
             self.tick += TICKS_PER_PERIOD
             self._ensure_plant(self.tick)
             self._trim_blocks()
