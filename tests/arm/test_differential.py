@@ -174,13 +174,11 @@ def test_rest_between_activities_ends_where_natives_does() -> None:
     """The gyro drift and the warm-up carry over the rest between activities, counted from
     the end of the last one: the board reports the core's state after each period (sim port)
     so that the chip's device ends the rest where native's does, here at the end of the first
-    calibration, not at boot. The frames agree until the second calibration's epoch; after it
-    the period's first samples, read before the command was decoded, are the chip's known
-    difference (see test_straight)."""
+    calibration, not at boot."""
     script = [*BOOT, (1040, CmdCalibrate(2, 500))]
     cfg = EmulatorConfig(seed=2)
     native = run_device("native", script, 1060, config=cfg)  # the second one still runs
-    arm = run_arm(script, 1060, config=cfg)
+    arm = run_arm(script, 1060, config=cfg, drain=0)  # both plants stop at the same tick
     dn, da = native.device, arm.device
     assert da._rest_from == dn._rest_from  # noqa: SLF001 - (tick, drift, thermal tick)
     assert 10_000 > dn._rest_from[0] > 5_000  # noqa: SLF001 - the first calibration's end
