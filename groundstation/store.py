@@ -2,7 +2,8 @@
 
 The link's reader thread calls :meth:`Store.ingest` for every frame; any other thread (a UI timer,
 the CLI) reads. Ring buffers are numpy structured arrays with one column per wire field (in its
-raw unit, as the field name says) plus ``host_time`` (s, Unix). A UI redraws from
+raw unit, as the field name says) plus ``host_time`` (s, Unix) and ``device_time`` (s, on the
+session's one device-time axis: :class:`DeviceClock`). A UI redraws from
 :meth:`Ring.latest` or pulls only what is new with :meth:`Ring.since`; :attr:`Store.version`
 changes on every update, and :meth:`Store.wait_for` blocks on a condition with a timeout.
 """
@@ -45,8 +46,9 @@ TRUTH_CAPACITY = 180_000  # SIM_TRUTH runs at half the telemetry rate
 
 
 def dtype_for(mdef: MessageDef) -> np.dtype:
-    """A structured dtype: ``host_time`` then every numeric field of the message, wire-typed."""
-    cols = [("host_time", "<f8")]
+    """A structured dtype: ``host_time``, ``device_time`` (the :class:`DeviceClock` axis, s),
+    then every numeric field of the message, wire-typed."""
+    cols = [("host_time", "<f8"), ("device_time", "<f8")]
     cols += [(f.name, _NP_TYPES[f.type]) for f in mdef.fields if not f.is_text]
     return np.dtype(cols)
 
@@ -122,17 +124,83 @@ class Ring:
             return self._data[(self._total - 1) % self.capacity].copy()
 
 
+class DeviceClock:
+    """The device's u32 millisecond stamps, in arrival order -> ONE monotonic time axis (s).
+
+    This is the one rule for device time, used by the live store (and so the live view) and by
+    a replayed recording's timeline, so live and replay of one session show the same times:
+
+    - the 2^32 wrap (SPEC §1) continues the axis;
+    - a reboot (a step back of more than :attr:`REBOOT_MS` that is not a wrap: the device's
+      clock restarted near 0) continues the axis :attr:`REBOOT_STEP_MS` after the last time,
+      so what came after the reboot follows what came before it on the plots, in order, instead
+      of being drawn over older samples (a rewind) or squeezed onto one instant until the new
+      clock passes the old one (a hold);
+    - a small step back (jitter) is held at the last time: the axis never goes backwards.
+    """
+
+    REBOOT_MS = 200  # a step back larger than this (and not a wrap) is a reboot
+    REBOOT_STEP_MS = 10  # one telemetry period: the axis goes on 10 ms after the last time
+
+    def __init__(self) -> None:
+        self._offset_ms = 0
+        self._last_raw: int | None = None
+        self._last_ms: int | None = None
+        self.reboots = 0
+
+    def at(self, time_ms: int) -> float:
+        """Advance the clock with one stamp; its time on the axis, in seconds. Plain Python:
+        it runs once per received message (a numpy round trip per stamp was a third of the
+        time to open a long recording)."""
+        r = int(time_ms)
+        last_raw = self._last_raw
+        if last_raw is None or r - last_raw > -self.REBOOT_MS:
+            ms = r + self._offset_ms
+        else:
+            if r - last_raw < -(1 << 31):  # u32 wrap
+                self._offset_ms += 1 << 32
+            else:  # a reboot: the rule above
+                assert self._last_ms is not None
+                self._offset_ms = self._last_ms + self.REBOOT_STEP_MS - r
+                self.reboots += 1
+            ms = r + self._offset_ms
+        if self._last_ms is not None and ms < self._last_ms:
+            ms = self._last_ms  # small jitter backwards: keep the axis monotonic
+        self._last_raw, self._last_ms = r, ms
+        return ms / 1000.0
+
+    @property
+    def now(self) -> float | None:
+        """The latest time on the axis, in seconds (None before the first stamp)."""
+        return None if self._last_ms is None else self._last_ms / 1000.0
+
+
 @dataclass(frozen=True)
 class LogEntry:
-    """One line of the event log: a device EVENT or something the ground station noticed."""
+    """One line of the event log (the live store's, the UI's and a replay's): a device EVENT,
+    or something the ground station noticed or did."""
 
-    host_time: float
-    device_time_ms: int | None
+    host_time: float  # host clock, seconds since the epoch
     severity: Severity
-    source: str  # "device" or "host"
-    code: str  # EventCode name for device events, a short tag for host notes
+    source: str  # "device", "host", "link", "command", "ui", "replay", "recording"
     text: str
+    device_time_s: float | None = None  # on the :class:`DeviceClock` axis; None before any
+    code: str = ""  # EventCode name for device events, a short tag for host notes
     value: int = 0
+
+
+def event_entry(msg: Event, host_time: float, device_time_s: float | None) -> LogEntry:
+    """A device EVENT as a log line (the one conversion: live store and replay timeline)."""
+    try:
+        code = EventCode(msg.code).name
+    except ValueError:
+        code = str(msg.code)
+    try:
+        severity = Severity(msg.severity)
+    except ValueError:
+        severity = Severity.INFO
+    return LogEntry(host_time, severity, "device", f"{code}: {msg.text}", device_time_s, code,
+                    msg.value)
 
 
 @dataclass
@@ -169,7 +237,7 @@ class ParamState:
         return pdef.doc if pdef is not None else ""
 
 
-def _row_getter(mdef: MessageDef) -> Callable[[object], tuple[Any, ...]]:
+def row_getter(mdef: MessageDef) -> Callable[[object], tuple[Any, ...]]:
     if not any(f.is_text for f in mdef.fields):
         return tuple  # messages are named tuples of their wire values
     names = [f.name for f in mdef.fields if not f.is_text]
@@ -187,9 +255,9 @@ class Store:
         self.telemetry = Ring.for_message(Telemetry.DEF, telemetry_capacity)
         self.truth = Ring.for_message(SimTruth.DEF, truth_capacity)
         self.progress = Ring.for_message(MoveProgress.DEF, 36_000)
-        self._tele_row = _row_getter(Telemetry.DEF)
-        self._truth_row = _row_getter(SimTruth.DEF)
-        self._progress_row = _row_getter(MoveProgress.DEF)
+        self._tele_row = row_getter(Telemetry.DEF)
+        self._truth_row = row_getter(SimTruth.DEF)
+        self._progress_row = row_getter(MoveProgress.DEF)
         self.events: deque[LogEntry] = deque(maxlen=events_capacity)
         self.events_total = 0
         self.move_results: deque[tuple[float, MoveResult]] = deque(maxlen=200)
@@ -201,6 +269,7 @@ class Store:
         self.last_ack: Ack | None = None
         self.latest: dict[str, tuple[float, object]] = {}  # message name -> (host_time, msg)
         self.device_time_ms: int | None = None
+        self.clock = DeviceClock()  # the session's device-time axis (its one rule)
         self.link_state = "closed"
         self.version = 0
         self.changed = threading.Condition()
@@ -218,12 +287,18 @@ class Store:
         msg = frame.msg
         name = msg.DEF.name
         self.latest[name] = (t, msg)
+        time_ms = clock_ms(msg)
+        if time_ms is not None:
+            self.device_time_ms = time_ms
+            dev = self.clock.at(time_ms)
+        else:
+            dev = self.clock.now if self.clock.now is not None else 0.0
         if isinstance(msg, Telemetry):
-            self.telemetry.append((t, *self._tele_row(msg)))
+            self.telemetry.append((t, dev, *self._tele_row(msg)))
         elif isinstance(msg, SimTruth):
-            self.truth.append((t, *self._truth_row(msg)))
+            self.truth.append((t, dev, *self._truth_row(msg)))
         elif isinstance(msg, MoveProgress):
-            self.progress.append((t, *self._progress_row(msg)))
+            self.progress.append((t, dev, *self._progress_row(msg)))
         elif isinstance(msg, Heartbeat):
             self.heartbeat = msg
         elif isinstance(msg, DeviceStatus):
@@ -233,24 +308,13 @@ class Store:
             self.params[msg.name] = state
             self.params_by_id[msg.param_id] = state
         elif isinstance(msg, Event):
-            try:
-                code = EventCode(msg.code).name
-            except ValueError:
-                code = str(msg.code)
-            try:
-                severity = Severity(msg.severity)
-            except ValueError:
-                severity = Severity.INFO
-            self._log(LogEntry(t, msg.time_ms, severity, "device", code, msg.text, msg.value))
+            self._log(event_entry(msg, t, dev))
         elif isinstance(msg, MoveResult):
             self.move_results.append((t, msg))
         elif isinstance(msg, Ack):
             self.last_ack = msg
         elif isinstance(msg, DeviceInfo):
             self.device_info = msg
-        time_ms = clock_ms(msg)
-        if time_ms is not None:
-            self.device_time_ms = time_ms
         self._bump()
 
     def _log(self, entry: LogEntry) -> None:
@@ -259,7 +323,7 @@ class Store:
 
     def note(self, severity: Severity, code: str, text: str) -> None:
         """Add a host-side entry to the event log (link lost, handshake, refusals...)."""
-        self._log(LogEntry(time.time(), self.device_time_ms, severity, "host", code, text))
+        self._log(LogEntry(time.time(), severity, "host", text, self.clock.now, code))
         self._bump()
 
     def set_link_state(self, state: str) -> None:
@@ -278,6 +342,7 @@ class Store:
         self.device_info = self.status = self.heartbeat = self.last_ack = None
         self.latest.clear()
         self.device_time_ms = None
+        self.clock = DeviceClock()
         self._bump()
 
     # --- readers ------------------------------------------------------------------------------

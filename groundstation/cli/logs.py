@@ -8,6 +8,7 @@ import json
 import sys
 import time
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -145,8 +146,9 @@ def cmd_record(args: argparse.Namespace) -> int:
 
 class _Printer(LinkListener):
     def __init__(self, t0_ns: int, json_lines: bool, only: set[str], rx_only: bool,
-                 quiet: bool) -> None:
+                 quiet: bool, device_time: Callable[[], float]) -> None:
         self.t0 = t0_ns
+        self.device_time = device_time  # the timeline's device axis at the frame shown
         self.json = json_lines
         self.only = only
         self.rx_only = rx_only
@@ -161,7 +163,8 @@ class _Printer(LinkListener):
             return
         t = (t_ns - self.t0) / 1e9
         if self.json:
-            rec: dict[str, Any] = {"t": round(t, 6), "dir": direction, "msg": name, "seq": seq}
+            rec: dict[str, Any] = {"t": round(t, 6), "device_t": round(self.device_time(), 6),
+                                   "dir": direction, "msg": name, "seq": seq}
             if isinstance(payload, dict):
                 rec["fields"] = payload
             else:
@@ -202,7 +205,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     json_lines = opt(args, "json", False)
     player = Player(args.file, speed=args.speed, start_s=args.start, end_s=args.end,
                     clock=args.clock)
-    printer = _Printer(player.items[0].t_ns, json_lines, only, args.rx_only, args.quiet)
+    printer = _Printer(player.items[0].t_ns, json_lines, only, args.rx_only, args.quiet,
+                       lambda: player.current.device_s)
     player.listeners.append(printer)
     wall0 = time.monotonic()
     try:
@@ -216,7 +220,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
                            "speed": args.speed if args.speed > 0 else "max",
                            "frames": sum(printer.counts.values()),
                            "errors": dict(printer.errors),
-                           "damage": player.recording.error,
+                           "damage": player.timeline.damage,
                            "counts": dict(sorted(printer.counts.items()))}}
     if json_lines:
         sys.stdout.write(json.dumps(summary) + "\n")
@@ -228,8 +232,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
         if printer.errors:
             lines.append(f"   bad frames: {dict(printer.errors)}")
         sys.stdout.write("\n".join(lines) + "\n")
-    if player.recording.error:
-        sys.stderr.write(f"groundstation: warning: {args.file}: {player.recording.error}\n")
+    if player.timeline.damage:
+        sys.stderr.write(f"groundstation: warning: {args.file}: {player.timeline.damage}\n")
     return 0
 
 

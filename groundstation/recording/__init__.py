@@ -5,10 +5,12 @@ from __future__ import annotations
 from groundstation.recording.export import ExportReport, export_csv
 from groundstation.recording.reader import RecordedMessage, Recording, RecordingInfo
 from groundstation.recording.recover import RecoveryReport, recover
-from groundstation.recording.replay import Player, ReplayItem
+from groundstation.recording.replay import Player
+from groundstation.recording.timeline import ReplayItem, Timeline, load_timeline
 from groundstation.recording.writer import Recorder, default_path
 
 __all__ = [
     "ExportReport", "Player", "RecordedMessage", "Recorder", "Recording", "RecordingInfo",
-    "RecoveryReport", "ReplayItem", "default_path", "export_csv", "recover",
+    "RecoveryReport", "ReplayItem", "Timeline", "default_path", "export_csv", "load_timeline",
+    "recover",
 ]

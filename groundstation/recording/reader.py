@@ -11,17 +11,21 @@ from __future__ import annotations
 import json
 import os
 import struct
+import zlib
 from collections import Counter
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from mcap.data_stream import ReadDataStream
 from mcap.exceptions import EndOfFile, McapError
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 from zstandard import ZstdError
+from zstandard import decompress as zstd_decompress
 
 from groundstation.errors import RecordingError
 from groundstation.recording import schemas as sc
@@ -154,6 +158,23 @@ class StreamScan:
             stream.close()
 
 
+def _chunk_data(chunk: Chunk) -> bytes:
+    """A chunk's records, decompressed and checked against its CRC."""
+    if chunk.compression == "zstd":
+        data = zstd_decompress(chunk.data, chunk.uncompressed_size)
+    elif chunk.compression == "":
+        data = chunk.data
+    elif chunk.compression == "lz4":
+        import lz4.frame  # optional, as in mcap itself
+
+        data = lz4.frame.decompress(chunk.data)
+    else:
+        raise McapError(f"unsupported chunk compression {chunk.compression!r}")
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise McapError("chunk CRC mismatch")
+    return data
+
+
 def _describe_break(exc: BaseException) -> str:
     if isinstance(exc, EndOfFile):
         return "file ends without a footer (the writer did not finish)"
@@ -174,6 +195,8 @@ class Recording:
         # set when the indexed reader met a damaged chunk: from then on read by streaming,
         # which skips damaged chunks instead of giving up on the file
         self.damaged = False
+        self._scan: StreamScan | None = None  # the streaming read in progress, if any
+        self._summary_read: Any = None
 
     # --- completeness -------------------------------------------------------------------------
 
@@ -189,11 +212,14 @@ class Recording:
         return not self.complete
 
     def _summary(self) -> Any:
+        if self._summary_read is not None:
+            return self._summary_read
         try:
             with open(self.path, "rb") as f:
                 summary = make_reader(f).get_summary()
             if summary is None or summary.statistics is None:
                 return None
+            self._summary_read = summary  # read once: its chunk index is the whole index
             return summary
         except DAMAGE as exc:  # a truncated or foreign file
             if self.error is None:
@@ -246,7 +272,7 @@ class Recording:
                     schemas.setdefault(rec.id, rec)
                 elif isinstance(rec, Channel):
                     channels.setdefault(rec.id, rec)
-        scan = StreamScan(self.path)
+        scan = self._scan = StreamScan(self.path)
         for rec in scan.records():
             if isinstance(rec, Schema):
                 schemas[rec.id] = rec
@@ -277,14 +303,92 @@ class Recording:
             for item in decoder.feed(m.data):
                 yield m.log_time_ns, item
 
-    def raw_frames(self, *, start_ns: int | None = None,
-                   end_ns: int | None = None) -> Iterator[tuple[int, str, Frame | FrameError]]:
-        """Both raw channels in file order (as they were written): (t_ns, "rx"/"tx", item)."""
+    def raw_frames(self, *, start_ns: int | None = None, end_ns: int | None = None,
+                   progress: Callable[[float], None] | None = None,
+                   ) -> Iterator[tuple[int, str, Frame | FrameError]]:
+        """Both raw channels in file order (as they were written): (t_ns, "rx"/"tx", item).
+
+        ``progress(fraction)`` is called as the file is read (per chunk of a finished file,
+        by bytes of a file without a summary)."""
         decoders = {sc.RAW_RX: StreamDecoder(), sc.RAW_TX: StreamDecoder()}
-        for m in self.messages(list(decoders), start_ns=start_ns, end_ns=end_ns,
-                               file_order=True):
-            for item in decoders[m.topic].feed(m.data):
-                yield m.log_time_ns, "rx" if m.topic == sc.RAW_RX else "tx", item
+        for topic, t_ns, data in self.raw_messages(start_ns=start_ns, end_ns=end_ns,
+                                                   progress=progress):
+            for item in decoders[topic].feed(data):
+                yield t_ns, "rx" if topic == sc.RAW_RX else "tx", item
+
+    def raw_messages(self, *, start_ns: int | None = None, end_ns: int | None = None,
+                     progress: Callable[[float], None] | None = None,
+                     topics: tuple[str, ...] = (sc.RAW_RX, sc.RAW_TX),
+                     ) -> Iterator[tuple[str, int, bytes]]:
+        """(topic, log time, data) of ``/raw/rx`` and ``/raw/tx`` (or ``topics``) in file
+        order: through the summary's chunk index when the file has one, else by
+        :meth:`messages`' streaming."""
+        yielded = 0
+        if self.complete and not self.damaged:
+            try:
+                for item in self._indexed_raw(topics, progress):
+                    if start_ns is not None and item[1] < start_ns:
+                        continue
+                    if end_ns is not None and item[1] >= end_ns:
+                        continue
+                    yield item
+                    yielded += 1
+                return
+            except DAMAGE as exc:  # a damaged chunk: as messages() does
+                self.damaged = True
+                self.error = f"damaged recording ({str(exc) or type(exc).__name__})"
+                if yielded:
+                    raise RecordingError(
+                        f"{self.path}: {self.error} after {yielded} messages; salvage the "
+                        f"intact chunks with `groundstation recover {self.path} OUT.mcap`"
+                    ) from None
+        size = max(1, self.path.stat().st_size)
+        for k, m in enumerate(self.messages(list(topics), start_ns=start_ns, end_ns=end_ns,
+                                            file_order=True)):
+            if progress is not None and k % 2000 == 0 and self._scan is not None:
+                progress(min(1.0, self._scan.good_offset / size))
+            yield m.topic, m.log_time_ns, m.data
+
+    def _indexed_raw(self, topics: tuple[str, ...], progress: Callable[[float], None] | None
+                     ) -> Iterator[tuple[str, int, bytes]]:
+        """The index-first read: the summary (read from the end of the file, without touching
+        the chunks) gives every chunk's offset and which channels it holds; each chunk with a
+        raw channel is then read, checked and walked record by record, skipping the decoded
+        JSON and pose messages (two thirds of them) by their header alone. mcap's own
+        ``iter_messages`` builds a Python object for every record of every chunk, which was
+        most of the time to open a recording for replay."""
+        summary = self._summary()
+        if summary is None:
+            raise McapError("no summary")
+        with open(self.path, "rb") as f:
+            wanted = {cid: ch.topic for cid, ch in summary.channels.items()
+                      if ch.topic in topics}
+            chunks = sorted((c for c in summary.chunk_indexes
+                             if not c.message_index_offsets
+                             or any(cid in wanted for cid in c.message_index_offsets)),
+                            key=lambda c: c.chunk_start_offset)
+            head = struct.Struct("<BQ")
+            msg_head = struct.Struct("<HIQQ")  # channel, sequence, log time, publish time
+            for k, index in enumerate(chunks):
+                if progress is not None:
+                    progress(k / len(chunks))
+                f.seek(index.chunk_start_offset + 1 + 8)  # past the opcode and length
+                data = _chunk_data(Chunk.read(ReadDataStream(f)))
+                pos, n = 0, len(data)
+                while pos < n:
+                    opcode, length = head.unpack_from(data, pos)
+                    body = pos + 9
+                    pos = body + length
+                    if pos > n:
+                        raise McapError(f"record of {length} bytes overruns its chunk")
+                    if opcode != Opcode.MESSAGE:
+                        continue
+                    cid, _seq, log_time, _pub = msg_head.unpack_from(data, body)
+                    topic = wanted.get(cid)
+                    if topic is not None:
+                        yield topic, log_time, data[body + msg_head.size:pos]
+            if progress is not None:
+                progress(1.0)
 
     # --- metadata and summary -----------------------------------------------------------------
 
@@ -292,8 +396,11 @@ class Recording:
         out: dict[str, dict[str, str]] = {}
         if self.complete and not self.damaged:
             try:
+                # by the summary's metadata index: a seek per record, no chunk read
                 with open(self.path, "rb") as f:
-                    for rec in make_reader(f, validate_crcs=True).iter_metadata():
+                    for index in self._summary().metadata_indexes:
+                        f.seek(index.offset + 1 + 8)  # past the opcode and length
+                        rec = Metadata.read(ReadDataStream(f))
                         out[rec.name] = dict(rec.metadata)
                 return out
             except DAMAGE:  # a damaged index: scan instead

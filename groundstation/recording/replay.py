@@ -1,119 +1,102 @@
-"""Replay a recording: frames re-decoded from the raw channels, paced on a scalable clock.
+"""Replay a recording into a store and listeners: the CLI's view of the one replay engine.
 
-:class:`Player` feeds a :class:`Store` and :class:`LinkListener` objects exactly as a live link
-does (``on_frame`` for received frames, ``on_tx`` for sent ones), so a UI shows a recording with
-the same code as a live session. It runs on its own thread (or synchronously with
+:class:`Player` reads a :class:`~groundstation.recording.timeline.Timeline` (the recording
+decoded once) and feeds a :class:`Store` and :class:`LinkListener` objects exactly as a live
+link does (``on_frame`` for received frames, ``on_tx`` for sent ones), so a UI or the CLI shows a
+recording with the same code as a live session. It runs on its own thread (or synchronously with
 :meth:`Player.run`) and offers play/pause, speed (0 or ``inf`` = as fast as possible), precise
-seek and single-step. Seeking backwards clears the store and replays from the start to the
-target without pacing (the store's ring buffers must be rebuilt in order).
+seek and single-step, paced by the :class:`~groundstation.recording.clock.ReplayClock` the UI's
+replay uses too. Seeking backwards clears the store and replays from the start to the target
+without pacing (the store's ring buffers must be rebuilt in order).
 
 Two clocks can pace a replay: ``host`` (the receive times: what the operator saw) or ``device``
-(the device time each frame carried: a recording made against an emulator at ``--speedup max``
-replays at the robot's own pace). Positions and seeks are in seconds of the chosen clock from
-the start of the recording; a clock that goes backwards (a reboot) is held, never rewound.
+(the timeline's device-time axis, the live view's: a recording made against an emulator at
+``--speedup max`` replays at the robot's own pace). Positions and seeks are in seconds of the
+chosen clock from the start of the recording.
 """
 
 from __future__ import annotations
 
-import bisect
 import math
 import os
 import threading
-import time
 from collections.abc import Iterable
-from dataclasses import dataclass
+
+import numpy as np
 
 from groundstation.errors import ReplayError
 from groundstation.link.link import LinkListener
-from groundstation.recording import schemas as sc
-from groundstation.recording.reader import Recording
+from groundstation.recording.clock import ReplayClock
+from groundstation.recording.timeline import ReplayItem, Timeline, load_timeline
 from groundstation.store import Store
-from protocol import Frame, FrameError, StreamDecoder
+from protocol import Frame
 
 
-@dataclass(frozen=True)
-class ReplayItem:
-    t_ns: int  # host log time
-    direction: str  # "rx" or "tx"
-    item: Frame | FrameError
-    wire: bytes  # the raw message data (frame + delimiter)
-    device_ns: int = 0  # the device time it carried or followed (MCAP publish time)
-
-
-def load_items(recording: Recording, *, start_ns: int | None = None,
-               end_ns: int | None = None) -> list[ReplayItem]:
-    """Every raw frame of both directions, decoded, in log-time order."""
-    decoders = {sc.RAW_RX: StreamDecoder(), sc.RAW_TX: StreamDecoder()}
-    items: list[ReplayItem] = []
-    for m in recording.messages([sc.RAW_RX, sc.RAW_TX], start_ns=start_ns, end_ns=end_ns,
-                                file_order=True):
-        direction = "rx" if m.topic == sc.RAW_RX else "tx"
-        for item in decoders[m.topic].feed(m.data):
-            items.append(ReplayItem(m.log_time_ns, direction, item, m.data,
-                                    m.publish_time_ns))
-    items.sort(key=lambda i: i.t_ns)  # stable: file order within equal times
-    return items
-
-
-def _pace_times(items: list[ReplayItem], clock: str) -> list[int]:
-    """Each item's time on the chosen clock, made non-decreasing."""
-    out: list[int] = []
-    last = None
-    for it in items:
-        t = it.t_ns if clock == "host" else it.device_ns
-        last = t if last is None else max(last, t)
-        out.append(last)
-    return out
+def _pace_times(items: tuple[ReplayItem, ...], clock: str) -> np.ndarray:
+    """Each item's time (s) on the chosen clock, made non-decreasing (a host clock stepped
+    back is held, never rewound)."""
+    if clock == "host":
+        t = np.fromiter((it.t_ns for it in items), dtype=np.int64, count=len(items))
+        t = (t - t[0]).astype(np.float64) / 1e9
+    else:
+        t = np.fromiter((it.device_s for it in items), dtype=np.float64, count=len(items))
+    return np.maximum.accumulate(t)
 
 
 class Player:
-    """Replays ``path`` into ``store`` and ``listeners``; times are seconds from the start."""
+    """Replays ``path`` (or a loaded ``timeline``) into ``store`` and ``listeners``; times are
+    seconds from the start."""
 
-    def __init__(self, path: str | os.PathLike[str], *, store: Store | None = None,
+    def __init__(self, path: str | os.PathLike[str] | None = None, *,
+                 timeline: Timeline | None = None, store: Store | None = None,
                  listeners: Iterable[LinkListener] = (), speed: float = 1.0,
                  start_s: float | None = None, end_s: float | None = None,
                  clock: str = "host") -> None:
         if clock not in ("host", "device"):
             raise ReplayError(f"unknown replay clock {clock!r} (host or device)")
-        self.clock = clock
-        self.recording = Recording(path)
+        if timeline is None:
+            if path is None:
+                raise ReplayError("Player needs a recording's path or its timeline")
+            timeline = load_timeline(path)
+        if not timeline.items:
+            raise ReplayError(f"{timeline.path}: no raw frames to replay (a timeline loaded "
+                              "without its items)")
+        self.clock_name = clock
+        self.timeline = timeline
         self.store = store if store is not None else Store()
         self.listeners = list(listeners)
-        all_items = load_items(self.recording)
-        if not all_items:
-            raise ReplayError(f"{path}: no raw frames to replay")
-        pace = _pace_times(all_items, clock)
-        self.t0_ns = pace[0]
-        lo = self.t0_ns + int((start_s or 0.0) * 1e9)
-        hi = self.t0_ns + int(end_s * 1e9) if end_s is not None else None
-        keep = [k for k, t in enumerate(pace) if t >= lo and (hi is None or t < hi)]
-        self.items = [all_items[k] for k in keep]
-        if not self.items:
-            span = (pace[-1] - self.t0_ns) / 1e9
+        pace = _pace_times(timeline.items, clock)
+        self.t0_s = float(pace[0])
+        lo = self.t0_s + (start_s or 0.0)
+        hi = self.t0_s + end_s if end_s is not None else math.inf
+        keep = np.flatnonzero((pace >= lo - 1e-9) & (pace < hi))
+        if not len(keep):
+            span = float(pace[-1]) - self.t0_s
             until = f"{end_s:g} s" if end_s is not None else "the end"
-            raise ReplayError(f"{path}: nothing from {start_s or 0:g} s to {until}: the "
-                              f"recording holds 0 to {span:.2f} s ({clock} clock)")
-        self._times = [pace[k] for k in keep]
+            raise ReplayError(f"{timeline.path}: nothing from {start_s or 0:g} s to {until}: "
+                              f"the recording holds 0 to {span:.2f} s ({clock} clock)")
+        self.items = timeline.items[int(keep[0]):int(keep[-1]) + 1]
+        self.current = self.items[0]
+        self._times = pace[int(keep[0]):int(keep[-1]) + 1] - self.t0_s
         self.speed = speed
+        self.clock = ReplayClock(float(self._times[0]), float(self._times[-1]),
+                                 speed=speed if not self._fast else 1.0, limits=None)
         self._index = 0
         self._lock = threading.RLock()
         self._wake = threading.Event()
-        self._playing = False
         self._stop = False
         self._thread: threading.Thread | None = None
-        self._anchor_wall = 0.0
-        self._anchor_ns = self._times[0]
         self.finished = threading.Event()
 
     # --- positions ----------------------------------------------------------------------------
 
     @property
     def duration_s(self) -> float:
-        return (self._times[-1] - self.t0_ns) / 1e9
+        return float(self._times[-1])
 
     @property
     def start_s(self) -> float:
-        return (self._times[0] - self.t0_ns) / 1e9
+        return float(self._times[0])
 
     @property
     def position_s(self) -> float:
@@ -121,7 +104,7 @@ class Player:
         with self._lock:
             if self._index >= len(self.items):
                 return self.duration_s
-            return (self._times[self._index] - self.t0_ns) / 1e9
+            return float(self._times[self._index])
 
     @property
     def index(self) -> int:
@@ -129,11 +112,12 @@ class Player:
 
     @property
     def playing(self) -> bool:
-        return self._playing
+        return not self.clock.paused
 
     # --- delivery -----------------------------------------------------------------------------
 
     def _deliver(self, ri: ReplayItem) -> None:
+        self.current = ri  # what the listeners are being given (its device time, for one)
         item = ri.item
         if ri.direction == "rx":
             if isinstance(item, Frame):
@@ -155,37 +139,28 @@ class Player:
                 self._deliver(self.items[self._index])
                 self._index += 1
                 done += 1
-            self._anchor_ns = self._times[min(self._index, len(self.items) - 1)]
-            self._anchor_wall = time.monotonic()
+            self.clock.seek(float(self._times[min(self._index, len(self.items) - 1)]))
             return done
 
     def seek(self, t_s: float) -> None:
         """Jump to recording time ``t_s``: the store then holds exactly what came before it."""
-        target = self.t0_ns + int(t_s * 1e9)
         with self._lock:
-            new_index = bisect.bisect_left(self._times, target)
+            new_index = int(np.searchsorted(self._times, t_s, side="left"))
             if new_index < self._index:
                 self.store.clear()
                 self._index = 0
             while self._index < new_index:
                 self._deliver(self.items[self._index])
                 self._index += 1
-            self._anchor_ns = target
-            self._anchor_wall = time.monotonic()
+            self.clock.seek(t_s)
         self._wake.set()
 
     def set_speed(self, speed: float) -> None:
         with self._lock:
-            # re-anchor so the position does not jump when the rate changes
-            self._anchor_ns = self._media_now()
-            self._anchor_wall = time.monotonic()
             self.speed = speed
+            if not self._fast:
+                self.clock.set_speed(speed)  # re-anchored: the position does not jump
         self._wake.set()
-
-    def _media_now(self) -> int:
-        if not self._playing or self._fast:
-            return self._anchor_ns
-        return self._anchor_ns + int((time.monotonic() - self._anchor_wall) * self.speed * 1e9)
 
     @property
     def _fast(self) -> bool:
@@ -196,10 +171,9 @@ class Player:
     def play(self) -> None:
         """Start (or resume) playing on a background thread."""
         with self._lock:
-            if self._playing:
+            if not self.clock.paused:
                 return
-            self._anchor_wall = time.monotonic()  # resume from the paused position
-            self._playing = True
+            self.clock.play()
             self.finished.clear()
         if self._thread is None or not self._thread.is_alive():
             self._stop = False
@@ -209,13 +183,12 @@ class Player:
 
     def pause(self) -> None:
         with self._lock:
-            self._anchor_ns = self._media_now()
-            self._playing = False
+            self.clock.pause()
         self._wake.set()
 
     def close(self) -> None:
         self._stop = True
-        self._playing = False
+        self.clock.pause()
         self._wake.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(2)
@@ -223,34 +196,28 @@ class Player:
     def run(self) -> None:
         """Play to the end on the calling thread (the headless CLI)."""
         with self._lock:
-            self._playing = True
-            self._anchor_wall = time.monotonic()
             if self._index < len(self.items):
-                self._anchor_ns = self._times[self._index]
+                self.clock.seek(float(self._times[self._index]))
+            self.clock.play()
         self._loop()
 
     def _loop(self) -> None:
         while not self._stop:
             with self._lock:
                 if self._index >= len(self.items):
-                    self._playing = False
+                    self.clock.pause()
                     self.finished.set()
                     return
-                if not self._playing:
+                if self.clock.paused:
                     wait = None
                 else:
-                    ri = self.items[self._index]
-                    due = self._times[self._index]
-                    if self._fast:
-                        wait = 0.0
-                    else:
-                        ahead_ns = due - self._media_now()
-                        wait = max(0.0, ahead_ns / 1e9 / self.speed)
+                    due = float(self._times[self._index])
+                    wait = 0.0 if self._fast else (due - self.clock.position) / self.speed
                     if wait <= 0.0005:
-                        self._deliver(ri)
+                        self._deliver(self.items[self._index])
                         self._index += 1
                         if self._fast:
-                            self._anchor_ns = due
+                            self.clock.seek(due)
                         continue
             # pacing, interruptible by pause/seek/speed changes
             self._wake.wait(wait if wait is not None else 0.5)

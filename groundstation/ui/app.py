@@ -32,12 +32,12 @@ from textual.css.query import NoMatches
 from textual.screen import Screen
 
 from groundstation.errors import CommandRefused, GroundStationError
+from groundstation.store import LogEntry
 from groundstation.ui.backend import (
     Backend,
     CommandOutcome,
     Health,
     LinkSnapshot,
-    LogEntry,
     ParamInfo,
 )
 from groundstation.ui.intended import IntendedPath, Pose, intended_path

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
+from groundstation.store import LogEntry
 from groundstation.ui.series import TelemetrySource
 from protocol import (
     Capability,
@@ -26,7 +27,6 @@ from protocol import (
     MoveState,
     ParamType,
     ResultCode,
-    Severity,
     StatusFlags,
 )
 
@@ -135,17 +135,6 @@ class LinkSnapshot:
     device_time_s: float | None = None
     recording: RecordingStatus | None = None
     move: MoveView | None = None
-
-
-@dataclass(frozen=True)
-class LogEntry:
-    """One line of the event log."""
-
-    wall_time: float  # host clock, seconds since the epoch
-    severity: Severity
-    source: str  # "device", "link", "command", "ui", "replay", "recording"
-    text: str
-    device_time_s: float | None = None
 
 
 @dataclass(frozen=True)

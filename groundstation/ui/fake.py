@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 
 from groundstation.errors import CommandRefused, GroundStationError
+from groundstation.store import LogEntry
 from groundstation.ui.backend import (
     CommandOutcome,
     DeviceIdentity,
     Health,
     LinkSnapshot,
     LinkStatsView,
-    LogEntry,
     ParamInfo,
     ProgressCallback,
     RecordingStatus,

@@ -14,6 +14,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -27,13 +28,13 @@ from groundstation.errors import (
 )
 from groundstation.link import DEFAULT_BAUD, Link, LinkState, Transport, make_transport
 from groundstation.recording import Recorder, default_path
+from groundstation.store import LogEntry, Store
 from groundstation.ui.backend import (
     CommandOutcome,
     DeviceIdentity,
     Health,
     LinkSnapshot,
     LinkStatsView,
-    LogEntry,
     MoveView,
     ParamInfo,
     ProgressCallback,
@@ -243,19 +244,17 @@ class LinkBackend:
             state = MoveState(state_raw) if state_raw is not None else None
         except ValueError:
             state = None
-        time_ms = store.device_time_ms
         return LinkSnapshot(
             health=health, reason=reason, identity=self._identity, stats=view, state=state,
             flags=StatusFlags(store.flags & 0xFF),
-            device_time_s=self._source_time(time_ms), recording=self._recording_status(),
+            device_time_s=self._source_time(store), recording=self._recording_status(),
             move=self._move(store, state))
 
-    def _source_time(self, time_ms: int | None) -> float | None:
+    def _source_time(self, store: Store) -> float | None:
+        # the newest plotted sample, else the store's axis (a device that sends no TELEMETRY)
         source = self._source
         latest = source.latest_time() if source is not None else None
-        if latest is not None:
-            return latest
-        return time_ms / 1000.0 if time_ms is not None else None
+        return latest if latest is not None else store.clock.now
 
     def _move(self, store: Any, state: MoveState | None) -> MoveView | None:
         if state not in _MOVING:
@@ -290,13 +289,9 @@ class LinkBackend:
             return out
         entries = list(store.events)[-new:] if new <= len(store.events) else list(store.events)
         self._log_seen = total
-        for e in entries:
-            dev = e.device_time_ms / 1000.0 if e.device_time_ms is not None else None
-            if e.source == "device":
-                out.append(LogEntry(e.host_time, e.severity, "device", f"{e.code}: {e.text}",
-                                    dev))
-            else:
-                out.append(LogEntry(e.host_time, e.severity, "link", e.text, dev))
+        # the store's entries are the UI's (one LogEntry, device time on the store's one
+        # DeviceClock axis, the axis the plots use); its host notes are the link's
+        out.extend(e if e.source == "device" else replace(e, source="link") for e in entries)
         return out
 
     # --- commands ---------------------------------------------------------------------------

@@ -3,33 +3,31 @@
 The link layer's :class:`groundstation.store.Store` keeps raw wire rows in ring buffers (an hour of
 telemetry). Copying a whole ring on every redraw would cost megabytes per frame, so this mirror
 pulls only the rows appended since the last poll (``Ring.since``), converts them once to display
-units on a monotonic device-time axis, and keeps a bounded history for the plots.
+units, and keeps a bounded history for the plots. Their time axis is the store's own
+``device_time`` column: the one :class:`~groundstation.store.DeviceClock` of the session, fed
+every received frame in arrival order, which a replay of the session's recording uses too.
 """
 
 from __future__ import annotations
-
-import numpy as np
 
 from groundstation.store import Ring, Store
 from groundstation.ui.series import (
     TELEMETRY_FIELDS,
     TRUTH_FIELDS,
-    DeviceClock,
     GrowingColumns,
     TelemetryWindow,
+    display_values,
 )
 
 HISTORY_ROWS = 60_000  # 10 minutes at 100 Hz: the XY path of a long polygon fits
 
 
 class _Mirror:
-    def __init__(self, ring: Ring, fields: dict[str, tuple[str, float]], capacity: int,
-                 clock: DeviceClock) -> None:
+    def __init__(self, ring: Ring, fields: dict[str, tuple[str, float]], capacity: int) -> None:
         self.ring = ring
         self.fields = fields
         self.columns = GrowingColumns(fields, capacity)
         self.cursor = 0
-        self.clock = clock
 
     def poll(self) -> int:
         if self.ring.total < self.cursor:  # the store was cleared
@@ -38,10 +36,7 @@ class _Mirror:
         rows, self.cursor = self.ring.since(self.cursor)
         if len(rows) == 0:
             return 0
-        t = self.clock.convert(rows["time_ms"])
-        values = {name: rows[wire].astype(np.float64) * factor
-                  for name, (wire, factor) in self.fields.items()}
-        self.columns.append(t, values)
+        self.columns.append(rows["device_time"], display_values(rows, self.fields))
         return len(rows)
 
 
@@ -49,11 +44,8 @@ class LiveSource:
     """Mirror of the store's TELEMETRY and SIM_TRUTH rings; call :meth:`poll` on the UI tick."""
 
     def __init__(self, store: Store, capacity: int = HISTORY_ROWS) -> None:
-        # one clock for both: SIM_TRUTH and TELEMETRY share the device's time base
-        self._tel_clock = DeviceClock()
-        self._truth_clock = DeviceClock()
-        self._tel = _Mirror(store.telemetry, TELEMETRY_FIELDS, capacity, self._tel_clock)
-        self._truth = _Mirror(store.truth, TRUTH_FIELDS, capacity // 2, self._truth_clock)
+        self._tel = _Mirror(store.telemetry, TELEMETRY_FIELDS, capacity)
+        self._truth = _Mirror(store.truth, TRUTH_FIELDS, capacity // 2)
         self._version = 0
 
     def poll(self) -> None:

@@ -1,52 +1,39 @@
-"""Load an MCAP recording (the link layer's :class:`~groundstation.recording.Recording`) into
-arrays the plots read directly, plus the event log and the moves sent, all on device time.
+"""A recording as the UI's replay screen reads it: the one replay engine's
+:class:`~groundstation.recording.timeline.Timeline` (decoded once, on the live view's device-time
+axis) seen in display units, with the log the screen shows and the moves sent.
 
-Why not the link layer's :class:`~groundstation.recording.Player`: it paces on host time and
-rebuilds its store from the start on every backward seek. The UI replays on the *device's*
-clock (1x is the robot's real speed, even for a session recorded on an accelerated emulator),
-and needs seeks and single steps in O(log n): so it decodes the raw frames once, here, and the
-:class:`~groundstation.ui.replay_player.ReplayPlayer` only moves a cursor.
+The :class:`~groundstation.ui.replay_player.ReplayPlayer` only moves a cursor over it, so seeks
+and single steps are O(log n).
 """
 
 from __future__ import annotations
 
-import json
 import os
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from groundstation.errors import GroundStationError
-from groundstation.recording import Recording
-from groundstation.recording.reader import DAMAGE
-from groundstation.recording.writer import LINK_STATE_TOPIC
-from groundstation.ui.backend import LogEntry
+from groundstation.recording.timeline import Timeline, load_timeline
+from groundstation.store import LogEntry
 from groundstation.ui.errors import RecordingLoadError
 from groundstation.ui.formatting import fmt_duration
 from groundstation.ui.intended import IntendedPath, Pose, intended_path
-from groundstation.ui.series import TELEMETRY_FIELDS, TRUTH_FIELDS, Columns, DeviceClock
+from groundstation.ui.series import TELEMETRY_FIELDS, TRUTH_FIELDS, Columns, rows_columns
 from groundstation.ui.validation import describe
 from protocol import (
     Ack,
     CmdPolygon,
     CmdStraight,
     CmdTurn,
-    DeviceInfo,
-    Event,
-    EventCode,
     Frame,
-    FrameError,
-    FrameFlags,
     Message,
     MoveResult,
     ResultCode,
     Severity,
-    SimTruth,
-    Telemetry,
 )
-from protocol.messages import clock_ms
 
 MOVES = (CmdStraight, CmdTurn, CmdPolygon)
 
@@ -86,16 +73,6 @@ class ReplayData:
         return self.end - self.start
 
 
-def _columns(t: list[float], rows: list[tuple[int, ...]], names: list[str],
-             fields: dict[str, tuple[str, float]]) -> Columns:
-    if not rows:
-        return Columns()
-    arr = np.asarray(rows, dtype=np.float64)
-    index = {n: i for i, n in enumerate(names)}
-    data = {name: arr[:, index[wire]] * factor for name, (wire, factor) in fields.items()}
-    return Columns(np.asarray(t, dtype=np.float64), data)
-
-
 def _ack_text(ack: Ack, names: dict[tuple[int, int], str]) -> str:
     what = names.get((ack.request_id, ack.command_id), f"command 0x{ack.command_id:02X}")
     try:
@@ -119,162 +96,55 @@ def _result_text(mr: MoveResult) -> str:
             f"{fmt_duration(mr.duration_ms / 1000)}")
 
 
-PROGRESS_EVERY = 2000  # frames between two progress calls
-
-
-def _device_from_metadata(recording: Recording) -> str:
-    """The device a recording's metadata names (the UI and CLI write ``device_info``)."""
-    try:
-        dev = recording.metadata().get("device_info", {})
-    except GroundStationError:
-        return ""
-    name = dev.get("firmware_name", "")
-    if not name:
-        return ""
-    version = ".".join(dev.get(k, "?") for k in ("fw_major", "fw_minor", "fw_patch"))
-    return f"{name} {version}"
-
-
-def _read_frames(recording: Recording, progress: Callable[[float], None] | None,
-                 span: tuple[int, int] | None) -> Iterator[tuple[int, str, Frame | FrameError]]:
-    """The recording's raw frames, calling ``progress`` every PROGRESS_EVERY of them; a read
-    error is a :class:`RecordingLoadError`."""
-    try:
-        for k, item in enumerate(recording.raw_frames()):
-            if progress is not None and span is not None and k % PROGRESS_EVERY == 0:
-                progress(min(1.0, max(0.0, (item[0] - span[0]) / span[1])))
-            yield item
-    except GroundStationError as exc:
-        raise RecordingLoadError(str(exc)) from None
-    except Exception as exc:  # a foreign or damaged file: say so, never crash the UI
-        raise RecordingLoadError(f"{recording.path}: cannot read ({exc})") from None
-
-
 def load_replay(path: str | os.PathLike[str],
                 progress: Callable[[float], None] | None = None) -> ReplayData:
-    """Decode a whole recording. Raises :class:`RecordingLoadError` with the reason.
-
-    ``progress(fraction)`` is called as the frames are read (by host time, when the file's
-    summary gives its span): a long recording takes seconds to open.
-    """
-    path = Path(path)
+    """Open a recording for the replay screen. Raises :class:`RecordingLoadError` with the
+    reason. ``progress(fraction)`` is called as it is read (a long recording takes seconds)."""
     try:
-        recording = Recording(path)
-        span = None
-        if progress is not None and recording.complete:
-            info = recording.info()
-            start, end = info.start_ns, info.end_ns
-            if start is not None and end is not None and end > start:
-                span = (start, end - start)
+        timeline = load_timeline(path, progress=progress, items=False)
     except GroundStationError as exc:
         raise RecordingLoadError(str(exc)) from None
-    except DAMAGE as exc:  # a foreign or damaged file: say so, never crash the UI
-        raise RecordingLoadError(f"{path}: cannot read ({exc})") from None
-    items = _read_frames(recording, progress, span)
-    first_ns = last_ns = 0
-    clock = DeviceClock()
-    tel_t: list[float] = []
-    tel_rows: list[tuple[int, ...]] = []
-    truth_t: list[float] = []
-    truth_rows: list[tuple[int, ...]] = []
-    log: list[LogEntry] = []
+    return replay_data(timeline)
+
+
+def replay_data(timeline: Timeline) -> ReplayData:
+    """The UI's view of a timeline: display units, the screen's log texts, intended paths."""
+    telemetry = rows_columns(timeline.telemetry, TELEMETRY_FIELDS)
+    truth = rows_columns(timeline.truth, TRUTH_FIELDS)
+    if not len(telemetry):
+        raise RecordingLoadError(f"{timeline.path}: no TELEMETRY in the recording "
+                                 f"({timeline.frames} frames)")
+    log = list(timeline.log)
     moves: list[tuple[float, Message]] = []
     names: dict[tuple[int, int], str] = {}
-    host_dev: list[tuple[float, float]] = []  # (host s, device s) pairs to place host events
-    now: float | None = None
-    frames = bad = 0
-    device = ""
-    for t_ns, direction, item in items:  # decoded as they are read: one pass, with progress
-        first_ns = first_ns or t_ns
-        last_ns = t_ns
-        host = t_ns / 1e9
-        if not isinstance(item, Frame):
-            bad += 1
+    for ri in timeline.notable:  # commands sent, final ACKs, MOVE_RESULTs, in file order
+        if not isinstance(ri.item, Frame):
             continue
-        frames += 1
-        msg = item.msg
-        if direction == "tx":
-            if item.flags & FrameFlags.RETRANSMIT or not msg.DEF.command:
-                continue
+        msg = ri.item.msg
+        host, now = ri.t_ns / 1e9, ri.device_s
+        if ri.direction == "tx":
             names[(msg.request_id, msg.MSG_ID)] = describe(msg)
-            log.append(LogEntry(host, Severity.INFO, "host", f"sent {describe(msg)} "
-                                f"(#{msg.request_id})", now))
+            log.append(LogEntry(host, Severity.INFO, "host",
+                                f"sent {describe(msg)} (#{msg.request_id})", now))
             if isinstance(msg, MOVES):
-                moves.append((now if now is not None else 0.0, msg))
-            continue
-        time_ms = clock_ms(msg)
-        if time_ms is not None:
-            now = clock.at(time_ms)
-            host_dev.append((host, now))
-        if isinstance(msg, Telemetry):
-            tel_t.append(now)
-            tel_rows.append(tuple(msg))
-        elif isinstance(msg, SimTruth):
-            truth_t.append(now)
-            truth_rows.append(tuple(msg))
-        elif isinstance(msg, Event):
-            try:
-                code = EventCode(msg.code).name
-                severity = Severity(msg.severity)
-            except ValueError:
-                code, severity = str(msg.code), Severity.INFO
-            log.append(LogEntry(host, severity, "device", f"{code}: {msg.text}", now))
-        elif isinstance(msg, Ack) and msg.result != ResultCode.IN_PROGRESS:
+                moves.append((now, msg))
+        elif isinstance(msg, Ack):
             refused = msg.result not in (ResultCode.ACCEPTED, ResultCode.COMPLETED)
             log.append(LogEntry(host, Severity.WARNING if refused else Severity.INFO, "device",
                                 _ack_text(msg, names), now))
         elif isinstance(msg, MoveResult):
             log.append(LogEntry(host, Severity.INFO, "device", _result_text(msg), now))
-        elif isinstance(msg, DeviceInfo) and not device:
-            device = f"{msg.firmware_name} {msg.fw_major}.{msg.fw_minor}.{msg.fw_patch}"
-    tel_names = [f.name for f in Telemetry.DEF.fields]
-    truth_names = [f.name for f in SimTruth.DEF.fields]
-    telemetry = _columns(tel_t, tel_rows, tel_names, TELEMETRY_FIELDS)
-    truth = _columns(truth_t, truth_rows, truth_names, TRUTH_FIELDS)
-    if not len(telemetry):
-        raise RecordingLoadError(f"{path}: no TELEMETRY in the recording ({frames} frames)")
-    log.extend(_link_states(recording, host_dev))
-    start, end = float(telemetry.t[0]), float(telemetry.t[-1])
-    # host events before the first device time belong at the start
-    log = [e if e.device_time_s is not None else LogEntry(e.wall_time, e.severity, e.source,
-                                                          e.text, start) for e in log]
-    log.sort(key=lambda e: (e.device_time_s, e.wall_time))
+    log.sort(key=lambda e: (e.device_time_s, e.host_time))
     recorded = tuple(RecordedMove(t, m, intended_path(m, _pose_at(telemetry, t)))
                      for t, m in moves)
-    if not device:
-        device = _device_from_metadata(recording)
-    host_duration = (last_ns - first_ns) / 1e9
-    note = ""
-    if recording.truncated:
-        note = f"truncated file, read up to the break: {recording.error or 'no summary'}"
-    return ReplayData(path, telemetry, truth, tuple(log), recorded, start, end, frames, bad,
-                      device, note, np.array([e.device_time_s for e in log], dtype=np.float64),
-                      host_duration)
+    start, end = float(telemetry.t[0]), float(telemetry.t[-1])
+    return ReplayData(timeline.path, telemetry, truth, tuple(log), recorded, start, end,
+                      timeline.frames, timeline.bad_frames, timeline.device, timeline.note,
+                      np.array([e.device_time_s for e in log], dtype=np.float64),
+                      timeline.host_duration)
 
 
 def _pose_at(telemetry: Columns, t: float) -> Pose:
     i = max(0, int(np.searchsorted(telemetry.t, t, side="right")) - 1)
     return Pose(float(telemetry["x"][i]), float(telemetry["y"][i]),
                 float(telemetry["theta"][i]))
-
-
-def _link_states(recording: Recording, host_dev: list[tuple[float, float]]) -> list[LogEntry]:
-    """The ground station's link-state notes, placed on device time by host time."""
-    out: list[LogEntry] = []
-    if not host_dev:
-        return out
-    hosts = np.array([h for h, _ in host_dev])
-    devs = np.array([d for _, d in host_dev])
-    try:
-        for m in recording.messages([LINK_STATE_TOPIC]):
-            value = json.loads(m.data)
-            state, reason = value.get("state", "?"), value.get("reason", "")
-            host = m.log_time_ns / 1e9
-            severity = Severity.WARNING if state in ("lost", "failed") else Severity.INFO
-            out.append(LogEntry(host, severity, "link", f"link {state}: {reason}".rstrip(": "),
-                                float(np.interp(host, hosts, devs))))
-    # link notes are a nicety: a damaged channel (unreadable, bad JSON, JSON that is not an
-    # object) must not stop the replay
-    except (GroundStationError, ValueError, AttributeError):
-        return out
-    return out

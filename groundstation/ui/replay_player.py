@@ -12,9 +12,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from groundstation.ui.backend import LogEntry
+from groundstation.recording.clock import ReplayClock
+from groundstation.store import LogEntry
 from groundstation.ui.intended import IntendedPath
-from groundstation.ui.replay_clock import ReplayClock
 from groundstation.ui.replay_data import RecordedMove, ReplayData
 from groundstation.ui.series import TelemetryWindow
 

@@ -120,73 +120,18 @@ class ArraysSource:
         return TelemetryWindow(self.telemetry.between(t0, t1), self.truth.between(t0, t1))
 
 
-class DeviceClock:
-    """u32 millisecond stamps, fed in arrival order -> a monotonic time axis in seconds.
+def display_values(rows: np.ndarray, fields: Mapping[str, tuple[str, float]]
+                   ) -> dict[str, np.ndarray]:
+    """Wire rows (the store's ring layout) -> columns in display units, by ``fields``."""
+    return {name: rows[wire].astype(np.float64) * factor
+            for name, (wire, factor) in fields.items()}
 
-    Handles the 2^32 wrap (SPEC §1) and a device reboot (its clock restarts near 0): the axis
-    then continues just after the last time instead of jumping back over older samples.
-    """
 
-    REBOOT_MS = 200  # a step back larger than this (and not a wrap) is a reboot
-
-    def __init__(self) -> None:
-        self._offset_ms = 0
-        self._last_raw: int | None = None
-        self._last_ms: int | None = None
-
-    def convert(self, time_ms: np.ndarray) -> np.ndarray:
-        raw = np.asarray(time_ms, dtype=np.int64)
-        out = np.empty(len(raw), dtype=np.float64)
-        if len(raw) == 0:
-            return out
-        # vectorised for the common case (no wrap, no reboot inside this batch)
-        prev = self._last_raw if self._last_raw is not None else int(raw[0])
-        steps = np.diff(np.concatenate(([prev], raw)))
-        if np.all(steps > -self.REBOOT_MS):
-            ms = raw + self._offset_ms
-            self._last_raw = int(raw[-1])
-            self._last_ms = int(ms[-1])
-            return np.maximum.accumulate(ms).astype(np.float64) / 1000.0
-        for i, r in enumerate(raw.tolist()):
-            if self._last_raw is not None:
-                step = r - self._last_raw
-                if step < -self.REBOOT_MS:
-                    if step < -(1 << 31):  # u32 wrap
-                        self._offset_ms += 1 << 32
-                    else:  # reboot: continue 10 ms after the last time shown
-                        assert self._last_ms is not None
-                        self._offset_ms = self._last_ms + 10 - r
-            ms = r + self._offset_ms
-            if self._last_ms is not None and ms < self._last_ms:
-                ms = self._last_ms  # small jitter backwards: keep the axis monotonic
-            self._last_raw, self._last_ms = r, ms
-            out[i] = ms / 1000.0
-        return out
-
-    def at(self, time_ms: int) -> float:
-        """Convert one stamp (advancing the clock): :meth:`convert` of a one-element batch,
-        in plain Python, because replaying a recording calls it once per message (a numpy
-        round trip per stamp was a third of the time to open a long recording)."""
-        r = int(time_ms)
-        last_raw = self._last_raw
-        if last_raw is None or r - last_raw > -self.REBOOT_MS:
-            ms = r + self._offset_ms
-        else:
-            if r - last_raw < -(1 << 31):  # u32 wrap
-                self._offset_ms += 1 << 32
-            else:  # reboot: continue 10 ms after the last time shown
-                assert self._last_ms is not None
-                self._offset_ms = self._last_ms + 10 - r
-            ms = r + self._offset_ms
-            if self._last_ms is not None and ms < self._last_ms:
-                ms = self._last_ms
-        self._last_raw, self._last_ms = r, ms
-        return ms / 1000.0
-
-    @property
-    def now(self) -> float | None:
-        """The latest time converted, in seconds."""
-        return None if self._last_ms is None else self._last_ms / 1000.0
+def rows_columns(rows: np.ndarray, fields: Mapping[str, tuple[str, float]]) -> Columns:
+    """Wire rows -> :class:`Columns` on their ``device_time`` axis (a replay's timeline)."""
+    if not len(rows):
+        return Columns()
+    return Columns(rows["device_time"].astype(np.float64), display_values(rows, fields))
 
 
 class GrowingColumns:

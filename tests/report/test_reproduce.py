@@ -116,7 +116,7 @@ def test_control_stats_count_changes_and_reversals() -> None:
     du = [0, 10, 10, 20, 15, 15, 25, 25]  # steps +10 0 +10 -5 0 +10 0: 4 changes, 2 reversals
     for k, v in enumerate(du):
         flags = int(StatusFlags.IN_DEAD_ZONE) if v == du[k - 1] else 0
-        ring.append((0.0, k * 10, 0, 0, 0, 0, 0, 0, 100 * k, v, 0, 0, 0, 2, flags))
+        ring.append((0.0, k / 100, k * 10, 0, 0, 0, 0, 0, 0, 100 * k, v, 0, 0, 0, 2, flags))
     stats = control_stats(ring.latest(), 2.0)
     assert stats["du_changes"] == 4 and stats["du_reversals"] == 2
     assert stats["du_reversals_per_m"] == 1.0

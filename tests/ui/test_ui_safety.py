@@ -8,7 +8,6 @@ import os
 import random
 from typing import Any
 
-import numpy as np
 import pytest
 from textual.widgets import DataTable, Static
 from ui_support import log_texts, press, screen_text, wait_until
@@ -16,6 +15,7 @@ from ui_support import log_texts, press, screen_text, wait_until
 from firmware_emulator.server import EmulatorServer
 from groundstation.link import SerialTransport
 from groundstation.recording import writer as writer_mod
+from groundstation.store import DeviceClock
 from groundstation.ui.app import GroundStationApp
 from groundstation.ui.backend import Health, LinkSnapshot
 from groundstation.ui.fake import FakeBackend
@@ -23,7 +23,6 @@ from groundstation.ui.link_backend import LinkBackend
 from groundstation.ui.replay_data import load_replay
 from groundstation.ui.screens.params import ParamsScreen
 from groundstation.ui.screens.replay import ReplayScreen
-from groundstation.ui.series import DeviceClock
 from groundstation.ui.widgets.status_bar import status_text
 
 SIZE = (100, 30)
@@ -235,14 +234,17 @@ def test_the_status_bar_shows_a_recording_being_opened() -> None:
     assert "⧗ opening s.mcap  42 %" in text.plain
 
 
-def test_device_clock_at_is_convert_of_one_stamp() -> None:
+def test_the_device_clock_never_goes_back() -> None:
     rng = random.Random(7)
     for _ in range(200):
-        a, b = DeviceClock(), DeviceClock()
+        clock = DeviceClock()
         t = rng.randrange(0, 2**32)
+        last = clock.at(t)
         for _ in range(40):
             t = (t + rng.choice([10, 10, 10, -5, -300, 1000, 2**31, -(2**31) - 5])) % 2**32
-            assert a.at(t) == float(b.convert(np.array([t]))[0])
+            now = clock.at(t)
+            assert now >= last and now == clock.now
+            last = now
 
 
 # --- item 19: narrow terminals --------------------------------------------------------------------

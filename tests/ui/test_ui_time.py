@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from ui_support import FakeClock
 
-from groundstation.ui.replay_clock import SPEEDS, ReplayClock
-from groundstation.ui.series import DeviceClock, GrowingColumns
+from groundstation.recording.clock import SPEEDS, ReplayClock
+from groundstation.store import DeviceClock
+from groundstation.ui.series import GrowingColumns
 
 
 def test_replay_clock_runs_at_its_speed_and_stops_at_the_end() -> None:
@@ -48,13 +51,13 @@ def test_replay_clock_pause_seek_and_speed_steps() -> None:
 def test_device_clock_unwraps_u32_and_survives_a_reboot() -> None:
     clock = DeviceClock()
     wrap = (1 << 32) - 20
-    t = clock.convert(np.array([wrap, wrap + 10]))
-    t2 = clock.convert(np.array([(wrap + 20) & 0xFFFFFFFF, 5]))  # wrap
-    assert np.all(np.diff(np.concatenate((t, t2))) > 0)
-    assert t2[0] - t[1] == pytest.approx(0.010)
-    before = clock.now
-    after = clock.convert(np.array([100, 110]))  # a reboot: back near zero
-    assert before is not None and after[0] > before and after[1] - after[0] == pytest.approx(0.01)
+    t = [clock.at(wrap), clock.at(wrap + 10), clock.at((wrap + 20) & 0xFFFFFFFF), clock.at(5)]
+    assert all(b > a for a, b in itertools.pairwise(t))
+    assert t[2] - t[1] == pytest.approx(0.010)
+    before = clock.at(60_000)
+    after = [clock.at(100), clock.at(110)]  # a reboot: back near zero
+    assert after[0] == pytest.approx(before + 0.010, abs=1e-9)  # the rule: 10 ms on
+    assert after[1] - after[0] == pytest.approx(0.01, abs=1e-9) and clock.reboots == 1
 
 
 def test_growing_columns_keep_the_newest_rows() -> None:

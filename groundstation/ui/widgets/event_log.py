@@ -13,7 +13,7 @@ from collections.abc import Callable
 from rich.text import Text
 from textual.widgets import RichLog
 
-from groundstation.ui.backend import LogEntry
+from groundstation.store import LogEntry
 from groundstation.ui.formatting import fmt_clock, fmt_duration
 from protocol import Severity
 
@@ -28,7 +28,7 @@ SEVERITY_STYLE: dict[Severity, tuple[str, str]] = {
 def entry_text(entry: LogEntry) -> Text:
     label, style = SEVERITY_STYLE.get(entry.severity, ("info ", ""))
     text = Text(no_wrap=False)
-    text.append(fmt_clock(entry.wall_time), "dim")
+    text.append(fmt_clock(entry.host_time), "dim")
     if entry.device_time_s is not None:
         text.append(f" {fmt_duration(entry.device_time_s):>7}", "dim")
     else:

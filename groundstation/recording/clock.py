@@ -1,12 +1,15 @@
 """The replay clock: a position in recording time that runs at ``speed`` x wall time.
 
-It is anchored (wall time, position) at each change of state, so pausing, seeking and changing
-speed never make the shown time jump, and it stops at the end of the recording. The wall clock is
-injected, which makes it exact in tests.
+The one clock that paces a replay, in the UI (over the timeline's columns) and in the CLI's
+:class:`~groundstation.recording.replay.Player` (over its frames). It is anchored (wall time,
+position) at each change of state, so pausing, seeking and changing speed never make the shown
+time jump, and it stops at the end of the recording. The wall clock is injected, which makes it
+exact in tests.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 
@@ -15,9 +18,13 @@ SPEEDS: tuple[float, ...] = (0.1, 0.25, 0.5, 1.0, 2.0, 5.0, 10.0)
 
 class ReplayClock:
     def __init__(self, start: float, end: float, *, speed: float = 1.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 limits: tuple[float, float] | None = (SPEEDS[0], SPEEDS[-1])) -> None:
         if end < start:
             raise ValueError("end before start")
+        if not speed > 0 or math.isinf(speed):
+            raise ValueError(f"a replay clock runs at a finite speed > 0, not {speed}")
+        self._limits = limits  # the UI's 0.1x … 10x; None: any speed (the CLI's --speed)
         self.start = start
         self.end = end
         self._clock = clock
@@ -71,7 +78,9 @@ class ReplayClock:
 
     def set_speed(self, speed: float) -> None:
         self._anchor()
-        self._speed = min(max(speed, SPEEDS[0]), SPEEDS[-1])
+        if self._limits is not None:
+            speed = min(max(speed, self._limits[0]), self._limits[1])
+        self._speed = speed
 
     def faster(self) -> float:
         self.set_speed(next((s for s in SPEEDS if s > self._speed + 1e-9), SPEEDS[-1]))
