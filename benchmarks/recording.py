@@ -20,11 +20,13 @@
 
 from __future__ import annotations
 
+import json
 import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +39,9 @@ from benchmarks.report import Section
 from benchmarks.timing import paired_ratio, progress
 from groundstation.recording import Player, Recorder, Recording
 from groundstation.recording import schemas as sc
+from groundstation.recording.timeline import PARTIAL_FRAMES
 from groundstation.recording.writer import CHUNK_SIZE
+from groundstation.ui.replay_data import load_replay
 from protocol import (
     DeviceStatus,
     FrameEncoder,
@@ -55,36 +59,43 @@ T0_NS = 1_765_000_000_000_000_000  # a fixed host clock origin (Dec 2025), ns
 
 def session(seconds: float) -> list[tuple[str, Any, int]]:
     """(kind, item, t_ns) in arrival order: ("rx", Frame) or ("tx", (msg, wire))."""
+    return list(session_iter(seconds))
+
+
+def session_iter(seconds: float) -> Iterator[tuple[str, Any, int]]:
+    """:func:`session`, one item at a time (an hour of it is 700,000 items)."""
     tel = telemetry_messages(500)
     dev, host = FrameEncoder(), FrameEncoder()
-    wires: list[tuple[int, bytes]] = []
-    out: list[tuple[str, Any, int]] = []
+    decoder = StreamDecoder()
+    last = "tx"
     for k in range(int(seconds * 100)):
         t = 10 * k
-        wires.append((t, dev.encode(tel[k % len(tel)]._replace(time_ms=t, x_mm=5 * k))))
+        wires = [dev.encode(tel[k % len(tel)]._replace(time_ms=t, x_mm=5 * k))]
         if k % 2 == 0:
-            wires.append((t, dev.encode(SimTruth(t, 4_800 * k, 1_000, 0, 12, 3, 480, 481))))
+            wires.append(dev.encode(SimTruth(t, 4_800 * k, 1_000, 0, 12, 3, 480, 481)))
         if k % 10 == 0:
-            wires.append((t, dev.encode(Heartbeat(t, t, 2, 0x23))))
+            wires.append(dev.encode(Heartbeat(t, t, 2, 0x23)))
         if k % 100 == 0:
-            wires.append((t, dev.encode(DeviceStatus(time_ms=t, state=2, flags=0x23,
-                                                     frames_rx=k))))
-    decoder = StreamDecoder()
-    for t, wire in wires:
-        for item in decoder.feed(wire):
-            out.append(("rx", item, T0_NS + t * 1_000_000 + 2_000_000))
-        if t % 100 == 0 and (not out or out[-1][0] == "rx"):
-            hb = Heartbeat(t, t, 0, 0)
-            out.append(("tx", (hb, host.encode(hb)), T0_NS + t * 1_000_000 + 3_000_000))
-    return out
+            wires.append(dev.encode(DeviceStatus(time_ms=t, state=2, flags=0x23,
+                                                 frames_rx=k)))
+        for wire in wires:
+            for item in decoder.feed(wire):
+                last = "rx"
+                yield "rx", item, T0_NS + t * 1_000_000 + 2_000_000
+            if t % 100 == 0 and last == "rx":
+                hb = Heartbeat(t, t, 0, 0)
+                last = "tx"
+                yield "tx", (hb, host.encode(hb)), T0_NS + t * 1_000_000 + 3_000_000
 
 
-def record(path: Path, items: list[tuple[str, Any, int]]) -> tuple[float, int]:
+def record(path: Path, items: Iterable[tuple[str, Any, int]]) -> tuple[float, int]:
     """Feed ``items`` to a Recorder flushing once per data second; (wall s, MCAP messages)."""
     rec = Recorder(path, flush_interval_s=3600.0)  # we flush, per data second (module doc)
-    next_flush = items[0][2] + 1_000_000_000
+    next_flush: int | None = None
     t0 = time.perf_counter()
     for kind, item, t_ns in items:
+        if next_flush is None:
+            next_flush = t_ns + 1_000_000_000
         if kind == "rx":
             rec.on_frame(item, t_ns)
         else:
@@ -224,58 +235,128 @@ def _scan_to(path: Path, start_ns: int) -> float:
 
 
 OPEN_TARGET_S = 1.0  # issue 17 item 5 (issue 13 item 20): a recording opens for replay in < 1 s
-LONG_OPEN_LIMIT_S = 90.0  # the 60-minute open runs in a child process stopped after this
+LONG_OPEN_LIMIT_S = 120.0  # the 60-minute open runs in a child process stopped after this
+OPEN_ROUNDS = 3
 
 _OPEN_CHILD = """
-import sys, time
-from groundstation.ui.replay_data import load_replay
-t0 = time.perf_counter()
-data = load_replay(sys.argv[1])
-print(time.perf_counter() - t0, data.duration)
+import asyncio, json, sys
+from pathlib import Path
+from benchmarks.recording import ui_open_times
+print(json.dumps(asyncio.run(ui_open_times(Path(sys.argv[1]), int(sys.argv[2])))))
 """
 
 
-def _ui_open_figures(sec: Section, tmp: Path, long_path: Path, long_s: int,
-                     quick: bool) -> dict[str, Any]:
-    """The UI's open path for replay (``load_replay``, whatever it is at the time) on a
-    3-minute session written by the Recorder, and on the long synthetic file."""
-    from groundstation.ui.replay_data import load_replay
+async def ui_open_times(path: Path, rounds: int) -> dict[str, Any]:
+    """Open ``path`` ``rounds`` times in the UI as an operator does (``GroundStationApp
+    .open_replay``, what ctrl+o calls with the chosen file), headless at 160x48 over the fake
+    backend. Per open: seconds from the call until the replay screen shows the recording
+    (its first part, for a long one) and until it holds all of it; and the progress the
+    status bar showed meanwhile. The first open also composes the replay screen."""
+    import asyncio
+
+    from groundstation.ui.app import GroundStationApp
+    from groundstation.ui.fake import FakeBackend
+    from groundstation.ui.screens.replay import ReplayScreen
+
+    app = GroundStationApp(FakeBackend(), log_dir=path.parent)
+    shown_s: list[float] = []
+    whole_s: list[float] = []
+    steps: list[str] = []
+    async with app.run_test(size=(160, 48)) as pilot:
+        await pilot.pause()
+        for _ in range(rounds):
+            old = app.replay_player
+            t0 = time.perf_counter()
+            app.open_replay(path)
+            first: float | None = None
+            while True:
+                screen = app.screen
+                player = app.replay_player
+                if first is None and player is not old and isinstance(screen, ReplayScreen) \
+                        and screen.player is player:
+                    await pilot.pause()  # its first refresh drawn
+                    first = time.perf_counter() - t0
+                if first is not None and not app.replay_loading and player is not None \
+                        and player.data.loaded:
+                    break
+                if app.replay_loading and (not steps or steps[-1] != app.replay_loading):
+                    steps.append(app.replay_loading)
+                await asyncio.sleep(0.002)
+            await pilot.pause()
+            shown_s.append(first)
+            whole_s.append(time.perf_counter() - t0)
+        assert isinstance(screen, ReplayScreen) and screen.player is not None
+        duration = screen.player.data.duration
+    return {"shown_s": shown_s, "whole_s": whole_s, "progress_shown": steps,
+            "duration_s": duration}
+
+
+def _ui_open_figures(sec: Section, tmp: Path, quick: bool) -> dict[str, Any]:
+    """The UI's open of a 3-minute session written by the Recorder, and of a 60-minute one
+    (the same synthetic session, an hour of it)."""
+    import asyncio
 
     minutes = 1 if quick else 3
     progress(f"recording: opening a {minutes}-minute recording as the UI does")
     path = tmp / "ui-open.mcap"
-    record(path, session(60 * minutes))
-    t0 = time.perf_counter()
-    data = load_replay(path)
-    open_s = time.perf_counter() - t0
+    record(path, session_iter(60 * minutes))
     size = path.stat().st_size
+    short = asyncio.run(ui_open_times(path, OPEN_ROUNDS))
+    open_s = statistics.median(short["shown_s"])
+    whole_s = statistics.median(short["whole_s"])
+    t0 = time.perf_counter()
+    load_replay(path)
+    load_s = time.perf_counter() - t0
     sec.add(f"ui_open_s_{minutes}min", f"UI: open a {minutes}-minute recording for replay",
             open_s, "s",
-            f"groundstation.ui.replay_data.load_replay (the replay screen's open path) on a "
-            f"{size / 1e6:.1f} MB Recorder file of {data.duration:.0f} s; one open, warm page "
-            "cache", ("<", OPEN_TARGET_S))
-    out: dict[str, Any] = {"short_s": open_s, "short_bytes": size}
+            f"GroundStationApp.open_replay until the replay screen has drawn it (its first "
+            f"{PARTIAL_FRAMES} frames; the rest is read on, with progress in the status bar), "
+            f"headless 160x48, median of {OPEN_ROUNDS} (the first, which also composes the "
+            f"screen: {short['shown_s'][0]:.2f} s); all of it on screen after "
+            f"{whole_s:.2f} s; a {size / 1e6:.1f} MB Recorder file of "
+            f"{short['duration_s']:.0f} s (raw + JSON + poses, 32 KiB zstd chunks); "
+            f"groundstation.ui.replay_data.load_replay alone {load_s:.2f} s; warm page cache",
+            ("<", OPEN_TARGET_S))
+    sec.add(f"ui_open_whole_s_{minutes}min", f"UI: a {minutes}-minute recording wholly loaded",
+            whole_s, "s", "the same opens, until the replay screen holds every sample")
+    out: dict[str, Any] = {"short": short, "short_bytes": size, "short_load_s": load_s}
     if quick:
         return out
-    progress(f"recording: opening the {long_s // 60}-minute file as the UI does "
+    long_min = 60
+    progress(f"recording: writing and opening a {long_min}-minute recording as the UI does "
              f"(stopped after {LONG_OPEN_LIMIT_S:g} s)")
+    long_path = tmp / "ui-open-long.mcap"
+    record(long_path, session_iter(60 * long_min))
+    long_size = long_path.stat().st_size
+    long_long = None
     try:
-        proc = subprocess.run([sys.executable, "-c", _OPEN_CHILD, str(long_path)],
+        proc = subprocess.run([sys.executable, "-c", _OPEN_CHILD, str(long_path), "2"],
                               capture_output=True, text=True, timeout=LONG_OPEN_LIMIT_S,
-                              check=True)
-        long_open = float(proc.stdout.split()[0])
-        detail = (f"the same path on the {long_path.stat().st_size / 1e6:.0f} MB synthetic "
-                  f"{long_s // 60}-minute file above, in a child process")
+                              check=True, cwd=Path(__file__).resolve().parent.parent)
+        long_long = json.loads(proc.stdout.splitlines()[-1])
+        long_open = long_long["shown_s"][1]
+        steps = long_long["progress_shown"]
+        detail = (f"the same open on a {long_size / 1e6:.0f} MB Recorder file of "
+                  f"{long_long['duration_s']:.0f} s, in a child process, second of two opens "
+                  f"(the first, which also composes the screen: "
+                  f"{long_long['shown_s'][0]:.2f} s); wholly loaded after "
+                  f"{long_long['whole_s'][1]:.1f} s, the status bar showing "
+                  f"{len(steps) // 2} progress steps meanwhile"
+                  + (f" ({steps[0]!r} … {steps[-1]!r})" if steps else ""))
     except subprocess.TimeoutExpired:
         long_open = None
-        detail = (f"not finished within {LONG_OPEN_LIMIT_S:g} s (stopped); the "
-                  f"{minutes}-minute open took {open_s:.1f} s")
+        detail = f"not finished within {LONG_OPEN_LIMIT_S:g} s (stopped)"
     except subprocess.CalledProcessError as exc:
         long_open = None
         detail = f"failed: {exc.stderr.strip().splitlines()[-1] if exc.stderr else exc}"
-    sec.add(f"ui_open_s_{long_s // 60}min", f"UI: open a {long_s // 60}-minute recording",
-            long_open, "s", detail)
-    out["long_s"] = long_open
+    sec.add(f"ui_open_s_{long_min}min", f"UI: open a {long_min}-minute recording", long_open,
+            "s", detail, ("<", OPEN_TARGET_S))
+    sec.add(f"ui_open_whole_s_{long_min}min",
+            f"UI: a {long_min}-minute recording wholly loaded",
+            long_long["whole_s"][1] if long_long else None, "s",
+            "the same open, until the replay screen holds every sample (progress shown)")
+    out["long"] = long_long
+    out["long_bytes"] = long_size
     return out
 
 
@@ -385,7 +466,7 @@ def _run(sec: Section, tmp: Path, quick: bool) -> Section:
     sec.add("replay_deliver_messages_per_s", "Player delivery alone", delivered
             / statistics.median(plays), "frames/s", "after loading")
     # opening a recording in the UI --------------------------------------------------------
-    ui_open = _ui_open_figures(sec, tmp, long_path, long_s, quick)
+    ui_open = _ui_open_figures(sec, tmp, quick)
 
     sec.details = {"ui_open": ui_open, "write_rates": {"recorder": rec_rates, "plain": plain_rates,
                                    "crash_safe_plain": safe_rates, "default_plain": default_rates,

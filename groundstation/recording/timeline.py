@@ -82,6 +82,7 @@ class Timeline:
     note: str = ""  # why only part of the file was read, if it was
     reboots: int = 0
     damage: str | None = None  # the reader's complaint about the file, if any
+    loaded: bool = True  # False: the first part of the file, the rest still being read
 
     @property
     def host_duration(self) -> float:
@@ -102,12 +103,25 @@ def _device_from_metadata(recording: Recording) -> str:
     return f"{name} {version}"
 
 
+#: Frames decoded before :func:`load_timeline` hands out a first part (about 20 s of a session):
+#: the replay screen opens on it while the rest is read.
+PARTIAL_FRAMES = 3000
+
+
 def load_timeline(path: str | os.PathLike[str], *,
                   progress: Callable[[float], None] | None = None,
-                  items: bool = True) -> Timeline:
+                  items: bool = True, partial: Callable[[Timeline], None] | None = None,
+                  partial_frames: int | None = None) -> Timeline:
     """Decode ``path`` once. Raises :class:`RecordingError` with the reason (a missing, foreign
-    or unreadable file, or one without a single raw frame)."""
+    or unreadable file, or one without a single raw frame).
+
+    ``partial(timeline)`` is called once, with the first ``partial_frames`` frames (default
+    :data:`PARTIAL_FRAMES`; its :attr:`~Timeline.loaded` false), when the file holds more: a
+    view can show the start of a long recording at once and take the whole when this returns.
+    """
     path = Path(path)
+    if partial_frames is None:
+        partial_frames = PARTIAL_FRAMES
     recording = Recording(path)
     clock = DeviceClock()
     decoders = {sc.RAW_RX: StreamDecoder(), sc.RAW_TX: StreamDecoder()}
@@ -123,12 +137,41 @@ def load_timeline(path: str | os.PathLike[str], *,
     frames = bad = 0
     device = ""
     links: list[tuple[int, bytes]] = []  # link-state notes: (host ns, JSON)
+
+    def build(loaded: bool) -> Timeline:
+        """The timeline of what was read so far."""
+        assert first_ns is not None
+        start = host_dev[0][1] if host_dev else 0.0
+        # what came before the first device time (the handshake) belongs at the start
+        done = [ri._replace(device_s=start) if ri.device_s < 0 else ri for ri in kept]
+        done.sort(key=lambda ri: ri.t_ns)  # stable: file order within equal times
+        marked = [ri._replace(device_s=start) if ri.device_s < 0 else ri for ri in notable]
+        log = [e if e.device_time_s is not None else
+               LogEntry(e.host_time, e.severity, e.source, e.text, start, e.code, e.value)
+               for e in events]
+        log.extend(_link_states(links, host_dev))
+        log.sort(key=lambda e: (e.device_time_s, e.host_time))
+        note = ""
+        if loaded and recording.truncated:
+            note = (f"truncated file, read up to the break: {recording.error or 'no summary'} "
+                    f"(`groundstation recover` writes a copy that opens at once)")
+        if not device and (loaded or recording.complete):  # metadata: indexed, or a scan
+            named = _device_from_metadata(recording)
+        else:
+            named = device
+        return Timeline(path, tuple(done), _rows(tel_rows, Telemetry),
+                        _rows(truth_rows, SimTruth), tuple(log), tuple(marked), frames, bad,
+                        first_ns, last_ns, named, note, clock.reboots, recording.error, loaded)
+
     rx_decoder, tx_decoder = decoders[sc.RAW_RX], decoders[sc.RAW_TX]
     try:
         for topic, t_ns, data in recording.raw_messages(progress=progress, topics=TOPICS):
             if topic == LINK_STATE_TOPIC:
                 links.append((t_ns, data))
                 continue
+            if frames >= partial_frames and partial is not None:
+                partial(build(False))
+                partial = None
             if first_ns is None:
                 first_ns = t_ns
             last_ns = t_ns
@@ -175,24 +218,7 @@ def load_timeline(path: str | os.PathLike[str], *,
         raise RecordingError(f"{path}: cannot read ({exc})") from None
     if first_ns is None:
         raise RecordingError(f"{path}: no raw frames to replay")
-    start = host_dev[0][1] if host_dev else 0.0
-    # what came before the first device time (the handshake) belongs at the start
-    kept = [ri._replace(device_s=start) if ri.device_s < 0 else ri for ri in kept]
-    kept.sort(key=lambda ri: ri.t_ns)  # stable: file order within equal times
-    notable = [ri._replace(device_s=start) if ri.device_s < 0 else ri for ri in notable]
-    log = [e if e.device_time_s is not None else
-           LogEntry(e.host_time, e.severity, e.source, e.text, start, e.code, e.value)
-           for e in events]
-    log.extend(_link_states(links, host_dev))
-    log.sort(key=lambda e: (e.device_time_s, e.host_time))
-    note = ""
-    if recording.truncated:
-        note = (f"truncated file, read up to the break: {recording.error or 'no summary'} "
-                f"(`groundstation recover` writes a copy that opens at once)")
-    return Timeline(path, tuple(kept), _rows(tel_rows, Telemetry), _rows(truth_rows, SimTruth),
-                    tuple(log), tuple(notable), frames, bad, first_ns, last_ns,
-                    device or _device_from_metadata(recording), note, clock.reboots,
-                    recording.error)
+    return build(True)
 
 
 def _rows(rows: list[tuple[float | int, ...]], kind: type[Telemetry] | type[SimTruth]

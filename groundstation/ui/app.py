@@ -654,7 +654,8 @@ class GroundStationApp(App[int]):
             self.replay_loading = f"opening {path.name} {fraction * 100:3.0f} %"
 
         try:
-            data = load_replay(path, progress)
+            data = load_replay(path, progress, lambda first: self.post_message(
+                ReplayLoaded(first)))
         except GroundStationError as exc:
             self.post_message(ReplayFailed(str(exc)))
             return
@@ -665,17 +666,28 @@ class GroundStationApp(App[int]):
 
     @on(ReplayLoaded)
     async def _replay_loaded(self, message: ReplayLoaded) -> None:
-        self.replay_loading = ""
         data = message.data
-        self.replay_player = ReplayPlayer(data, clock=self.replay_clock)
+        player = self.replay_player
+        view = self.views.get("replay")
+        if (data.loaded and player is not None and not player.data.loaded
+                and player.data.path == data.path):
+            # the whole of the recording whose first part is on screen: keep the position
+            player.extend(data)
+            if isinstance(view, ReplayScreen):
+                view.extended()
+        else:
+            self.replay_player = player = ReplayPlayer(data, clock=self.replay_clock)
+            await self.switch_mode("replay")
+            view = self.views.get("replay")
+            if isinstance(view, ReplayScreen):
+                view.load(player)
+        if not data.loaded:
+            return  # the status bar goes on showing the progress
+        self.replay_loading = ""
         self.log_ui(Severity.INFO, "replay", f"loaded {data.path.name}: {data.frames} frames, "
                                              f"{data.duration:.1f} s of device time")
         if data.note:
             self.log_ui(Severity.WARNING, "replay", data.note)
-        await self.switch_mode("replay")
-        view = self.views.get("replay")
-        if isinstance(view, ReplayScreen):
-            view.load(self.replay_player)
 
     @on(ReplayFailed)
     def _replay_failed(self, message: ReplayFailed) -> None:

@@ -61,8 +61,7 @@ class RecordingChanged(Message):
 
 @dataclass
 class ReplayLoaded(Message):
-    data: ReplayData
-
+    data: ReplayData  # its ``loaded`` false: the first part, the whole follows
 
 @dataclass
 class ReplayFailed(Message):

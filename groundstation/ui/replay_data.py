@@ -66,6 +66,7 @@ class ReplayData:
     #: last): the handshake comes before the first telemetry, and a reboot restarts the device
     #: clock.
     host_duration: float = 0.0
+    loaded: bool = True  # False: the first part, the rest of the file still being read
 
     @property
     def duration(self) -> float:
@@ -97,11 +98,20 @@ def _result_text(mr: MoveResult) -> str:
 
 
 def load_replay(path: str | os.PathLike[str],
-                progress: Callable[[float], None] | None = None) -> ReplayData:
+                progress: Callable[[float], None] | None = None,
+                partial: Callable[[ReplayData], None] | None = None) -> ReplayData:
     """Open a recording for the replay screen. Raises :class:`RecordingLoadError` with the
-    reason. ``progress(fraction)`` is called as it is read (a long recording takes seconds)."""
+    reason. ``progress(fraction)`` is called as it is read (a long recording takes seconds),
+    ``partial(data)`` once with its first part (see ``load_timeline``), so the screen can open
+    on it at once."""
+
+    def first_part(timeline: Timeline) -> None:
+        if partial is not None and len(timeline.telemetry) > 1:
+            partial(replay_data(timeline))
+
     try:
-        timeline = load_timeline(path, progress=progress, items=False)
+        timeline = load_timeline(path, progress=progress, items=False,
+                                 partial=first_part if partial is not None else None)
     except GroundStationError as exc:
         raise RecordingLoadError(str(exc)) from None
     return replay_data(timeline)
@@ -141,7 +151,7 @@ def replay_data(timeline: Timeline) -> ReplayData:
     return ReplayData(timeline.path, telemetry, truth, tuple(log), recorded, start, end,
                       timeline.frames, timeline.bad_frames, timeline.device, timeline.note,
                       np.array([e.device_time_s for e in log], dtype=np.float64),
-                      timeline.host_duration)
+                      timeline.host_duration, timeline.loaded)
 
 
 def _pose_at(telemetry: Columns, t: float) -> Pose:

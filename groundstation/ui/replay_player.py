@@ -28,6 +28,14 @@ class ReplayPlayer:
         self._shown: float | None = None
         self._move_times = np.array([m.time_s for m in data.moves], dtype=np.float64)
 
+    def extend(self, data: ReplayData) -> None:
+        """Take the whole recording whose first part this player shows (same start): the
+        position, speed and play state stay."""
+        self.data = data
+        self.clock.end = data.end
+        self._move_times = np.array([m.time_s for m in data.moves], dtype=np.float64)
+        self._version += 1
+
     # --- TelemetrySource --------------------------------------------------------------------
 
     def poll(self) -> None:

@@ -128,6 +128,24 @@ class ReplayScreen(GsScreen):
         data = player.data
         bar = self.query_one(SeekBar)
         bar.start, bar.end, bar.position = data.start, data.end, data.start
+        self._show_info()
+        self._shown_version = None
+        self._shown_log = -1
+        self.refresh_view()
+
+    def extended(self) -> None:
+        """The player now holds the whole recording (its first part was shown)."""
+        if self.player is None:
+            return
+        self.query_one(SeekBar).end = self.player.data.end
+        self._show_info()
+        self._shown_version = None
+        self._shown_log = -1
+        self.refresh_view()
+
+    def _show_info(self) -> None:
+        assert self.player is not None
+        data = self.player.data
         info = Text()
         info.append(data.path.name, "bold")
         info.append(f"\n{data.device or 'unknown device'} · {data.frames} frames"
@@ -137,10 +155,9 @@ class ReplayScreen(GsScreen):
             info.append(f" · {data.bad_frames} bad", "yellow")
         if data.note:
             info.append(f"\n⚠ {data.note}", "yellow")
+        if not data.loaded:
+            info.append("\nreading the rest of the file…", "dim")
         self.query_one("#replay-info", Static).update(info)
-        self._shown_version = None
-        self._shown_log = -1
-        self.refresh_view()
 
     # --- refresh ----------------------------------------------------------------------------
 
