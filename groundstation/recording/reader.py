@@ -158,6 +158,34 @@ class StreamScan:
             stream.close()
 
 
+_RECORD_HEAD = struct.Struct("<BQ")  # opcode, length
+_MESSAGE_HEAD = struct.Struct("<HIQQ")  # channel, sequence, log time, publish time
+
+
+def _chunk_messages(f: Any, offset: int, wanted: dict[int, str]
+                    ) -> list[tuple[str, int, bytes]]:
+    """The ``wanted`` channels' messages of the chunk at ``offset``, all or nothing (a damaged
+    chunk raises before any of its messages is handed out)."""
+    f.seek(offset + 1 + 8)  # past the opcode and length
+    data = _chunk_data(Chunk.read(ReadDataStream(f)))
+    out: list[tuple[str, int, bytes]] = []
+    pos, n = 0, len(data)
+    head, msg_head = _RECORD_HEAD, _MESSAGE_HEAD
+    while pos < n:
+        opcode, length = head.unpack_from(data, pos)
+        body = pos + 9
+        pos = body + length
+        if pos > n:
+            raise McapError(f"record of {length} bytes overruns its chunk")
+        if opcode != Opcode.MESSAGE:
+            continue
+        cid, _seq, log_time, _pub = msg_head.unpack_from(data, body)
+        topic = wanted.get(cid)
+        if topic is not None:
+            out.append((topic, log_time, data[body + msg_head.size:pos]))
+    return out
+
+
 def _chunk_data(chunk: Chunk) -> bytes:
     """A chunk's records, decompressed and checked against its CRC."""
     if chunk.compression == "zstd":
@@ -253,13 +281,7 @@ class Recording:
                         yielded += 1
                 return
             except DAMAGE as exc:  # a damaged chunk or index: mcap raises many kinds
-                self.damaged = True
-                self.error = f"damaged recording ({str(exc) or type(exc).__name__})"
-                if yielded:
-                    raise RecordingError(
-                        f"{self.path}: {self.error} after {yielded} messages; salvage the "
-                        f"intact chunks with `groundstation recover {self.path} OUT.mcap`"
-                    ) from None
+                self._indexed_read_failed(exc, yielded)
             # nothing yielded yet: read the whole file by streaming instead
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
@@ -293,6 +315,17 @@ class Recording:
                                       rec.sequence, rec.data, channel.message_encoding,
                                       schema.name if schema is not None else "")
         self.error = "; ".join(e for e in (prior_error, scan.error) if e) or None
+
+    def _indexed_read_failed(self, exc: BaseException, yielded: int) -> None:
+        """The indexed read met damage: from now on stream (which skips damaged chunks); but
+        if messages were already handed out, a restart would repeat them, so say so."""
+        self.damaged = True
+        self.error = f"damaged recording ({str(exc) or type(exc).__name__})"
+        if yielded:
+            raise RecordingError(
+                f"{self.path}: {self.error} after {yielded} messages; salvage the "
+                f"intact chunks with `groundstation recover {self.path} OUT.mcap`"
+            ) from None
 
     def frames(self, direction: str = "rx", *, start_ns: int | None = None,
                end_ns: int | None = None) -> Iterator[tuple[int, Frame | FrameError]]:
@@ -334,14 +367,8 @@ class Recording:
                     yield item
                     yielded += 1
                 return
-            except DAMAGE as exc:  # a damaged chunk: as messages() does
-                self.damaged = True
-                self.error = f"damaged recording ({str(exc) or type(exc).__name__})"
-                if yielded:
-                    raise RecordingError(
-                        f"{self.path}: {self.error} after {yielded} messages; salvage the "
-                        f"intact chunks with `groundstation recover {self.path} OUT.mcap`"
-                    ) from None
+            except DAMAGE as exc:  # a damaged chunk: stream instead, as messages() does
+                self._indexed_read_failed(exc, yielded)
         size = max(1, self.path.stat().st_size)
         for k, m in enumerate(self.messages(list(topics), start_ns=start_ns, end_ns=end_ns,
                                             file_order=True)):
@@ -367,26 +394,18 @@ class Recording:
                              if not c.message_index_offsets
                              or any(cid in wanted for cid in c.message_index_offsets)),
                             key=lambda c: c.chunk_start_offset)
-            head = struct.Struct("<BQ")
-            msg_head = struct.Struct("<HIQQ")  # channel, sequence, log time, publish time
+            skipped = 0
             for k, index in enumerate(chunks):
                 if progress is not None:
                     progress(k / len(chunks))
-                f.seek(index.chunk_start_offset + 1 + 8)  # past the opcode and length
-                data = _chunk_data(Chunk.read(ReadDataStream(f)))
-                pos, n = 0, len(data)
-                while pos < n:
-                    opcode, length = head.unpack_from(data, pos)
-                    body = pos + 9
-                    pos = body + length
-                    if pos > n:
-                        raise McapError(f"record of {length} bytes overruns its chunk")
-                    if opcode != Opcode.MESSAGE:
-                        continue
-                    cid, _seq, log_time, _pub = msg_head.unpack_from(data, body)
-                    topic = wanted.get(cid)
-                    if topic is not None:
-                        yield topic, log_time, data[body + msg_head.size:pos]
+                try:
+                    found = _chunk_messages(f, index.chunk_start_offset, wanted)
+                except DAMAGE as exc:  # chunks are independent: skip this one, as a scan does
+                    skipped += 1
+                    self.error = (f"{skipped} damaged chunk(s) skipped "
+                                  f"({str(exc) or type(exc).__name__})")
+                    continue
+                yield from found
             if progress is not None:
                 progress(1.0)
 

@@ -155,6 +155,9 @@ def load_timeline(path: str | os.PathLike[str], *,
         if loaded and recording.truncated:
             note = (f"truncated file, read up to the break: {recording.error or 'no summary'} "
                     f"(`groundstation recover` writes a copy that opens at once)")
+        elif loaded and recording.error:
+            note = (f"{recording.error}: the rest replays (`groundstation recover` salvages "
+                    f"the intact chunks)")
         if not device and (loaded or recording.complete):  # metadata: indexed, or a scan
             named = _device_from_metadata(recording)
         else:

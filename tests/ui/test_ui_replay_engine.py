@@ -147,3 +147,24 @@ async def test_the_replay_screen_opens_on_the_first_part_and_takes_the_rest(
         assert len(extended) == 1 and 0 < extended[0] < 600  # the first part, then the whole
         assert len(screen.player.data.telemetry) == 600
         assert screen.player.clock.end == screen.player.data.end
+
+
+def test_a_damaged_chunk_is_skipped_and_the_rest_replays(session: Path, tmp_path: Path) -> None:
+    from mcap.reader import make_reader
+
+    with open(session, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) >= 3
+    mid = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)[
+        len(summary.chunk_indexes) // 2]
+    data = bytearray(session.read_bytes())
+    data[mid.chunk_start_offset + mid.chunk_length // 2] ^= 0xFF
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(bytes(data))
+    timeline = load_timeline(damaged)
+    whole = load_timeline(session)
+    assert 0 < len(timeline.telemetry) < len(whole.telemetry)
+    assert timeline.damage is not None and "1 damaged chunk(s) skipped" in timeline.damage
+    assert "recover" in timeline.note
+    kept = set(timeline.telemetry["device_time"].tolist())
+    assert kept <= set(whole.telemetry["device_time"].tolist())  # the same axis, minus a part
