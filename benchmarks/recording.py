@@ -249,9 +249,10 @@ print(json.dumps(asyncio.run(ui_open_times(Path(sys.argv[1]), int(sys.argv[2])))
 async def ui_open_times(path: Path, rounds: int) -> dict[str, Any]:
     """Open ``path`` ``rounds`` times in the UI as an operator does (``GroundStationApp
     .open_replay``, what ctrl+o calls with the chosen file), headless at 160x48 over the fake
-    backend. Per open: seconds from the call until the replay screen shows the recording
-    (its first part, for a long one) and until it holds all of it; and the progress the
-    status bar showed meanwhile. The first open also composes the replay screen."""
+    backend. Per open: seconds from the call until the replay screen has drawn the recording
+    (its first part, for a long one: ``app.replay_drawn``, set after the screen's refresh) and
+    until it has drawn all of it; and the progress the status bar showed meanwhile. The first
+    open also composes the replay screen."""
     import asyncio
 
     from groundstation.ui.app import GroundStationApp
@@ -265,26 +266,24 @@ async def ui_open_times(path: Path, rounds: int) -> dict[str, Any]:
     async with app.run_test(size=(160, 48)) as pilot:
         await pilot.pause()
         for _ in range(rounds):
-            old = app.replay_player
+            old = app.replay_drawn
             t0 = time.perf_counter()
             app.open_replay(path)
             first: float | None = None
             while True:
-                screen = app.screen
-                player = app.replay_player
-                if first is None and player is not old and isinstance(screen, ReplayScreen) \
-                        and screen.player is player:
-                    await pilot.pause()  # its first refresh drawn
-                    first = time.perf_counter() - t0
-                if first is not None and not app.replay_loading and player is not None \
-                        and player.data.loaded:
+                drawn = app.replay_drawn
+                if first is None and drawn is not old:
+                    first = time.perf_counter() - t0  # the screen has drawn it
+                if drawn is not old and drawn is not None and drawn.loaded \
+                        and not app.replay_loading:
                     break
                 if app.replay_loading and (not steps or steps[-1] != app.replay_loading):
                     steps.append(app.replay_loading)
                 await asyncio.sleep(0.002)
-            await pilot.pause()
             shown_s.append(first)
             whole_s.append(time.perf_counter() - t0)
+            await pilot.pause()
+        screen = app.screen
         assert isinstance(screen, ReplayScreen) and screen.player is not None
         duration = screen.player.data.duration
     return {"shown_s": shown_s, "whole_s": whole_s, "progress_shown": steps,

@@ -18,6 +18,7 @@ import asyncio
 import contextlib
 import shlex
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterable
 from functools import partial
@@ -54,7 +55,7 @@ from groundstation.ui.messages import (
     ReplayFailed,
     ReplayLoaded,
 )
-from groundstation.ui.replay_data import load_replay
+from groundstation.ui.replay_data import ReplayData, load_replay
 from groundstation.ui.replay_player import ReplayPlayer
 from groundstation.ui.screens.base import GsScreen
 from groundstation.ui.screens.dashboard import DashboardScreen
@@ -88,6 +89,7 @@ from protocol import (
 )
 
 REFRESH_HZ = 10.0
+FIRST_PART_WAIT_S = 2.0  # the most the loading thread waits for the first part to show
 MOVES = (CmdStraight, CmdTurn, CmdPolygon)
 GYRO_PARAM = 8  # gyro_enabled (protocol/params.py)
 
@@ -166,6 +168,9 @@ class GroundStationApp(App[int]):
         self._params_before_outage: list[ParamInfo] = []
         #: "opening s.mcap 42 %" while a recording loads (the status bar shows it)
         self.replay_loading = ""
+        #: The recording (or its first part) the replay screen last drew: when the operator
+        #: saw it (the open-time benchmark reads it).
+        self.replay_drawn: ReplayData | None = None
         self._next_reopen = 0.0
         self._tick_errors = 0
         self.ticks = 0
@@ -653,9 +658,16 @@ class GroundStationApp(App[int]):
         def progress(fraction: float) -> None:  # read by the status bar on the next tick
             self.replay_loading = f"opening {path.name} {fraction * 100:3.0f} %"
 
+        def first_part(data: ReplayData) -> None:
+            # open the screen on it, and read on only once it is drawn: two threads busy in
+            # Python take turns by the interpreter's 5 ms switch interval, and the screen's
+            # many small steps each waited for one (3 s to show a 3-minute file, under load)
+            shown = threading.Event()
+            self.post_message(ReplayLoaded(data, shown))
+            shown.wait(FIRST_PART_WAIT_S)
+
         try:
-            data = load_replay(path, progress, lambda first: self.post_message(
-                ReplayLoaded(first)))
+            data = load_replay(path, progress, first_part)
         except GroundStationError as exc:
             self.post_message(ReplayFailed(str(exc)))
             return
@@ -681,6 +693,7 @@ class GroundStationApp(App[int]):
             view = self.views.get("replay")
             if isinstance(view, ReplayScreen):
                 view.load(player)
+        self.call_after_refresh(self._replay_drawn, data, message.shown)
         if not data.loaded:
             return  # the status bar goes on showing the progress
         self.replay_loading = ""
@@ -688,6 +701,11 @@ class GroundStationApp(App[int]):
                                              f"{data.duration:.1f} s of device time")
         if data.note:
             self.log_ui(Severity.WARNING, "replay", data.note)
+
+    def _replay_drawn(self, data: ReplayData, shown: threading.Event | None) -> None:
+        self.replay_drawn = data
+        if shown is not None:
+            shown.set()
 
     @on(ReplayFailed)
     def _replay_failed(self, message: ReplayFailed) -> None:

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 from textual.message import Message
@@ -62,6 +63,9 @@ class RecordingChanged(Message):
 @dataclass
 class ReplayLoaded(Message):
     data: ReplayData  # its ``loaded`` false: the first part, the whole follows
+    #: Set once the first part is on screen: the loading thread waits for it, so that it does
+    #: not take the interpreter from the screen being opened.
+    shown: threading.Event | None = None
 
 @dataclass
 class ReplayFailed(Message):
