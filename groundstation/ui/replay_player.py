@@ -12,9 +12,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from groundstation.ui.backend import LogEntry
+from groundstation.recording.clock import ReplayClock
+from groundstation.store import LogEntry
 from groundstation.ui.intended import IntendedPath
-from groundstation.ui.replay_clock import ReplayClock
 from groundstation.ui.replay_data import RecordedMove, ReplayData
 from groundstation.ui.series import TelemetryWindow
 
@@ -27,6 +27,14 @@ class ReplayPlayer:
         self._version = 0
         self._shown: float | None = None
         self._move_times = np.array([m.time_s for m in data.moves], dtype=np.float64)
+
+    def extend(self, data: ReplayData) -> None:
+        """Take the whole recording whose first part this player shows (same start): the
+        position, speed and play state stay."""
+        self.data = data
+        self.clock.end = data.end
+        self._move_times = np.array([m.time_s for m in data.moves], dtype=np.float64)
+        self._version += 1
 
     # --- TelemetrySource --------------------------------------------------------------------
 
