@@ -52,7 +52,7 @@ from protocol import (
 from protocol.constants import PROTOCOL_MINOR
 from protocol.framing import encode_raw_frame
 from protocol.messages import clock_ms
-from protocol.timing import U32_HALF, u32_diff
+from protocol.timing import LOCKSTEP_WINDOW_MS, U32_HALF, u32_diff
 from protocol.versions import MINORS, schema_hash_at
 
 R = ResultCode
@@ -187,6 +187,13 @@ clock plus ``HOLD_SLACK_MS`` (frames buffered before we opened the port, schedul
 device at 1x is well inside it even on a loaded host; a free-running accelerated one (10 s in
 our 1 s at 10x, hundreds at max) is far outside."""
 
+
+LOCKSTEP_SILENT_S = 0.6
+"""How long lockstep-advertised stays silent: well inside the 1 s 'host gone' rule (SPEC §7),
+with room for a loaded host's late wake-up."""
+LOCKSTEP_RUN_ON_MS = 250
+"""Device time a held device may add once we are silent: its 100 ms window past our last echo,
+plus the frames in flight and a period's boundary. A device not held adds 600 ms at 1x."""
 
 @check("hold-at-start", "§7", fresh=True)
 def hold_at_start(ctx: Context) -> str:
@@ -782,7 +789,8 @@ def unknown_id_sequence(ctx: Context) -> str:
 
 @check("lockstep-advertised", "§7")
 def lockstep_advertised(ctx: Context) -> str:
-    """LOCKSTEP is advertised only when it is in force: such a device runs faster than us."""
+    """LOCKSTEP is advertised only when it is in force: a device that advertises it stops
+    within its window once we go silent (before the 1 s after which it counts us as gone)."""
     _need_1_1(ctx, "advertising LOCKSTEP only when in force")
     caps = ctx.info.capabilities if ctx.info is not None else 0
     first = ctx.dut.wait_msg(Telemetry, ctx.timeout)
@@ -794,10 +802,31 @@ def lockstep_advertised(ctx: Context) -> str:
     if not isinstance(last, Telemetry):
         raise CheckFailed("TELEMETRY stopped")
     rate = u32_diff(last.time_ms, first.time_ms) / 1e3 / (time.monotonic() - t0)
-    if caps & Capability.LOCKSTEP and rate < 1.5:
-        raise CheckFailed(f"LOCKSTEP advertised, but the device clock runs at {rate:.2f}x "
-                          "real time: a host would pace a device that is not accelerated")
-    return f"clock {rate:.1f}x real time, LOCKSTEP {'on' if caps & Capability.LOCKSTEP else 'off'}"
+    clock = f"clock {rate:.2f}x real time"
+    if not caps & Capability.LOCKSTEP:
+        return f"{clock}, LOCKSTEP off"
+    # Silent for SILENT_S of wall time: a device in lockstep runs at most its window past our
+    # last echo and waits there; one that only advertises it runs on at its own pace (at 1x,
+    # SILENT_S of device time). The rate alone cannot tell them apart: an emulated chip at
+    # --speedup max may run slower than real time and still be held by our heartbeats.
+    ctx.dut.beating(False)
+    try:
+        start = ctx.dut.device_time_ms
+
+        def ran_on(r: Received) -> bool:
+            t = clock_ms(r.msg) if r.msg is not None else None
+            return t is not None and LOCKSTEP_RUN_ON_MS < u32_diff(t, start) < U32_HALF
+
+        escaped = ctx.dut.wait_for(ran_on, LOCKSTEP_SILENT_S)
+        ran = u32_diff(ctx.dut.device_time_ms, start)
+    finally:
+        ctx.dut.beating(True)
+    if escaped is not None:
+        raise CheckFailed(f"LOCKSTEP advertised, but silent for {LOCKSTEP_SILENT_S:.1f} s the "
+                          f"device clock ran on {ran} ms (held: at most its "
+                          f"{LOCKSTEP_WINDOW_MS} ms window, {LOCKSTEP_RUN_ON_MS} ms allowed); "
+                          f"{clock}")
+    return f"{clock}, LOCKSTEP on and held {ran} ms after our last heartbeat"
 
 
 def _wait_stalled(ctx: Context, quiet_s: float = 0.05, limit_s: float = 0.5) -> None:

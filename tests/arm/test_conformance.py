@@ -14,7 +14,7 @@ from firmware_emulator.arm import DEFAULT_ELF
 
 CHECKS = ("hold-at-start", "handshake", "heartbeat", "param-get-set", "derived-params",
           "short-commands", "not-calibrated", "estop", "invalid-arguments", "duplicates",
-          "unknown-ids", "corruption", "version-mismatch")
+          "unknown-ids", "corruption", "version-mismatch", "lockstep-advertised")
 
 pytestmark = pytest.mark.skipif(not DEFAULT_ELF.exists(),
                                 reason="no ARM image: `make firmware` builds it")
