@@ -52,7 +52,7 @@ from protocol import (
 from protocol.constants import PROTOCOL_MINOR
 from protocol.framing import encode_raw_frame
 from protocol.messages import clock_ms
-from protocol.timing import LOCKSTEP_WINDOW_MS, U32_HALF, u32_diff
+from protocol.timing import LOCKSTEP_HOST_GONE_MS, LOCKSTEP_WINDOW_MS, U32_HALF, u32_diff
 from protocol.versions import MINORS, schema_hash_at
 
 R = ResultCode
@@ -690,7 +690,11 @@ def failsafe(ctx: Context) -> str:
                                lambda m: m.cmd_left_mm_s == 0 and m.cmd_right_mm_s == 0)
     if stopped is None:
         raise CheckFailed("wheels still commanded in failsafe")
-    _, _, denied = command(ctx, CmdStraight, distance_mm=100, speed_mm_s=100)
+    # Still silent: a device in lockstep is held by our stale echo from the moment this
+    # command shows us alive again, and its ACK leaves once it counts us gone once more.
+    rid, start = ctx.dut.request_id(), ctx.dut.count
+    ctx.dut.send(CmdStraight(request_id=rid, distance_mm=100, speed_mm_s=100))
+    denied = ctx.dut.wait_ack(rid, ctx.timeout + LOCKSTEP_HOST_GONE_MS / 1e3, start)
     _expect(denied, R.DENIED_FAILSAFE, "move before any heartbeat")
     cleared_from = ctx.dut.count
     ctx.dut.beating(True)
