@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from groundstation.ui.braille import GLYPHS, Canvas, equal_aspect
+from groundstation.ui.braille import GLYPHS, Canvas, Part, equal_aspect
 from groundstation.ui.downsample import min_max_buckets
 
 
@@ -79,3 +79,52 @@ def test_equal_aspect_gives_both_axes_the_same_units_per_dot() -> None:
     (x0, x1), (y0, y1) = equal_aspect((0.0, 4.0), (0.0, 1.0), 20, 10)
     assert (x1 - x0) / (2 * 20 - 1) == np.float64((y1 - y0) / (4 * 10 - 1))
     assert x0 <= 0.0 and x1 >= 4.0 and y0 <= 0.0 and y1 >= 1.0
+
+
+def _four_point_reference(canvas: Canvas, t: np.ndarray, y: np.ndarray,
+                          max_gap: float | None) -> None:
+    """A time series drawn as the four-point polyline per column it stands for."""
+    b = min_max_buckets(t, y, *canvas.xlim, canvas.dot_w)
+    cols = np.repeat(b.column.astype(np.float64), 4)
+    ys = np.stack([b.first, b.low, b.high, b.last], axis=1).reshape(-1)
+    brk = None
+    if max_gap is not None and len(b) > 1:
+        brk = np.zeros(len(cols) - 1, dtype=bool)
+        brk[3::4] = (b.t_first[1:] - b.t_last[:-1]) > max_gap
+    canvas.draw([Part(cols, canvas.dot_y(ys), brk)])
+
+
+def test_time_series_runs_draw_the_dots_of_the_four_point_polyline() -> None:
+    rng = np.random.default_rng(7)
+    for trial in range(60):
+        n = int(rng.integers(1, 3000))
+        t = np.sort(rng.uniform(0.0, 20.0, n))
+        y = np.cumsum(rng.normal(0.0, rng.choice([0.01, 0.3, 3.0]), n))
+        if trial % 3 == 0:  # dropouts, for the gap breaks
+            keep = (t < 5) | (t > 7) | (rng.uniform(size=n) < 0.05)
+            t, y = t[keep], y[keep]
+        cols, rows = int(rng.integers(3, 120)), int(rng.integers(1, 20))
+        ylim = (float(y.min()) - 0.1, float(y.max()) + 0.1)
+        gap = 0.5 if trial % 2 else None
+        fast, ref = Canvas(cols, rows, (0.0, 20.0), ylim), Canvas(cols, rows, (0.0, 20.0), ylim)
+        fast.time_series(t, y, max_gap=gap)
+        _four_point_reference(ref, t, y, gap)
+        a, b = fast.raster(), ref.raster()
+        assert np.array_equal(a.codes, b.codes) and np.array_equal(a.layer, b.layer), trial
+
+
+def test_layers_drawn_in_one_pass_match_layers_drawn_one_by_one() -> None:
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 10.0, 1000)
+    series = [np.cumsum(rng.normal(0.0, 0.2, len(t))) for _ in range(4)]
+    px, py = np.cumsum(rng.normal(0, 0.1, 300)), np.cumsum(rng.normal(0, 0.1, 300))
+    ylim = (min(float(s.min()) for s in series), max(float(s.max()) for s in series))
+    one, many = Canvas(40, 8, (0.0, 10.0), ylim), Canvas(40, 8, (0.0, 10.0), ylim)
+    one.draw([*(one.time_series_part(t, s, 0.5) for s in series),
+              one.polyline_part(px, py), one.points_part(px[-1:], py[-1:])])
+    for s in series:
+        many.time_series(t, s, max_gap=0.5)
+    many.polyline(px, py)
+    many.points(px[-1:], py[-1:])
+    a, b = one.raster(), many.raster()
+    assert np.array_equal(a.codes, b.codes) and np.array_equal(a.layer, b.layer)

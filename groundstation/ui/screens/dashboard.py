@@ -3,6 +3,7 @@ events at the bottom."""
 
 from __future__ import annotations
 
+import math
 from typing import ClassVar
 
 from textual.app import ComposeResult
@@ -40,6 +41,7 @@ class DashboardScreen(GsScreen):
         self._shown: tuple[int, float, object] | None = None
         self._path_ticks = 0
         self._path_intended: object = None
+        self._grid: tuple[float, int, float] | None = None  # (span, columns, origin)
 
     def compose(self) -> ComposeResult:
         yield StatusBar()
@@ -73,8 +75,10 @@ class DashboardScreen(GsScreen):
         t_end = source.latest_time()
         if t_end is None:
             return
-        xlim = (t_end - self.span, t_end)
-        self.query_one(TimePlots).show(source.window(*xlim), xlim)
+        plots = self.query_one(TimePlots)
+        t_right = self._scroll_edge(t_end, plots.canvas_columns)
+        xlim = (t_right - self.span, t_right)
+        plots.show(source.window(*xlim), xlim)
         # the path moves a few dots per second: every other tick is plenty
         self._path_ticks += 1
         if force or self._path_ticks % 2 or key[2] is not self._path_intended:
@@ -82,6 +86,24 @@ class DashboardScreen(GsScreen):
             since = self.gs.path_since
             t0 = since - 0.5 if since is not None else t_end - PATH_HISTORY_S
             self.query_one(PathPlot).show(source.window(t0, t_end), self.gs.intended)
+
+    def _scroll_edge(self, t_end: float, columns: int) -> float:
+        """The time plots' right edge: ``t_end`` rounded up to a grid of whole cells.
+
+        The window then moves a whole cell at a time, so a cell keeps its samples, and with
+        them its glyph, as it scrolls left: only the newest column and the shifted rows are
+        repainted, and a noisy trace no longer shimmers as the columns' buckets slide. The grid
+        starts at the first time shown (so a still picture stays exactly where it was) and
+        again whenever the span or the plots' width changes.
+        """
+        if columns <= 0:
+            return t_end
+        step = self.span / columns
+        grid = self._grid
+        if grid is None or grid[0] != self.span or grid[1] != columns or t_end < grid[2]:
+            self._grid = grid = (self.span, columns, t_end)
+        origin = grid[2]
+        return origin + math.ceil((t_end - origin) / step - 1e-9) * step
 
     # --- actions ----------------------------------------------------------------------------
 

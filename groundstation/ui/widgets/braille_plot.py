@@ -228,15 +228,10 @@ class BraillePlot(Widget):
             return strips, ("empty", self.empty_text, self._legend_key())
         xlim, ylim = limits
         canvas = Canvas(cols, rows, xlim, ylim)
-        styles: list[Style] = []
-        for s in self._series:
-            if s.kind == "time":
-                canvas.time_series(s.x, s.y, max_gap=s.max_gap)
-            elif s.kind == "path":
-                canvas.polyline(s.x, s.y)
-            else:
-                canvas.points(s.x, s.y)
-            styles.append(self._series_style(s.color))
+        canvas.draw([canvas.time_series_part(s.x, s.y, s.max_gap) if s.kind == "time"
+                     else canvas.polyline_part(s.x, s.y) if s.kind == "path"
+                     else canvas.points_part(s.x, s.y) for s in self._series])
+        styles = [self._series_style(s.color) for s in self._series]
         raster = canvas.raster()
         labels = self._y_labels(ylim, rows)
         for r in range(rows):

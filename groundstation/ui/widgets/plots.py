@@ -12,7 +12,7 @@ from textual.containers import Vertical
 
 from groundstation.ui.intended import IntendedPath
 from groundstation.ui.series import TelemetryWindow
-from groundstation.ui.widgets.braille_plot import BraillePlot, PlotSeries
+from groundstation.ui.widgets.braille_plot import GUTTER, BraillePlot, PlotSeries
 
 ESTIMATE = "#4fc3f7"
 TRUTH = "#9ccc65"
@@ -40,6 +40,11 @@ class TimePlots(Vertical):
                           empty_text="waiting for telemetry…")
         yield BraillePlot("Wheels", "m/s", id="plot-wheels", min_span=0.1,
                           empty_text="waiting for telemetry…")
+
+    @property
+    def canvas_columns(self) -> int:
+        """Cells across each plot's canvas (the plots share the width and the time axis)."""
+        return max(0, self.size.width - GUTTER)
 
     def show(self, window: TelemetryWindow, xlim: tuple[float, float]) -> None:
         tel, truth = window.telemetry, window.truth
