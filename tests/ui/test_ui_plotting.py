@@ -128,3 +128,18 @@ def test_layers_drawn_in_one_pass_match_layers_drawn_one_by_one() -> None:
     many.points(px[-1:], py[-1:])
     a, b = one.raster(), many.raster()
     assert np.array_equal(a.codes, b.codes) and np.array_equal(a.layer, b.layer)
+
+
+def test_the_live_window_moves_whole_cells_on_a_grid_from_the_first_time_shown() -> None:
+    from groundstation.ui.screens.dashboard import DashboardScreen
+
+    dash = DashboardScreen()
+    dash.span = 20.0
+    step = 20.0 / 100
+    assert dash._scroll_edge(12.345, 100) == 12.345  # a still picture stays where it was
+    edges = [dash._scroll_edge(12.345 + k * 0.01, 100) for k in range(100)]  # 100 Hz, 1 s
+    assert all(e <= 12.345 + k * 0.01 + 1e-9 for k, e in enumerate(edges))  # whole cells only
+    moves = np.diff(edges)
+    assert np.allclose(moves[moves > 0], step) and (moves > 0).sum() == 4  # 1 s: 5 cells
+    dash.span = 10.0  # a new span starts a new grid at the time then
+    assert dash._scroll_edge(14.0, 100) == 14.0

@@ -42,6 +42,7 @@ class DashboardScreen(GsScreen):
         self._path_ticks = 0
         self._path_intended: object = None
         self._grid: tuple[float, int, float] | None = None  # (span, columns, origin)
+        self._edge: object = None  # the time plots' right edge as last drawn
 
     def compose(self) -> ComposeResult:
         yield StatusBar()
@@ -76,9 +77,13 @@ class DashboardScreen(GsScreen):
         if t_end is None:
             return
         plots = self.query_one(TimePlots)
-        t_right = self._scroll_edge(t_end, plots.canvas_columns)
-        xlim = (t_right - self.span, t_right)
-        plots.show(source.window(*xlim), xlim)
+        columns = plots.canvas_columns
+        t_right = self._scroll_edge(t_end, columns)
+        edge = (t_right, columns, self.span)
+        if edge != self._edge or force:  # else: samples inside the cell being filled
+            self._edge = edge
+            xlim = (t_right - self.span, t_right)
+            plots.show(source.window(*xlim), xlim)
         # the path moves a few dots per second: every other tick is plenty
         self._path_ticks += 1
         if force or self._path_ticks % 2 or key[2] is not self._path_intended:
@@ -88,13 +93,15 @@ class DashboardScreen(GsScreen):
             self.query_one(PathPlot).show(source.window(t0, t_end), self.gs.intended)
 
     def _scroll_edge(self, t_end: float, columns: int) -> float:
-        """The time plots' right edge: ``t_end`` rounded up to a grid of whole cells.
+        """The time plots' right edge: ``t_end`` rounded down to a grid of whole cells.
 
-        The window then moves a whole cell at a time, so a cell keeps its samples, and with
-        them its glyph, as it scrolls left: only the newest column and the shifted rows are
-        repainted, and a noisy trace no longer shimmers as the columns' buckets slide. The grid
-        starts at the first time shown (so a still picture stays exactly where it was) and
-        again whenever the span or the plots' width changes.
+        The window then moves a whole cell at a time and shows whole cells only, so a cell
+        keeps its samples, and with them its glyph, as it scrolls left (a noisy trace no longer
+        shimmers as the columns' buckets slide), and the plots are redrawn once per cell of
+        time (20 s over 150 cells: 7.5 times a second), not on every tick. The newest samples
+        show when their cell is complete: at most a cell's time later. The grid starts at the
+        first time shown (a still picture stays exactly where it was) and again whenever the
+        span or the plots' width changes.
         """
         if columns <= 0:
             return t_end
@@ -103,7 +110,7 @@ class DashboardScreen(GsScreen):
         if grid is None or grid[0] != self.span or grid[1] != columns or t_end < grid[2]:
             self._grid = grid = (self.span, columns, t_end)
         origin = grid[2]
-        return origin + math.ceil((t_end - origin) / step - 1e-9) * step
+        return origin + math.floor((t_end - origin) / step + 1e-9) * step
 
     # --- actions ----------------------------------------------------------------------------
 
