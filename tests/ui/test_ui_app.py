@@ -292,3 +292,29 @@ async def test_the_footer_is_not_rebuilt_by_a_screen_switch(make_fake_app) -> No
         assert list(footer.query(FOOTER_KEY)) == keys  # the same widgets, not new ones
         # what it shows is still exactly what the dashboard's bindings say
         assert footer._shown == shown_bindings(app.screen)
+
+
+async def test_a_screen_comes_back_restyled_only_when_its_styles_may_have_changed(
+        make_fake_app) -> None:
+    app = make_fake_app()
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause()
+        dash = app.screen
+        restyled: list[bool] = []
+        original = dash.update_node_styles
+
+        def counted(animate: bool = True) -> None:
+            restyled.append(True)
+            original(animate=animate)
+
+        dash.update_node_styles = counted
+        await pilot.press("f5", "f2")
+        await wait_until(pilot, lambda: app.screen is dash, what="back on the dashboard")
+        assert restyled == []  # nothing it depends on changed: no node restyled
+        panel_bg = dash.query_one(CommandPanel).styles.background
+        await pilot.press("f5")
+        app.theme = "textual-light" if app.theme != "textual-light" else "textual-dark"
+        await pilot.press("f2")
+        await wait_until(pilot, lambda: app.screen is dash, what="back on the dashboard")
+        await pilot.pause()
+        assert restyled and dash.query_one(CommandPanel).styles.background != panel_bg

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, cast
 
+from textual import events
 from textual.screen import Screen
 
 from groundstation.ui.backend import LinkSnapshot
@@ -41,7 +42,29 @@ class GsScreen(Screen[None]):
     def on_mount(self) -> None:
         self.gs.views[self.name or type(self).__name__] = self
 
-    def on_screen_resume(self) -> None:
+    _styled_with: tuple[object, ...] | None = None  # _style_inputs() when last suspended
+
+    def _style_inputs(self) -> tuple[object, ...]:
+        """What a screen's styles depend on besides its own nodes (whose class changes restyle
+        them at once, shown or not): the app's CSS and theme, and the terminal's focus."""
+        app = self.app
+        return (app._css_update_count, app.theme, app.app_focus)
+
+    def _on_screen_suspend(self) -> None:
+        # (Textual calls each class's own handler: Screen's runs after this one)
+        self._styled_with = self._style_inputs()
+
+    def _on_screen_resume(self, event: events.ScreenResume) -> None:
+        """Resume without restyling every node when nothing they depend on has changed.
+
+        Textual restyles the whole resumed screen on every mode switch; with a few hundred
+        nodes that was most of a switch's keystroke-to-screen time (issue 17). Screen's own
+        handler then runs with ``refresh_styles=False``: layout on a new size and the repaint
+        stay as they were.
+        """
+        if event.refresh_styles and self._styled_with == self._style_inputs():
+            event.prevent_default()  # stops the dispatch before Screen's handler
+            Screen._on_screen_resume(self, events.ScreenResume(refresh_styles=False))
         self.tick(self.gs.snapshot)
 
     def action_blur(self) -> None:
