@@ -279,14 +279,6 @@ class Canvas:
         return (np.concatenate((ys, py[-1:])), np.concatenate((xs, px[-1:])),
                 np.concatenate((pid[:-1][seg], pid[-1:])))
 
-    def dots_layer(self, dots: tuple[np.ndarray, np.ndarray] | None) -> int:
-        """Add a layer from fractional (row, col) dot coordinates; off-canvas dots are dropped."""
-        layer = self._n_layers
-        self._n_layers += 1
-        if dots is not None:
-            self._pack(dots[0], dots[1], np.full(len(dots[0]), layer, dtype=np.int16))
-        return layer
-
     def _pack(self, ry: np.ndarray, rx: np.ndarray, ids: np.ndarray) -> None:
         """OR the dots into the cells; a cell's layer is the last layer that touched it."""
         r = np.rint(ry).astype(np.int64)
