@@ -318,3 +318,35 @@ async def test_a_screen_comes_back_restyled_only_when_its_styles_may_have_change
         await wait_until(pilot, lambda: app.screen is dash, what="back on the dashboard")
         await pilot.pause()
         assert restyled and dash.query_one(CommandPanel).styles.background != panel_bg
+
+
+async def test_the_live_plots_show_samples_left_in_an_unfinished_cell_once_they_stop(
+        make_fake_app) -> None:
+    import numpy as np
+
+    from groundstation.ui.series import ArraysSource, Columns
+
+    class Growing(ArraysSource):  # a live source whose samples the test feeds
+        def feed(self, t_end: float) -> None:
+            t = np.arange(0.0, t_end + 1e-9, 0.01)
+            self.telemetry = Columns(t, {"yaw": np.sin(t)})
+            self._version += 1
+
+    app = make_fake_app()
+    async with app.run_test(size=(120, 40)) as pilot:
+        await wait_until(pilot, lambda: app.connected, what="connected")
+        source = Growing(Columns())
+        app.live_source = source
+        dash = app.screen
+        yaw = dash.query_one("#plot-yaw", BraillePlot)
+        source.feed(10.0)
+        dash.refresh_plots()  # the grid starts here: the edge is the newest sample
+        assert yaw._xlim is not None and yaw._xlim[1] == 10.0
+        source.feed(10.03)  # less than a cell (20 s over 113 cells) later: not shown yet
+        dash.refresh_plots()
+        assert yaw._xlim[1] == 10.0
+        dash.refresh_plots()  # no new samples on the next tick: the link stopped
+        assert yaw._xlim[1] > 10.03
+        source.feed(10.05)  # samples again: the edge stays, it does not step back
+        dash.refresh_plots()
+        assert yaw._xlim[1] > 10.03

@@ -12,6 +12,7 @@ from textual.containers import Horizontal, Vertical
 
 from groundstation.ui.backend import LinkSnapshot
 from groundstation.ui.screens.base import GsScreen
+from groundstation.ui.series import TelemetrySource
 from groundstation.ui.widgets.command_panel import CommandPanel
 from groundstation.ui.widgets.event_log import EventLogView
 from groundstation.ui.widgets.plots import PathPlot, TimePlots
@@ -43,6 +44,7 @@ class DashboardScreen(GsScreen):
         self._path_intended: object = None
         self._grid: tuple[float, int, float] | None = None  # (span, columns, origin)
         self._edge: object = None  # the time plots' right edge as last drawn
+        self._partial = False  # samples past that edge, in a cell not complete yet
 
     def compose(self) -> ComposeResult:
         yield StatusBar()
@@ -71,19 +73,14 @@ class DashboardScreen(GsScreen):
             return
         key = (source.version, self.span, self.gs.intended)
         if key == self._shown and not force:
+            if self._partial:  # the samples stopped inside a cell (an outage): show them
+                self._partial = False
+                self._show_time_plots(source, partial=True)
             return  # nothing new: no canvas is rebuilt, nothing repaints
         self._shown = key
-        t_end = source.latest_time()
+        t_end = self._show_time_plots(source, force=force)
         if t_end is None:
             return
-        plots = self.query_one(TimePlots)
-        columns = plots.canvas_columns
-        t_right = self._scroll_edge(t_end, columns)
-        edge = (t_right, columns, self.span)
-        if edge != self._edge or force:  # else: samples inside the cell being filled
-            self._edge = edge
-            xlim = (t_right - self.span, t_right)
-            plots.show(source.window(*xlim), xlim)
         # the path moves a few dots per second: every other tick is plenty
         self._path_ticks += 1
         if force or self._path_ticks % 2 or key[2] is not self._path_intended:
@@ -92,6 +89,35 @@ class DashboardScreen(GsScreen):
             t0 = since - 0.5 if since is not None else t_end - PATH_HISTORY_S
             self.query_one(PathPlot).show(source.window(t0, t_end), self.gs.intended)
 
+    def _show_time_plots(self, source: TelemetrySource, *, force: bool = False,
+                         partial: bool = False) -> float | None:
+        """Redraw the time plots if their edge moved (or ``force``); returns the newest time.
+
+        ``partial``: the edge one cell further, on the cell still being filled, for samples
+        that will not be followed by more soon (the link stopped).
+        """
+        t_end = source.latest_time()
+        if t_end is None:
+            return None
+        plots = self.query_one(TimePlots)
+        columns = plots.canvas_columns
+        t_right = self._scroll_edge(t_end, columns)
+        step = self.span / columns if columns > 0 else 0.0
+        pending = step > 0 and t_end > t_right + 1e-9
+        self._partial = pending and not partial
+        if partial and pending:
+            t_right += step
+        drawn = self._edge
+        if (isinstance(drawn, tuple) and drawn[1:] == (columns, self.span)
+                and t_right < drawn[0] <= t_end + step):
+            t_right = drawn[0]  # a cell drawn while still filling: the edge never steps back
+        edge = (t_right, columns, self.span)
+        if edge != self._edge or force:  # else: samples inside the cell being filled
+            self._edge = edge
+            xlim = (t_right - self.span, t_right)
+            plots.show(source.window(*xlim), xlim)
+        return t_end
+
     def _scroll_edge(self, t_end: float, columns: int) -> float:
         """The time plots' right edge: ``t_end`` rounded down to a grid of whole cells.
 
@@ -99,7 +125,8 @@ class DashboardScreen(GsScreen):
         keeps its samples, and with them its glyph, as it scrolls left (a noisy trace no longer
         shimmers as the columns' buckets slide), and the plots are redrawn once per cell of
         time (20 s over 150 cells: 7.5 times a second), not on every tick. The newest samples
-        show when their cell is complete: at most a cell's time later. The grid starts at the
+        show when their cell is complete: at most a cell's time later (or on the next tick
+        without new samples, when the link stops inside a cell). The grid starts at the
         first time shown (a still picture stays exactly where it was) and again whenever the
         span or the plots' width changes.
         """
