@@ -91,6 +91,9 @@ class CommandPanel(Vertical):
         super().__init__(id=id)
         self.limits = SpeedLimits()
         self._outcome_shown = ""
+        # held, not queried: an outcome can arrive while the panel's children are still being
+        # mounted or already removed (a screen being built or torn down), where a query fails
+        self._outcome = Static(id="outcome")
 
     def compose(self) -> ComposeResult:
         with Horizontal(id="kind-tabs"):
@@ -128,7 +131,7 @@ class CommandPanel(Vertical):
             yield Button("Calib c", id="calibrate", compact=True)
             yield Button("Gyro g", id="gyro", compact=True)
             yield Button("Clr x", id="clear-estop", compact=True)
-        yield Static(id="outcome")
+        yield self._outcome
 
     # --- forms ------------------------------------------------------------------------------
 
@@ -215,7 +218,7 @@ class CommandPanel(Vertical):
             return
         self._outcome_shown = text.plain
         # fixed height: no layout pass (which would re-render every widget on the screen)
-        self.query_one("#outcome", Static).update(text, layout=False)
+        self._outcome.update(text, layout=False)
 
     @property
     def outcome_text(self) -> str:
