@@ -12,7 +12,7 @@ import time
 from pathlib import Path
 
 import pytest
-from gs_helpers import GS, subprocess_env
+from gs_helpers import GS, ctrl_c_reaches_the_child, subprocess_env
 from mcap.reader import make_reader
 from mcap.records import Message
 
@@ -47,7 +47,8 @@ def _wait_until(predicate, timeout: float) -> bool:
 def _start_recorder(port: str, path: Path) -> subprocess.Popen[str]:
     return subprocess.Popen([GS, "record", str(path), "--duration", "60", "--port", port],
                             env=subprocess_env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=ctrl_c_reaches_the_child)
 
 
 @pytest.mark.slow

@@ -11,6 +11,7 @@ from collections.abc import Iterator
 
 import pytest
 from gs_fakedevice import FakeDevice, MemoryPort
+from gs_helpers import ctrl_c_reaches_the_child
 
 from groundstation.link import Link, MemoryTransport
 from groundstation.moves import stop_robot
@@ -68,8 +69,10 @@ def test_a_stop_never_acknowledged_says_so(
 def test_ctrl_c_during_a_run_waits_for_the_stops_ack_and_says_so() -> None:
     # a short calibration: the test is about Ctrl-C during the move, not the 10 s default
     proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli.main", "run", "straight",
-                             "--distance", "10", "--speed", "0.4", "--calibrate-duration", "1"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--distance", "10", "--speed", "0.4", "--calibrate-duration", "1",
+                             "--speedup", "1"],  # at max the move could end before the signal
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=ctrl_c_reaches_the_child)
     assert proc.stderr is not None
     deadline = time.monotonic() + 60
     for line in proc.stderr:  # wait for the move to start: its first progress line
