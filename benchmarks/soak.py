@@ -4,7 +4,8 @@ Each run is the command a user types, end to end in its own processes: ``grounds
 --speedup max --seed N --emulator-args "--fault-drop 0.01 --fault-flip 0.001" run straight
 --distance 2 --speed 0.32`` (the embedded emulator drops 1 % of the bytes and flips a bit in
 0.1 % of them, both ways). A run completes when it exits 0 and reports COMPLETED. Seeds 1-200
-(quick: 1-5), two runs at a time (the machine has two cores).
+(quick: 1-2, a smoke test of this section; the suite's tests/robustness/test_lossy_soak.py
+runs 8), two runs at a time (the machine has two cores).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from benchmarks.report import Section
 FAULTS = "--fault-drop 0.01 --fault-flip 0.001"
 RUN_ARGS = ("run", "straight", "--distance", "2", "--speed", "0.32")
 SEEDS_FULL = range(1, 201)
-SEEDS_QUICK = range(1, 6)
+SEEDS_QUICK = range(1, 3)
 RUN_TIMEOUT_S = 180.0
 JOBS = 2
 

@@ -122,6 +122,7 @@ def test_build_id_board_name_and_boot_block(arm_images: dict[str, Path]) -> None
     assert caps == 0x2B and nparams == 2
 
 
+@pytest.mark.slow
 def test_sim_truth_mailbox(stub: ArmDevice) -> None:
     stub.receive(b"M" + struct.pack("<hh", 300, 300))
     stub.advance(100)

@@ -20,6 +20,7 @@ pytestmark = pytest.mark.skipif(not DEFAULT_ELF.exists(),
                                 reason="no ARM image: `make firmware` builds it")
 
 
+@pytest.mark.slow
 def test_conformance_against_the_emulated_chip() -> None:
     argv = [sys.executable, "-m", "groundstation.cli.main", "conformance", "--speedup", "max",
             "--emulator-args", "--firmware arm", "--timeout", "10", "--move-timeout", "400",

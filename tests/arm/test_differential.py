@@ -48,6 +48,7 @@ def test_device_info_names_the_board_and_build() -> None:
     assert info[0].serial_number == arm.device.image.build_id
 
 
+@pytest.mark.slow
 def test_calibration_params_and_bad_frames() -> None:
     rate = PARAMS_BY_NAME["telemetry_rate"].param_id
     kp = PARAMS_BY_NAME["kp"].param_id
@@ -60,6 +61,7 @@ def test_calibration_params_and_bad_frames() -> None:
     assert acks[5] == ResultCode.COMPLETED and acks[8] != ResultCode.COMPLETED
 
 
+@pytest.mark.slow
 @pytest.mark.xfail(strict=True, reason="the command period's work outlasts the first tick on "
                                        "the chip: the motor frame starts a tick late (see "
                                        "the module docstring)")
@@ -68,6 +70,7 @@ def test_straight() -> None:
                           config=EmulatorConfig(seed=1))
 
 
+@pytest.mark.slow
 def test_straight_differs_only_by_the_command_tick() -> None:
     """What the xfail above is about, pinned down: everything is identical until the move's
     first wheel command, which starts one tick later on the chip."""

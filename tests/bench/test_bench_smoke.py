@@ -28,6 +28,7 @@ REQUIRED = {
     "recording": ("write_messages_per_s", "write_ratio_vs_plain_writer",
                   "seek_first_message_ms", "replay_messages_per_s", "ui_open_s_1min"),
     "ui": ("cpu_s_per_s", "key_switch_p50_ms", "key_typing_p50_ms", "key_switch_samples"),
+    "soak": ("completion_rate", "run_wall_p50_s"),
 }
 
 

@@ -6,6 +6,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from groundstation.conformance.checks import CHECKS
 
 
@@ -23,6 +25,7 @@ def test_simulate_gives_the_same_result_with_either_firmware() -> None:
     assert native == model
 
 
+@pytest.mark.slow
 def test_conformance_passes_against_the_model_too() -> None:
     # (tests/conformance runs it against the default, the native firmware)
     res = subprocess.run([sys.executable, "-m", "groundstation.cli.main", "conformance",

@@ -7,6 +7,7 @@ that provoke failsafe. Seeded and bounded: the same examples every run.
 
 from __future__ import annotations
 
+import pytest
 from differential import Overruns, assert_same, first_difference, run
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
@@ -73,6 +74,7 @@ actions = st.one_of(commands, commands, commands, junk)
 scripts = st.lists(st.tuples(st.integers(1, PERIODS - 1), actions), max_size=25)
 
 
+@pytest.mark.slow
 @seed(20261217)
 @settings(max_examples=25, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])

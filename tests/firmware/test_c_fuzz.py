@@ -34,6 +34,7 @@ def test_the_harness_draws_exactly_the_python_engines_inputs(harnesses: dict[str
     assert cfuzz.engine_matches(harnesses["ubsan"], 3000, seed) is None
 
 
+@pytest.mark.slow
 def test_a_million_inputs_under_ubsan(harnesses: dict[str, Path], tmp_path: Path) -> None:
     report = cfuzz.run_generated(harnesses["ubsan"], 1_000_000, 1, tmp_path)
     assert report.ok, f"{report.detail}\ninput saved to {report.crash_file}"

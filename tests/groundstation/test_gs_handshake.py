@@ -115,7 +115,9 @@ def test_talking_device_without_device_info_is_reported_as_such() -> None:
                 super()._handle(frame)
 
     with Mute(PtyPort()) as dev:
-        link = Link(SerialTransport(dev.port.path), handshake_interval_s=0.1)
+        # a 1 s budget: the default 10 s only made the test wait for the same verdict
+        link = Link(SerialTransport(dev.port.path), handshake_interval_s=0.1,
+                    handshake_budget_s=1.0)
         with pytest.raises(NoAnswer) as exc:
             link.open()
     assert exc.value.frames_seen > 0

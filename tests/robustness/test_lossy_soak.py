@@ -10,6 +10,7 @@ from benchmarks.soak import soak
 SEEDS = range(1, 9)  # 8 of the benchmark's 200 seeds: about a minute, two runs at a time
 
 
+@pytest.mark.slow
 @pytest.mark.timeout(400)
 def test_every_run_completes_through_a_line_losing_1_percent_of_its_bytes() -> None:
     runs = soak(SEEDS)

@@ -152,6 +152,7 @@ def test_export_into_an_unwritable_place_is_one_line(
 # --- item 12: what the link went through is part of the result ------------------------------------
 
 
+@pytest.mark.slow
 def test_a_run_through_a_cut_and_noisy_link_reports_it(
         capsys: pytest.CaptureFixture[str]) -> None:
     args = ["run", "straight", "--distance", "2", "--speed", "0.32", "--speedup", "2",

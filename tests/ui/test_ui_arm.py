@@ -17,6 +17,7 @@ pytestmark = pytest.mark.skipif(not DEFAULT_ELF.exists(),
                                 reason="no ARM image: `make firmware` builds it")
 
 
+@pytest.mark.slow
 async def test_the_ui_drives_the_emulated_chip(tmp_path) -> None:
     backend = LinkBackend(None, speedup="max", seed=3,
                           emulator_args=("--firmware", "arm"),

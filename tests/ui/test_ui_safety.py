@@ -99,6 +99,7 @@ async def test_the_ui_does_not_take_a_port_another_station_holds(tmp_path: Any) 
 # --- items 5 and 16: the parameters screen --------------------------------------------------------
 
 
+@pytest.mark.slow
 async def test_parameters_screen_navigates_at_once_and_writes_the_row_shown(
         make_fake_app: Any) -> None:
     backend = FakeBackend()
@@ -133,6 +134,7 @@ async def test_edit_on_a_read_only_row_says_why(make_fake_app: Any) -> None:
                          what="why not")
 
 
+@pytest.mark.slow
 async def test_a_kp_write_refreshes_the_derived_pid_rows(emulator_backend: LinkBackend,
                                                        tmp_path: Any) -> None:
     app = GroundStationApp(emulator_backend, log_dir=tmp_path)
@@ -154,6 +156,7 @@ async def test_a_kp_write_refreshes_the_derived_pid_rows(emulator_backend: LinkB
 # --- item 17: a device that dies and comes back fresh ---------------------------------------------
 
 
+@pytest.mark.slow
 async def test_a_killed_device_is_one_toast_and_its_reboot_is_said(tmp_path: Any) -> None:
     first = EmulatorServer(speedup=10, tcp_port=0)
     url = first.start()
@@ -209,6 +212,7 @@ def test_a_ui_recording_replays_with_its_device_and_both_clocks_named(
     assert seen and all(0.0 <= f <= 1.0 for f in seen) and seen == sorted(seen)
 
 
+@pytest.mark.slow
 async def test_the_replay_screen_labels_which_clock_a_duration_is_in(
         emulator_backend: LinkBackend, tmp_path: Any) -> None:
     app = GroundStationApp(emulator_backend, log_dir=tmp_path)
