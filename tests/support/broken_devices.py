@@ -68,28 +68,29 @@ class _LosesSync(StreamDecoder):
         return items
 
 
-def executes_duplicates(config: Any) -> Device:
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
-    dev.firmware.dedup = _NeverDuplicate()
+def _model(config: Any, **parts: Any) -> Device:
+    """The Python model, whose internals a broken device replaces: ``parts`` are set on its
+    firmware."""
+    dev = Device(replace(config, firmware="model"))
+    for name, value in parts.items():
+        setattr(dev.firmware, name, value)
     return dev
+
+
+def executes_duplicates(config: Any) -> Device:
+    return _model(config, dedup=_NeverDuplicate())
 
 
 def ignores_crc(config: Any) -> Device:
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
-    dev.firmware.decoder = _CrcBlindDecoder()
-    return dev
+    return _model(config, decoder=_CrcBlindDecoder())
 
 
 def never_failsafe(config: Any) -> Device:
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
-    dev.firmware._enter_failsafe = lambda: None
-    return dev
+    return _model(config, _enter_failsafe=lambda: None)
 
 
 def loses_sync(config: Any) -> Device:
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
-    dev.firmware.decoder = _LosesSync()
-    return dev
+    return _model(config, decoder=_LosesSync())
 
 
 #: name -> (factory, the conformance checks it must fail)
@@ -117,21 +118,19 @@ class _UnknownIdsAreLosses(LinkCounters):
 
 
 def unknown_ids_are_losses(config: Any) -> Device:
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
-    dev.firmware.link = _UnknownIdsAreLosses()
-    return dev
+    return _model(config, link=_UnknownIdsAreLosses())
 
 
 def always_lockstep(config: Any) -> Device:
     """Advertises LOCKSTEP whatever the runtime has in force (1.0's fault at 1x)."""
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    dev = _model(config)
     dev.firmware.capabilities |= int(Capability.LOCKSTEP)
     return dev
 
 
 def late_acks(config: Any) -> Device:
     """Handles every command five servo periods after it arrived."""
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    dev = _model(config)
     fw = dev.firmware
     handle = fw.handle_command
     receive = fw._receive
@@ -160,7 +159,7 @@ class _UnpacedQueue(TxQueue):
 
 def unpaced_param_list(config: Any) -> Device:
     """1.0's PARAM_LIST: no ACCEPTED first, two values per period however full the buffer."""
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    dev = _model(config)
     fw = dev.firmware
     old = fw.tx
     fw.tx = _UnpacedQueue(old.capacity)
@@ -184,14 +183,12 @@ class _ForgetsResults(DuplicateTable):
 
 def forgets_results(config: Any) -> Device:
     """1.0's duplicate memory: a retransmitted ended move gets only its final ACK."""
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
-    dev.firmware.dedup = _ForgetsResults()
-    return dev
+    return _model(config, dedup=_ForgetsResults())
 
 
 def unknown_param_for_zero(config: Any) -> Device:
     """Answers PARAM_GET param_id 0 UNKNOWN_PARAM instead of the range check's refusal."""
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    dev = _model(config)
     fw = dev.firmware
     handle = fw.handle_command
 
@@ -207,9 +204,7 @@ def unknown_param_for_zero(config: Any) -> Device:
 
 def ignores_foreign_hello(config: Any) -> Device:
     """Does not answer a HELLO framed in another major version."""
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
-    dev.firmware._foreign_hello = lambda err: None
-    return dev
+    return _model(config, _foreign_hello=lambda err: None)
 
 
 class _SmallBuffer(StreamDecoder):
@@ -227,14 +222,12 @@ class _SmallBuffer(StreamDecoder):
 
 
 def small_rx_buffer(config: Any) -> Device:
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
-    dev.firmware.decoder = _SmallBuffer()
-    return dev
+    return _model(config, decoder=_SmallBuffer())
 
 
 def stale_echo(config: Any) -> Device:
     """Echoes the first host HEARTBEAT.time_ms for ever, not the latest."""
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    dev = _model(config)
     fw = dev.firmware
     handle = fw._host_frame
 
@@ -250,7 +243,7 @@ def stale_echo(config: Any) -> Device:
 
 def unflagged_memory(config: Any) -> Device:
     """1.0's answers from the duplicate memory: without flag RETRANSMIT."""
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    dev = _model(config)
     fw = dev.firmware
     fw.resend_from_memory = fw._send
     return dev
@@ -272,7 +265,7 @@ class _BootGains(ParamStore):
 
 
 def derived_at_boot(config: Any) -> Device:
-    dev = Device(replace(config, firmware="model"))  # breaks the Python model's internals
+    dev = _model(config)
     params = dev.firmware.params
     params.__class__ = _BootGains
     params.boot = dict(params.values)
