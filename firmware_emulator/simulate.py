@@ -41,24 +41,35 @@ from protocol import (
     Message,
     MoveResult,
     ResultCode,
+    next_request_id,
+    u32,
 )
+from protocol.procedures import DEFAULT_CALIBRATION_S
+from protocol.scalecal import new_gyro_scale_ppm
+from protocol.timing import HEARTBEAT_PERIOD_MS
 
 from .config import EmulatorConfig, add_error_model_args, config_from_args
 from .device import Device
 from .errors import SimulationError
 
-DEFAULT_CALIBRATE_MS = 2000
-"""Calibration at rest before each run (an operator's short wait; the paper gives no figure)."""
+DEFAULT_CALIBRATE_MS = round(DEFAULT_CALIBRATION_S * 1000)
+"""Calibration at rest before each run: the one default of every client
+(:data:`protocol.procedures.DEFAULT_CALIBRATION_S`, justified there)."""
 TRACK_POINTS = 400
 """Polygon tracks are downsampled to about this many points."""
-_HEARTBEAT_PERIODS = 10
+_HEARTBEAT_PERIODS = HEARTBEAT_PERIOD_MS // 10  # in servo periods of 10 ms
 _RAD2DEG = 180.0 / math.pi
 
 
 class InProcessHost:
     """The host side of an in-process session: numbered commands, a HEARTBEAT every 100 ms
     of device time (echoing the device clock, so failsafe never triggers), and the messages
-    the device emitted. Also a convenient driver for tests."""
+    the device emitted. Also a convenient driver for tests.
+
+    It speaks messages, not bytes, and paces itself on the device it holds, with the SPEC's
+    rules from :mod:`protocol.timing`; it does not drive the ground station's host session,
+    which would make the emulator import the ground station (the layers are protocol <-
+    emulator and protocol <- ground station)."""
 
     def __init__(self, device: Device, *, heartbeats: bool = True) -> None:
         self.device = device
@@ -70,20 +81,25 @@ class InProcessHost:
 
     def next_request_id(self) -> int:
         rid = self._next_id
-        self._next_id = rid % 0xFFFF + 1
+        self._next_id = next_request_id(rid)
         return rid
 
     def command(self, cls: type[Message], **fields: Any) -> int:
         """Send a command with the next request_id; returns that id."""
+        return self.submit(cls(request_id=0, **fields))
+
+    def submit(self, msg: Message) -> int:
+        """Send a command message with the next request_id (replacing its own); returns it."""
         rid = self.next_request_id()
-        self.send(cls(request_id=rid, **fields))
+        self.send(msg._replace(request_id=rid))
         return rid
 
     def step(self) -> list[Message]:
         """One servo period (with a heartbeat when one is due); the messages it produced."""
         dev = self.device
         if self.heartbeats and (dev.tick // 100) % _HEARTBEAT_PERIODS == 0:
-            self.send(Heartbeat(dev.time_ms & 0xFFFFFFFF, dev.time_ms & 0xFFFFFFFF, 0, 0))
+            now = u32(dev.time_ms)
+            self.send(Heartbeat(now, now, 0, 0))
         dev.advance()
         return dev.drain_messages()
 
@@ -154,10 +170,11 @@ def _boot(cfg: EmulatorConfig, gyro: bool, calibrate_ms: int) -> tuple[Device, I
 
 
 def _run_move(dev: Device, host: InProcessHost, cls: type[Message], budget_s: float,
-              **fields: Any) -> tuple[Ack, MoveResult, _Track, int]:
+              **si: Any) -> tuple[Ack, MoveResult, _Track, int]:
+    """Run a move given in SI units (the message table converts them)."""
     track = _Track(dev)
     start_tick = dev.tick
-    rid = host.command(cls, **fields)
+    rid = host.submit(cls.from_si(request_id=0, **si))
     ack, result = host.run_until_final(rid, int(budget_s * 100) + 1000, track)
     if result is None:
         raise SimulationError(f"{cls.__name__} ended {ResultCode(ack.result).name} "
@@ -198,8 +215,7 @@ def run_straight(distance_m: float, speed_m_s: float, *, gyro: bool = True, seed
     dev, host = _boot(cfg, gyro, calibrate_ms)
     budget = abs(distance_m) / max(speed_m_s, 1e-3) * 2 + 30
     _, result, track, ticks = _run_move(
-        dev, host, CmdStraight, budget, distance_mm=round(distance_m * 1000),
-        speed_mm_s=round(speed_m_s * 1000))
+        dev, host, CmdStraight, budget, distance=distance_m, speed=speed_m_s)
     marks = list(range(1, math.floor(abs(distance_m)) + 1))
     sign = -1.0 if distance_m < 0 else 1.0
     out = _common(dev, cfg, "straight", seed, gyro, calibrate_ms, ticks, result, track)
@@ -242,8 +258,7 @@ def run_turn(angle_deg: float, speed_m_s: float = 0.32, *, gyro: bool = True, se
     dev, host = _boot(cfg, gyro, calibrate_ms)
     budget = abs(angle_deg) / 180 * math.pi * 0.2 / max(speed_m_s, 1e-3) * 2 + 30
     _, result, track, ticks = _run_move(
-        dev, host, CmdTurn, budget, angle_mdeg=round(angle_deg * 1000),
-        speed_mm_s=round(speed_m_s * 1000))
+        dev, host, CmdTurn, budget, angle=math.radians(angle_deg), speed=speed_m_s)
     x, y, th = track.final
     out = _common(dev, cfg, "turn", seed, gyro, calibrate_ms, ticks, result, track)
     actual = th * _RAD2DEG
@@ -258,6 +273,27 @@ def run_turn(angle_deg: float, speed_m_s: float = 0.32, *, gyro: bool = True, se
     return out
 
 
+def run_scale_calibration(turns: int = 2, speed_m_s: float = 0.32, *, seed: int = 0,
+                          config: EmulatorConfig | None = None,
+                          calibrate_ms: int = DEFAULT_CALIBRATE_MS) -> dict[str, Any]:
+    """The gyro scale calibration with the emulator's truth answering: calibrate the null,
+    turn ``turns`` full turns, and compute ``gyro_scale`` from the true end heading error
+    (:func:`protocol.scalecal.new_gyro_scale_ppm`). Returns the old and new scale (ppm)."""
+    cfg = _prepare(config, seed, True)
+    dev, host = _boot(cfg, True, calibrate_ms)
+    old = dev.firmware.params["gyro_scale"]
+    budget = abs(turns) * 2 * math.pi * 0.2 / max(speed_m_s, 1e-3) * 2 + 30
+    _, result, track, _ = _run_move(dev, host, CmdTurn, budget, angle=turns * 2 * math.pi,
+                                    speed=speed_m_s)
+    true_deg = track.final[2] * _RAD2DEG
+    error = (true_deg - 360.0 * turns + 180.0) % 360.0 - 180.0
+    new = new_gyro_scale_ppm(old, turns, result.yaw_mdeg / 1000, error)
+    return {"kind": "scale_calibration", "seed": seed, "turns": turns,
+            "estimated_deg": result.yaw_mdeg / 1000, "true_deg": true_deg,
+            "end_error_deg": error, "old_ppm": old, "gyro_scale_ppm": new,
+            "unit_scale_truth": dev.plant.gyro.true_scale_factor}
+
+
 def run_polygon(sides: int, side_m: float, speed_m_s: float = 0.32, closure: bool = True,
                 clockwise: bool = False, *, gyro: bool = True, seed: int = 0,
                 config: EmulatorConfig | None = None,
@@ -268,8 +304,8 @@ def run_polygon(sides: int, side_m: float, speed_m_s: float = 0.32, closure: boo
     budget = sides * (side_m / max(speed_m_s, 1e-3) + 2 * math.pi * 0.2 / sides
                       / max(speed_m_s, 1e-3)) * 2 + 60
     _, result, track, ticks = _run_move(
-        dev, host, CmdPolygon, budget, sides=sides, side_mm=round(side_m * 1000),
-        speed_mm_s=round(speed_m_s * 1000), closure=int(closure), clockwise=int(clockwise))
+        dev, host, CmdPolygon, budget, sides=sides, side=side_m, speed=speed_m_s,
+        closure=int(closure), clockwise=int(clockwise))
     x, y, th = track.final
     full = -360.0 if clockwise else 360.0
     step = max(1, -(-len(track.points) // TRACK_POINTS))  # ceil: at most TRACK_POINTS + 1
@@ -348,15 +384,21 @@ def _summary_line(r: dict[str, Any]) -> str:
     if r["kind"] == "straight":
         dev = r["lateral_deviation_mm"]
         last = f"{dev[-1]:+.1f} mm at {r['marks_m'][-1]} m" if dev else "no metre mark"
-        return (f"straight seed={r['seed']} gyro={r['gyro']}: lateral {last}, true heading "
-                f"error {r['heading_error_deg']['true']:+.3f} deg, {r['duration_s']:.2f} s")
+        return (f"straight seed={r['seed']} gyro={r['gyro']}{_cal_note(r)}: lateral {last}, "
+                f"true heading error {r['heading_error_deg']['true']:+.3f} deg, "
+                f"{r['duration_s']:.2f} s")
     if r["kind"] == "turn":
-        return (f"turn seed={r['seed']} gyro={r['gyro']}: commanded "
+        return (f"turn seed={r['seed']} gyro={r['gyro']}{_cal_note(r)}: commanded "
                 f"{r['commanded_angle_deg']:.1f} deg, actual {r['actual_angle_deg']:.3f} deg "
                 f"(error {r['angle_error_deg']:+.3f} deg)")
     gap = r["closure_gap"]
-    return (f"polygon seed={r['seed']} gyro={r['gyro']} closure={r['closure']}: gap "
+    return (f"polygon seed={r['seed']} gyro={r['gyro']}{_cal_note(r)} closure={r['closure']}: gap "
             f"{gap['position_mm']:.1f} mm, heading {gap['heading_deg']:+.3f} deg")
+
+
+def _cal_note(r: dict[str, Any]) -> str:
+    """The calibration the run began with (it decides the result: issue 15)."""
+    return f" (calibrated {r['calibrate_ms'] / 1000:g} s)" if r["gyro"] else ""
 
 
 def simulate_main(args: argparse.Namespace) -> int:

@@ -25,6 +25,9 @@
  * and device->host messages from a host are only counted. Checked in fw.c. */
 #define FW_RX_PAYLOAD_MAX 24
 #define FW_EVENT_CODES 16 /* EventCode values are below this */
+/* Payloads held while the period's work runs up to the wheel command (fw.c, hold_tx): the
+ * answers of a period's commands, a few frames; more are encoded early, in order. */
+#define FW_HELD_BYTES 320
 
 enum fw_rx_kind {
     FW_RX_FRAME = 0,      /* a valid frame */
@@ -77,6 +80,8 @@ struct fw {
     int64_t residue_left, residue_right; /* um/s carried by the error-feedback rounding */
     bool pid_active;
     int64_t move_acc0, move_enc0, move_s0, psi_rel, s_rel;
+    bool pose_pending, move_pose_pending; /* the period's pose steps, done after the command */
+    int64_t pose_ds, pose_theta, move_pose_theta;
     /* safety */
     bool estop, failsafe;
     uint32_t failsafe_events, last_rx_ms;
@@ -92,6 +97,9 @@ struct fw {
     txqueue_t tx;
     uint8_t seq;
     uint8_t scratch[GP_MAX_MSG_SIZE]; /* one payload being encoded */
+    bool tx_hold;      /* frames are held, not encoded, until the wheel command is out */
+    uint16_t held_used;
+    uint8_t held[FW_HELD_BYTES]; /* (msg_id, flags, n, payload[n]) records, in send order */
     /* reporting */
     uint32_t telemetry_k;
     uint8_t job_first, job_count;

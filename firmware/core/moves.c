@@ -7,7 +7,6 @@
 #define SETTLE_TIMEOUT_PERIODS 300
 #define REST_TIMEOUT_PERIODS 300
 #define SLOWED_FRACTION 5
-#define MOTOR_LAG_MS 64
 #define FULL_TURN_MDEG 360000
 
 /* MoveKind / MoveState / ResultCode values from the generated codec (protocol/enums.py) */
@@ -48,7 +47,10 @@ static int64_t profile(const segment_t *s, int64_t target_um_s, int64_t remainin
         int64_t r = v - s->accel_step;
         return r < 0 ? 0 : r;
     }
-    int64_t ahead = remaining_um - v / 100; /* v >= 0: / is floor */
+    /* v >= 0: / is floor; in 32 bits when it fits (a 64-bit division costs the ARM7 ~300
+     * instructions on the way to the wheel command) */
+    int64_t ahead = remaining_um - (v <= (int64_t)UINT32_MAX ? (int64_t)((uint32_t)v / 100u)
+                                                            : v / 100);
     int64_t v_allow = ahead > 0
         ? (int64_t)fx_isqrt64((uint64_t)(2 * (int64_t)s->accel_um_s2 * ahead)) : 0;
     int64_t r = target_um_s;
@@ -122,6 +124,7 @@ static void turn_init(segment_t *s, fw_pid_t *pid, const move_settings_t *st, in
     s->direction = target_mdeg < start_mdeg ? -1 : 1;
     s->speed_um_s = speed_um_s;
     s->tolerance_mdeg = st->turn_tolerance_mdeg;
+    s->lead_ms = st->turn_lead_ms;
     s->ref_udeg = start_mdeg * 1000;
     s->settle_periods = -1;
     s->halting = false;
@@ -178,7 +181,7 @@ static void turn_step(segment_t *s, fw_pid_t *pid, const geometry_t *geo, int64_
             s->v_um_s = v;
             s->ref_udeg += s->direction * dref;
             /* feed-forward du = omega b / 2 = v, led by the motor's lag (v + tau dv/dt) */
-            ff = s->direction * (v + fx_div_round(dv * MOTOR_LAG_MS, PID_SERVO_PERIOD_MS));
+            ff = s->direction * (v + fx_div_round(dv * s->lead_ms, PID_SERVO_PERIOD_MS));
         }
     } else {
         s->settle_periods += 1;

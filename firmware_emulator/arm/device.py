@@ -14,24 +14,32 @@ ISR reads the period's last sample, and the main loop runs the core's fw_period(
 
 Between events the core runs in slices of the instructions that fit until the next event
 (CPI 1.5), or, once it has written PCON.IDL, the clock jumps to the next event: the timer's
-next match or the period's end. Host bytes the runtime delivers after a period are in UART0's
-RX FIFO before the next period starts, as the model parses them at its next period; bytes
+next match or the period's end. :meth:`ArmDevice.advance` stops the chip ``RX_LEAD`` (1 ms)
+before the period's end and runs that last millisecond at the next call, after
+:meth:`ArmDevice.receive`: host bytes the runtime put on the line during a period reach UART0
+then, and the main loop decodes them in its idle ticks before the boundary, as a board decodes
+bytes while they arrive; the model parses them at the next period, and so does the chip. Bytes
 UART0 has finished sending go to the runtime's TX line through :meth:`take_tx`.
 
 The plant is stepped one 100-tick block at a time, when the ADS1256 is first asked for a
-conversion of the block or at the period's end. The period's work often outlasts its first
-tick (a command period takes about 7,000 instructions before its wheel command), so a block
-stepped while the work is still running is speculative: a wheel command, cut or epoch that
-comes later in the same period rewinds the plant to the block's start and steps it again with
-the event at its true tick (``stats()["rewinds"]``). Commands cannot affect the samples already
-read (the motor link takes 42 ticks); an epoch's restarted noise can, for the one or two
-samples read before it, which is what the chip's timing means here.
+conversion of the block or at the period's end. The firmware sends its wheel command inside
+the period's first tick (firmware/README.md, "Actuation inside the first tick"), before the
+block is needed; but its reporting often outlasts that tick, and a period whose commands take
+longer would send the command later: a block stepped while the period's work (fw_period
+entered, fw_report not yet) is still running is therefore speculative, and a wheel command,
+cut or epoch that comes later in the same period rewinds the plant to the block's start and
+steps it again with the event at its true tick (``stats()["rewinds"]``). Commands cannot
+affect the samples already read (the motor link takes 42 ticks); an epoch's restarted noise
+can, for the one or two samples read before it, which is what the chip's timing means then.
+
+The plant, its ground truth and the epoch rule (the slow states' rest between activities) are
+Device's (:class:`~firmware_emulator.device.PlantSide`): the board's sim port reports the
+epochs, pose resets and, after each fw_period, the core's state, where an activity ends.
 """
 
 from __future__ import annotations
 
 import copy
-import math
 import struct
 from collections.abc import Callable
 from pathlib import Path
@@ -40,12 +48,12 @@ from typing import IO, Any
 from unicorn import UC_HOOK_CODE
 
 from protocol import Frame as ProtoFrame
-from protocol import Heartbeat, Message, MoveKind, StreamDecoder
+from protocol import Heartbeat, Message, StreamDecoder
 
 from ..config import EmulatorConfig
-from ..device import DeviceTruth, _i16, _i32, _set_gyro_drift, _with_seed
+from ..device import BUSY_STATES, PlantSide
 from ..errors import DeviceError
-from ..hardware import Plant, PlantBlock, PlantTruth, epoch_rng
+from ..hardware import Plant, PlantBlock, PlantTruth
 from .ads1256 import Ads1256
 from .clock import UNITS_PER_S, UNITS_PER_TICK, instructions_in, units_per_instruction
 from .cpu import Cpu
@@ -78,13 +86,20 @@ PIN_ADS_CS, PIN_MOTOR_CUT, PIN_ADS_DRDY = 7, 10, 16
 BOOT_LIMIT_S = 2.0
 """Reset to Timer0 start: longer is reported as a hang."""
 DEFAULT_HANG_MS = 500
-_MDEG_PER_RAD = 180e3 / math.pi
+RX_LEAD = UNITS_PER_TICK * 10
+"""How long before a period's boundary the chip stops in :meth:`ArmDevice.advance`: host
+bytes the runtime puts on the line during a period (:meth:`ArmDevice.receive`, between two
+advances) reach UART0 1 ms before its end, and the main loop, which wakes every tick,
+decodes them then, as a board decodes them while they arrive; the boundary's work is then
+the board's (the wheel command inside the period's first tick), not a whole period's
+decoding at once. 1 ms decodes the 115 bytes 10 ms carry at 115200 baud several times."""
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_ELF = REPO / "firmware" / "build" / "lpc2294" / "gyrobot.elf"
 
 
-class ArmDevice:
-    """The LPC2294 running ``elf`` (default: what ``make firmware`` built)."""
+class ArmDevice(PlantSide):
+    """The LPC2294 running ``elf`` (default: what ``make firmware`` built). The plant, its
+    truth and the epoch rule are :class:`~firmware_emulator.device.PlantSide`'s, as Device's."""
 
     def __init__(self, config: EmulatorConfig | None = None, *, elf: str | Path | None = None,
                  host_baud: int = 115200, trace_mmio: IO[str] | None = None,
@@ -93,18 +108,15 @@ class ArmDevice:
         if cfg.transport != "wire":
             raise DeviceError("the ARM firmware speaks bytes: config.transport must be 'wire'")
         self.config = cfg
-        self.seed = cfg.seed
         path = Path(elf) if elf is not None else DEFAULT_ELF
         if elf is None and not path.exists():
             raise ImageError(f"no firmware image at {path}: run `make firmware` first, or "
                              f"give --elf PATH")
         self.image: Image = load_image(path)
-        self.plant = Plant(_with_seed(cfg))
-        self.epoch = 0
-        self._cal_drift_dps: float | None = None
-        self._anchor = (0.0, 0.0, 0.0, 1.0, 0.0)
+        self._init_plant_side(cfg)
         self._blocks: dict[int, PlantBlock] = {}
         self._boundary_truth: PlantTruth | None = None
+        self._boundary_slow = (self.plant.gyro.drift_dps, self.plant.thermal_tick)
         self._period_busy = False  # in the servo period's work (fw_period entered, no idle)
         self._spec: dict[str, Any] | None = None
         self._spec_events: list[tuple[Any, ...]] = []
@@ -142,7 +154,7 @@ class ArmDevice:
         self.pinsel = PinSel()
         self.gpio = Gpio(self.pinsel)
         self.timer = Timer(now, pclk, model_fault)
-        self.syscon.on_clock_change = self.timer.rebase_clock
+        self.syscon.on_clock_change = self._clock_changed
         self.timer.on_start = cpu.stop_early  # the next match must bound the running slice
         self.uart0 = Uart("UART0", now, pclk, lambda: self.pinsel.connected("UART0"),
                           self._host_byte)
@@ -150,7 +162,7 @@ class ArmDevice:
                           self._motor_byte)
         self.uart1.early_sink = True
         self.motor_link = MotorLink(lambda: self.uart1.frame, self._motor_command)
-        self.ads = Ads1256(self._since_origin, self._sample)
+        self.ads = Ads1256(self._since_origin, self._sample, self._temp_sample)
         self.spi = Spi(self.ads, pclk, lambda: self.pinsel.connected("SPI0"),
                        lambda: not (self.gpio.out >> PIN_ADS_CS) & 1
                        and (self.gpio.dir >> PIN_ADS_CS) & 1 == 1, model_fault)
@@ -187,10 +199,22 @@ class ArmDevice:
                                               dict(self.config.params),
                                               getattr(self.config, "protocol_minor", 0)))
             bus.map(SIM_PORT_BASE, SimPort(self._on_epoch, self._anchor_odom_frame,
-                                           self._truth_words, self._write_mailbox))
+                                           self._truth_words, self._write_mailbox,
+                                           self._on_state))
         period = self.image.symbol("fw_period")
         if period is not None:
             cpu.uc.hook_add(UC_HOOK_CODE, self._on_period, begin=period, end=period)
+        # the core's reporting starts after its wheel command, cut and epoch: the period
+        # can no longer change the plant, so a block stepped from then on is not speculative
+        # (no snapshot of the plant to rewind to: it costs a deep copy)
+        report = self.image.symbol("fw_report")
+        if report is not None:
+            cpu.uc.hook_add(UC_HOOK_CODE, self._on_report, begin=report, end=report)
+
+    def _clock_changed(self) -> None:
+        self.timer.rebase_clock()
+        self.uart0.clock_changed()
+        self.uart1.clock_changed()
 
     def _time_s(self) -> float:
         return (self.now - (self.origin or 0)) / UNITS_PER_S
@@ -203,6 +227,10 @@ class ArmDevice:
             self._last_period_at = self.now
             self.periods_entered += 1
             self._period_busy = True
+
+    def _on_report(self, uc: object, addr: int, size: int, _ud: object) -> None:
+        if not self.cpu.bus.replaying:
+            self._period_busy = False
 
     # ---- running ------------------------------------------------------------------------
 
@@ -226,6 +254,8 @@ class ArmDevice:
         for _ in range(periods):
             assert self.origin is not None
             start = self.origin + self.tick * UNITS_PER_TICK
+            if self.now < start:  # the last RX_LEAD of the period before, host bytes in
+                self._run_until(start)
             self._host_echo = self._echo_next if self._echo_next is not None else \
                 self._host_echo
             if self.tick > 0:  # the controller's status of the period that just ended
@@ -237,10 +267,10 @@ class ArmDevice:
             self._ensure_plant(self.tick)
             self._spec = None
             self._period_busy = False
-            self._boundary_truth = self.plant.truth
+            self._mark_boundary()
             if self.now < start:
                 self.now = start
-            self._run_until(start + UNITS_PER_PERIOD)
+            self._run_until(start + UNITS_PER_PERIOD - RX_LEAD)
             self.tick += TICKS_PER_PERIOD
             self._ensure_plant(self.tick)
             self._trim_blocks()
@@ -345,19 +375,25 @@ class ArmDevice:
             else:
                 plant.emergency_cut()
         elif event[0] == "epoch":
-            self._epoch_now(event[1], replay)
+            self._epoch_now(event[2], self.tick)
 
     def _trim_blocks(self) -> None:
         for start in [s for s in self._blocks if s < self.tick - 2 * TICKS_PER_PERIOD]:
             del self._blocks[start]
 
-    def _sample(self, tick: int) -> int:
+    def _block_at(self, tick: int) -> PlantBlock | None:
         self._ensure_plant(tick + 1)
-        start = tick - tick % TICKS_PER_PERIOD
-        block = self._blocks.get(start)
-        if block is None:
-            return 0
-        return int(block.adc_counts[tick - start])
+        return self._blocks.get(tick - tick % TICKS_PER_PERIOD)
+
+    def _sample(self, tick: int) -> int:
+        block = self._block_at(tick)
+        return 0 if block is None else int(block.adc_counts[tick - block.start_tick])
+
+    def _temp_sample(self, tick: int) -> int:
+        """The TEMP pin's conversion at ``tick``: its block's, as the other firmware paths
+        sense it (the plant converts it at the board's read schedule)."""
+        block = self._block_at(tick)
+        return 0 if block is None else int(block.temp_counts)
 
     def _tick_of(self, t: int) -> int:
         return 0 if self.origin is None else max(0, (t - self.origin) // UNITS_PER_TICK)
@@ -438,50 +474,32 @@ class ArmDevice:
         # the truth after the period that just ended, as Device's: the plant may already be
         # a block further if the period's work outlasted its first tick
         t = self._boundary_truth if self._boundary_truth is not None else self.plant.truth
-        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
-        return struct.pack("<Iiiiiiii", 1, _i32(ox * 1e6), _i32(oy * 1e6),
-                           _i32(oth * _MDEG_PER_RAD), _i32(t.yaw_rate_rad_s * _MDEG_PER_RAD),
-                           _i32(t.gyro_bias_rad_s * _MDEG_PER_RAD),
-                           _i16(t.ground_left_m_s * 1e3), _i16(t.ground_right_m_s * 1e3))
-
-    @property
-    def truth(self) -> DeviceTruth:
-        t = self.plant.truth
-        ox, oy, oth = self._to_odom(t.x_m, t.y_m, t.theta_rad)
-        return DeviceTruth(t.x_m, t.y_m, t.theta_rad, ox, oy, oth, t.yaw_rate_rad_s,
-                           t.gyro_bias_rad_s, t.ground_left_m_s, t.ground_right_m_s, t.tick)
-
-    def _to_odom(self, x: float, y: float, theta: float) -> tuple[float, float, float]:
-        ax, ay, ath, c, s = self._anchor
-        dx, dy = x - ax, y - ay
-        return c * dx + s * dy, -s * dx + c * dy, theta - ath
-
-    def _anchor_odom_frame(self) -> None:
-        x, y, theta = self.plant.robot.pose
-        self._anchor = (x, y, theta, math.cos(theta), math.sin(theta))
+        return struct.pack("<Iiiiiiii", 1, *self._sim_truth_fields(t))
 
     def _on_epoch(self, kind: int) -> None:
-        """As Device._new_epoch: the plant's process noise restarts from (seed, epoch), at
-        the start of the period in which the firmware accepted the move (rewinding the
-        period's block if it was already stepped)."""
+        """As Device._new_epoch, at the start of the period in which the firmware accepted
+        the move (rewinding the period's block if it was already stepped)."""
         self.epoch += 1
         if self.plant.tick > self.tick and self._late(("epoch", kind, self.epoch)):
             return
-        self._epoch_now((kind, self.epoch), replay=False)
+        self._epoch_now(self.epoch, self.tick)
 
-    def _epoch_now(self, kind_epoch: Any, replay: bool) -> None:
-        kind, epoch = kind_epoch if isinstance(kind_epoch, tuple) else (kind_epoch, self.epoch)
-        rng = epoch_rng(self.seed, epoch)
-        gyro = self.plant.gyro
-        if kind == MoveKind.CALIBRATION or self._cal_drift_dps is None:
-            self.plant.new_epoch(rng, redraw_drift=True)
-            if kind == MoveKind.CALIBRATION:
-                self._cal_drift_dps = gyro.drift_dps
-        else:
-            self.plant.new_epoch(rng, redraw_drift=False)
-            _set_gyro_drift(gyro, self._cal_drift_dps)
-        if self.plant.tick == self.tick:  # the truth at the boundary, with the new drift
-            self._boundary_truth = self.plant.truth
+    def _epoch_now(self, epoch: int, tick: int) -> None:
+        super()._epoch_now(epoch, tick)
+        if self.plant.tick == self.tick:  # the state at the boundary, with the new drift
+            self._mark_boundary()
+
+    def _mark_boundary(self) -> None:
+        plant = self.plant
+        self._boundary_truth = plant.truth
+        self._boundary_slow = (plant.gyro.drift_dps, plant.thermal_tick)
+
+    def _on_state(self, state: int) -> None:
+        """The board reports the core's MoveState after each fw_period: as Device after
+        each period, an activity that ended starts the rest (with the period start's slow
+        states: the plant may already be a block further)."""
+        drift, thermal = self._boundary_slow
+        self._note_activity(self.tick, state in BUSY_STATES, drift, thermal)
 
     # ---- figures ------------------------------------------------------------------------
 

@@ -52,6 +52,7 @@ from protocol import (
 from protocol.constants import PROTOCOL_MINOR
 from protocol.framing import encode_raw_frame
 from protocol.messages import clock_ms
+from protocol.timing import LOCKSTEP_HOST_GONE_MS, LOCKSTEP_WINDOW_MS, U32_HALF, u32_diff
 from protocol.versions import MINORS, schema_hash_at
 
 R = ResultCode
@@ -186,6 +187,13 @@ clock plus ``HOLD_SLACK_MS`` (frames buffered before we opened the port, schedul
 device at 1x is well inside it even on a loaded host; a free-running accelerated one (10 s in
 our 1 s at 10x, hundreds at max) is far outside."""
 
+
+LOCKSTEP_SILENT_S = 0.6
+"""How long lockstep-advertised stays silent: well inside the 1 s 'host gone' rule (SPEC §7),
+with room for a loaded host's late wake-up."""
+LOCKSTEP_RUN_ON_MS = 250
+"""Device time a held device may add once we are silent: its 100 ms window past our last echo,
+plus the frames in flight and a period's boundary. A device not held adds 600 ms at 1x."""
 
 @check("hold-at-start", "§7", fresh=True)
 def hold_at_start(ctx: Context) -> str:
@@ -682,7 +690,11 @@ def failsafe(ctx: Context) -> str:
                                lambda m: m.cmd_left_mm_s == 0 and m.cmd_right_mm_s == 0)
     if stopped is None:
         raise CheckFailed("wheels still commanded in failsafe")
-    _, _, denied = command(ctx, CmdStraight, distance_mm=100, speed_mm_s=100)
+    # Still silent: a device in lockstep is held by our stale echo from the moment this
+    # command shows us alive again, and its ACK leaves once it counts us gone once more.
+    rid, start = ctx.dut.request_id(), ctx.dut.count
+    ctx.dut.send(CmdStraight(request_id=rid, distance_mm=100, speed_mm_s=100))
+    denied = ctx.dut.wait_ack(rid, ctx.timeout + LOCKSTEP_HOST_GONE_MS / 1e3, start)
     _expect(denied, R.DENIED_FAILSAFE, "move before any heartbeat")
     cleared_from = ctx.dut.count
     ctx.dut.beating(True)
@@ -781,7 +793,8 @@ def unknown_id_sequence(ctx: Context) -> str:
 
 @check("lockstep-advertised", "§7")
 def lockstep_advertised(ctx: Context) -> str:
-    """LOCKSTEP is advertised only when it is in force: such a device runs faster than us."""
+    """LOCKSTEP is advertised only when it is in force: a device that advertises it stops
+    within its window once we go silent (before the 1 s after which it counts us as gone)."""
     _need_1_1(ctx, "advertising LOCKSTEP only when in force")
     caps = ctx.info.capabilities if ctx.info is not None else 0
     first = ctx.dut.wait_msg(Telemetry, ctx.timeout)
@@ -789,14 +802,35 @@ def lockstep_advertised(ctx: Context) -> str:
         raise CheckFailed("no TELEMETRY")
     t0 = time.monotonic()
     last = ctx.dut.wait_msg(Telemetry, ctx.timeout + 2, where=lambda m: (
-        time.monotonic() - t0 >= 1.0 or ((m.time_ms - first.time_ms) & 0xFFFFFFFF) >= 5000))
+        time.monotonic() - t0 >= 1.0 or u32_diff(m.time_ms, first.time_ms) >= 5000))
     if not isinstance(last, Telemetry):
         raise CheckFailed("TELEMETRY stopped")
-    rate = ((last.time_ms - first.time_ms) & 0xFFFFFFFF) / 1e3 / (time.monotonic() - t0)
-    if caps & Capability.LOCKSTEP and rate < 1.5:
-        raise CheckFailed(f"LOCKSTEP advertised, but the device clock runs at {rate:.2f}x "
-                          "real time: a host would pace a device that is not accelerated")
-    return f"clock {rate:.1f}x real time, LOCKSTEP {'on' if caps & Capability.LOCKSTEP else 'off'}"
+    rate = u32_diff(last.time_ms, first.time_ms) / 1e3 / (time.monotonic() - t0)
+    clock = f"clock {rate:.2f}x real time"
+    if not caps & Capability.LOCKSTEP:
+        return f"{clock}, LOCKSTEP off"
+    # Silent for SILENT_S of wall time: a device in lockstep runs at most its window past our
+    # last echo and waits there; one that only advertises it runs on at its own pace (at 1x,
+    # SILENT_S of device time). The rate alone cannot tell them apart: an emulated chip at
+    # --speedup max may run slower than real time and still be held by our heartbeats.
+    ctx.dut.beating(False)
+    try:
+        start = ctx.dut.device_time_ms
+
+        def ran_on(r: Received) -> bool:
+            t = clock_ms(r.msg) if r.msg is not None else None
+            return t is not None and LOCKSTEP_RUN_ON_MS < u32_diff(t, start) < U32_HALF
+
+        escaped = ctx.dut.wait_for(ran_on, LOCKSTEP_SILENT_S)
+        ran = u32_diff(ctx.dut.device_time_ms, start)
+    finally:
+        ctx.dut.beating(True)
+    if escaped is not None:
+        raise CheckFailed(f"LOCKSTEP advertised, but silent for {LOCKSTEP_SILENT_S:.1f} s the "
+                          f"device clock ran on {ran} ms (held: at most its "
+                          f"{LOCKSTEP_WINDOW_MS} ms window, {LOCKSTEP_RUN_ON_MS} ms allowed); "
+                          f"{clock}")
+    return f"{clock}, LOCKSTEP on and held {ran} ms after our last heartbeat"
 
 
 def _wait_stalled(ctx: Context, quiet_s: float = 0.05, limit_s: float = 0.5) -> None:
@@ -836,8 +870,8 @@ def ack_deadline(ctx: Context) -> str:
             raise CheckFailed("PARAM_GET: no ACK")
         if ack.time_ms == 0:
             raise CheckFailed("ACK.time_ms is 0 from a 1.1 device")
-        delays.append((ack.time_ms - seen) & 0xFFFFFFFF)
-    if any(d >= 0x80000000 for d in delays):
+        delays.append(u32_diff(ack.time_ms, seen))
+    if any(d >= U32_HALF for d in delays):
         raise CheckFailed("ACK.time_ms earlier than the device time seen before the command")
     median = statistics.median(delays)
     # 10 ms of deadline, 30 ms for the age of the time seen, the command's way to the UART

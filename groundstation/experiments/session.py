@@ -21,8 +21,15 @@ from groundstation.experiments.control import control_stats
 from groundstation.experiments.errors import JobFailed
 from groundstation.experiments.plan import Job, MoveTask, RunRecord
 from groundstation.link import Link, open_link
-from groundstation.moves import calibrate, read_param, run_move, wait_status
-from protocol import MoveState
+from groundstation.moves import (
+    calibrate,
+    calibrate_scale,
+    read_param,
+    run_move,
+    truth_end_error,
+    wait_status,
+)
+from protocol import MoveState, u32
 
 SPEEDUP = "max"
 """As fast as the CPU allows; the emulator paces itself on the host's heartbeats (lockstep)."""
@@ -106,12 +113,29 @@ def _set_params(link: Link, params: dict[str, int] | Any) -> None:
 def _settle(link: Link) -> None:
     """Let SETTLE_MS of device time pass (heartbeats keep the emulator's clock going)."""
     now = link.device_time_ms
-    if now is not None and not link.wait_device_time((now + SETTLE_MS) & 0xFFFFFFFF, 30.0):
+    if now is not None and not link.wait_device_time(u32(now + SETTLE_MS), 30.0):
         raise JobFailed(link.port, "the device clock stopped")
+
+
+def _scale_task(link: Link, job: Job, index: int, task: MoveTask) -> RunRecord:
+    """The gyro scale calibration (``groundstation calibrate scale --truth``): its turns, the
+    true end heading error from SIM_TRUTH, gyro_scale written for the job's later moves."""
+    t0 = time.monotonic()
+    data = calibrate_scale(link, int(task.tags["scale_calibration"]), task.spec.speed_m_s,
+                           truth_end_error, calibrate_s=job.calibrate_s)
+    wall = time.monotonic() - t0
+    _settle(link)
+    return RunRecord(
+        experiment=job.experiment, job=job.key, index=index, seed=job.seed, gyro=job.gyro,
+        label=task.label, spec=task.spec, params={**job.params, **task.params},
+        tags=dict(task.tags), report={"result": "COMPLETED", **data}, control=None,
+        track=None, wall_s=wall, link={"lost": 0})
 
 
 def _run_task(link: Link, job: Job, index: int, task: MoveTask) -> RunRecord:
     _set_params(link, {**job.params, **task.params})
+    if "scale_calibration" in task.tags:
+        return _scale_task(link, job, index, task)
     if job.gyro:
         calibrate(link, job.calibrate_s)  # every run starts from a fresh null, as in the paper
     store = link.store

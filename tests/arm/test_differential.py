@@ -1,15 +1,21 @@
 """The ARM image on the emulated LPC2294 against the native build of the same C: identical
-frames on the host line (but DEVICE_INFO's board and build id) and identical wheel commands,
-with their ticks, on the motor link (tests/support/arm_differential.py).
+frames on the host line (but the fields that differ by design, see
+tests/support/arm_differential.py) and identical wheel commands, with their ticks, on the motor
+link, moves included.
 
-Moves are the known exception, and the test says why: in a period that handles a command the
-C firmware executes about 7,100 instructions from the timer match to its wheel command
-(decoding the frames, encoding the ACK, starting the move), 178 us at the assumed 1.5 cycles
-per instruction: on the chip the motor frame starts one 100 us tick later than the model's
-"commands leave at the period's start", and the emulated plant sees that.
+Moves are identical because on the chip the wheel command leaves inside the servo period's
+first 100 us tick, where the model puts it ("commands leave at the period's start"): the core
+sends it before it encodes the period's answers and integrates the poses, the divisions on the
+way to it are 32-bit ones, and host bytes reach UART0 while the main loop has idle ticks to
+decode them (firmware/README.md, "Interrupts"). The heaviest command period of these scripts
+reaches the command about 3,800 instructions after the tick, of the 4,000 that fit it at the
+assumed 1.5 cycles per instruction; a period whose work took longer would show here as a
+command one tick late, named with its period.
 """
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import pytest
 from arm_differential import arm_messages, assert_same_as_native, first_difference, run_arm
@@ -17,27 +23,48 @@ from differential import run as run_device
 
 from firmware_emulator.arm import DEFAULT_ELF
 from firmware_emulator.config import EmulatorConfig
+from firmware_emulator.hardware import PlantParams, TemperatureParams
 from protocol import (
     PARAMS_BY_NAME,
     PROTOCOL_MAJOR,
     SCHEMA_HASH,
     Ack,
     CmdCalibrate,
+    CmdClearEstop,
+    CmdEstop,
+    CmdPolygon,
+    CmdResetPose,
     CmdSetTelemetryRate,
+    CmdStop,
     CmdStraight,
+    CmdTurn,
     DeviceInfo,
     Hello,
+    MoveResult,
     ParamGet,
     ParamSet,
     ResultCode,
+    SimTruth,
+    Telemetry,
 )
 from protocol.framing import encode_raw_frame
 
 HELLO = Hello(PROTOCOL_MAJOR, 0, SCHEMA_HASH, "arm-diff")
 BOOT = [(0, HELLO), (2, CmdCalibrate(1, 500))]
+R = ResultCode
 
 pytestmark = pytest.mark.skipif(not DEFAULT_ELF.exists(),
                                 reason="no ARM image: `make firmware` builds it")
+
+
+def _results(trace: object, rid: int) -> list[int]:
+    return [m.result for m in arm_messages(trace) if isinstance(m, Ack) and m.request_id == rid]
+
+
+def _move_result(trace: object, rid: int) -> MoveResult:
+    found = [m for m in arm_messages(trace) if isinstance(m, MoveResult) and m.request_id == rid]
+    assert len(found) == 1, found
+    return found[0]
 
 
 def test_device_info_names_the_board_and_build() -> None:
@@ -48,7 +75,6 @@ def test_device_info_names_the_board_and_build() -> None:
     assert info[0].serial_number == arm.device.image.build_id
 
 
-@pytest.mark.slow
 def test_calibration_params_and_bad_frames() -> None:
     rate = PARAMS_BY_NAME["telemetry_rate"].param_id
     kp = PARAMS_BY_NAME["kp"].param_id
@@ -61,34 +87,102 @@ def test_calibration_params_and_bad_frames() -> None:
     assert acks[5] == ResultCode.COMPLETED and acks[8] != ResultCode.COMPLETED
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the command period's work outlasts the first tick on "
-                                       "the chip: the motor frame starts a tick late (see "
-                                       "the module docstring)")
-def test_straight() -> None:
-    assert_same_as_native([*BOOT, (60, CmdStraight(2, 300, 400))], 120,
-                          config=EmulatorConfig(seed=1))
+def test_straight_and_its_first_wheel_command_in_the_periods_first_tick() -> None:
+    _, arm = assert_same_as_native([*BOOT, (60, CmdStraight(2, 300, 400))], 120,
+                                   config=EmulatorConfig(seed=1))
+    first = next(e for period in arm.motor for e in period)
+    assert first[:2] == ("command", 6000)  # period 60's first tick, as the model's
+    stats = arm.device.stats()
+    # nothing reached the plant after its block was stepped: no rewind, nothing late
+    assert stats["rewinds"] == 0 and stats["late_commands"] == 0
+
+
+def test_turn_estop_clear_straight_stop_and_pose_reset() -> None:
+    script = [*BOOT, (60, CmdTurn(2, 90_000, 300)), (100, CmdEstop(3)),
+              (105, CmdStraight(4, 100, 100)), (110, CmdClearEstop(5)),
+              (115, CmdSetTelemetryRate(6, 100)), (120, CmdStraight(7, 2000, 400)),
+              (150, CmdStop(8)), (190, CmdResetPose(9))]
+    native, _ = assert_same_as_native(script, 220, config=EmulatorConfig(seed=8))
+    assert _move_result(native, 2).result == R.ABORTED_ESTOP
+    assert _results(native, 4) == [R.DENIED_ESTOP]
+    assert _move_result(native, 7).result == R.ABORTED_STOP
+    assert _results(native, 9)  # answered (busy or done, the same on both)
 
 
 @pytest.mark.slow
-def test_straight_differs_only_by_the_command_tick() -> None:
-    """What the xfail above is about, pinned down: everything is identical until the move's
-    first wheel command, which starts one tick later on the chip."""
-    script = [*BOOT, (60, CmdStraight(2, 300, 400))]
-    cfg = EmulatorConfig(seed=1)
-    native = run_device("native", script, 62, config=cfg)
-    arm = run_arm(script, 62, config=cfg)
-    mn = [e for p in native.motor for e in p]
-    ma = [e for p in arm.motor for e in p]
-    assert mn[0][:2] == ("command", 6000)
-    assert ma[0] == (mn[0][0], 6001, *mn[0][2:])  # the same command, at its true tick
+def test_polygon_and_failsafe_during_a_move() -> None:
+    script = [*BOOT, (60, CmdPolygon(2, 3, 300, 400, 1, 1)), (900, CmdStraight(3, 300, 400))]
+    native, _ = assert_same_as_native(script, 1100, config=EmulatorConfig(seed=9),
+                                      silent=range(600, 700))  # no heartbeat: failsafe
+    polygon = _move_result(native, 2)
+    assert polygon.result == R.ABORTED_FAILSAFE and polygon.segments_done >= 2
+    assert _move_result(native, 3).result == R.COMPLETED
+
+
+@pytest.mark.slow
+def test_the_papers_10_m_straight_at_0_48_m_s_deviates_as_on_native() -> None:
+    """The paper's headline run (10 m at 0.48 m/s, calibrated 1 s): the same move result and
+    the same ground truth at the end, so the same deviation from the line, as native."""
+    script = [(0, HELLO), (2, CmdCalibrate(1, 1000)), (110, CmdStraight(2, 10_000, 480))]
+    native, arm = assert_same_as_native(script, 2350, config=EmulatorConfig(seed=1))
+    done = _move_result(native, 2)
+    assert done.result == R.COMPLETED and abs(done.distance_mm - 10_000) < 20
+    assert _move_result(arm, 2) == done
+
+    def truth_after(trace: object) -> SimTruth:  # the ground truth once the move is over
+        return next(m for m in arm_messages(trace) if isinstance(m, SimTruth)
+                    and m.time_ms > done.duration_ms + 1200)
+
+    end = truth_after(native)
+    assert truth_after(arm) == end
+    assert 5_000 < abs(end.y_um) < 200_000  # tens of mm off the line, as the paper's 55 mm
+
+
+def test_a_difference_is_named_with_its_period_frame_and_field() -> None:
+    script = [*BOOT]
+    native = run_device("native", script, 5, config=EmulatorConfig(seed=1))
+    arm = run_arm(script, 5, config=EmulatorConfig(seed=2), drain=5)  # another plant
     diff = first_difference(native, arm)
     assert diff is not None
-    # the host line is the same up to the move's first period
-    fn = [m for m in arm_messages(native) if getattr(m, "time_ms", 0) < 600]
-    fa = [m for m in arm_messages(arm) if getattr(m, "time_ms", 0) < 600]
-    assert [_norm(m) for m in fn] == [_norm(m) for m in fa]
+    assert "period" in diff and "SIM_TRUTH." in diff, diff
 
 
 def _norm(m: object) -> object:
     return m._replace(board="", serial_number=0) if isinstance(m, DeviceInfo) else m
+
+
+def test_temperature_compensation_reads_the_temp_pin_as_native() -> None:
+    """gyro_tc corrects the null by the TEMP pin's change since the calibration. The board
+    reads the pin on AIN2 once a period and holds the rate codes meanwhile; the plant gives
+    native the same schedule, so a fast warm-up (its TEMP codes moving every period) gives
+    identical telemetry, and a yaw the compensation visibly changes."""
+    warm = PlantParams(temperature=TemperatureParams(warmup_c=15.0, warmup_tau_s=20.0))
+    cfg = EmulatorConfig(seed=5, plant=warm, params={"gyro_tc": 200_000})
+    _, arm = assert_same_as_native(BOOT, 200, config=cfg)
+    ads = arm.device.stats()["ads1256"]
+    assert ads["previous_reads"] >= 195  # one TEMP conversion a period (RDATA after the switch)
+    plain = run_device("native", BOOT, 200, config=replace(cfg, params={}))
+
+    def last_yaw(trace: object) -> int:
+        return [m for m in arm_messages(trace) if isinstance(m, Telemetry)][-1].yaw_mdeg
+
+    assert abs(last_yaw(arm) - last_yaw(plain)) > 10  # the compensation acted
+
+
+@pytest.mark.slow
+def test_rest_between_activities_ends_where_natives_does() -> None:
+    """The gyro drift and the warm-up carry over the rest between activities, counted from
+    the end of the last one: the board reports the core's state after each period (sim port)
+    so that the chip's device ends the rest where native's does, here at the end of the first
+    calibration, not at boot."""
+    script = [*BOOT, (1040, CmdCalibrate(2, 500))]
+    cfg = EmulatorConfig(seed=2)
+    native = run_device("native", script, 1060, config=cfg)  # the second one still runs
+    arm = run_arm(script, 1060, config=cfg, drain=0)  # both plants stop at the same tick
+    dn, da = native.device, arm.device
+    assert da._rest_from == dn._rest_from  # noqa: SLF001 - (tick, drift, thermal tick)
+    assert 10_000 > dn._rest_from[0] > 5_000  # noqa: SLF001 - the first calibration's end
+    assert da.plant.gyro.drift_dps == dn.plant.gyro.drift_dps  # carried over no counted rest
+    fn = [m for m in arm_messages(native) if getattr(m, "time_ms", 0) < 10_400]
+    fa = [m for m in arm_messages(arm) if getattr(m, "time_ms", 0) < 10_400]
+    assert [_norm(m) for m in fn] == [_norm(m) for m in fa]

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 
-from firmware_emulator.model_sources import gyro_defaults, robot_defaults
+from firmware_emulator.model_sources import robot_defaults
 from groundstation.experiments import polygons
+from groundstation.experiments.stats import welch
 from groundstation.report import figures
 from groundstation.report.markdown import Claim, image, table
 from groundstation.report.sections.base import Context, Section
@@ -23,30 +24,40 @@ def render(ctx: Context) -> Section:
                  "estimated abs heading error (deg)"), rows, "lllrrrrrr")
     f_tracks = ctx.figure("fig_polygon_tracks.png", lambda p: figures.polygon_tracks(s, p))
     f_gaps = ctx.figure("fig_polygon_gaps.png", lambda p: figures.polygon_gaps(s, p))
-    sf, eb = gyro_defaults().scale_factor_error, robot_defaults().wheelbase_ratio
+    eb = robot_defaults().wheelbase_ratio
     claims = []
     lines = []
     for n, shape in polygons.SHAPES.items():
         closed, plain = s.variant(n, True, True), s.variant(n, True, False)
         enc = s.variant(n, False, True)
-        true_better = (closed.gap_mm.mean < plain.gap_mm.mean
-                       and closed.abs_heading_deg.mean < plain.abs_heading_deg.mean)
-        est_better = closed.est_abs_heading_deg.mean < plain.est_abs_heading_deg.mean
-        holds: bool | str = True if true_better else ("partly" if est_better else False)
+        pr = s.pair(n, True)
+        # paired (same seed and direction), closure minus plain: better when the whole 95 %
+        # interval lies below 0
+        neg = {k: (None if sp.n < 2 else sp.ci95[1] < 0.0) for k, sp in (
+            ("gap", pr.gap_mm), ("head", pr.abs_heading_deg), ("est", pr.est_abs_heading_deg))}
+        if None in neg.values():
+            holds: bool | str | None = None
+        elif neg["gap"] and neg["head"]:
+            holds = True
+        elif neg["est"] or neg["gap"] or neg["head"]:
+            holds = "partly"
+        else:
+            holds = False
+        lo, hi = welch(enc.gap_mm, closed.gap_mm)
+        enc_holds = None if lo != lo else lo > 0.0
         claims.append(Claim(f"{shape} at 0.32 m/s",
                             "\"polygon tracks are finally closed\" (eq. 17)",
                             f"true gap {closed.gap_mm.mean:.0f} mm / "
                             f"{closed.abs_heading_deg.mean:.2f} deg with closure, "
                             f"{plain.gap_mm.mean:.0f} mm / {plain.abs_heading_deg.mean:.2f} deg "
-                            "without; estimated heading error "
-                            f"{closed.est_abs_heading_deg.mean:.3f} against "
-                            f"{plain.est_abs_heading_deg.mean:.3f} deg", holds))
+                            f"without; paired closure - plain: gap {pr.gap_mm.fmt_ci(0, 'mm')}, "
+                            f"|heading| {pr.abs_heading_deg.fmt_ci(2, 'deg')}, estimated "
+                            f"|heading| {pr.est_abs_heading_deg.fmt_ci(3, 'deg')}", holds))
         claims.append(Claim(f"{shape}, gyro against encoders, both ways round",
                             "(turns improved with the gyro)",
                             f"closed gap {closed.gap_mm.mean:.0f} mm with the gyro, "
-                            f"{enc.gap_mm.mean:.0f} mm with the encoders",
-                            closed.gap_mm.mean < enc.gap_mm.mean))
-        pr = s.pair(n, True)
+                            f"{enc.gap_mm.mean:.0f} mm with the encoders; encoders - gyro "
+                            f"95 % CI {lo:.0f} to {hi:.0f} mm (unpaired)", enc_holds))
         lines.append(f"- **{shape}**, gyro, paired (same seed and direction, closure minus "
                      f"plain): true gap {pr.gap_mm.fmt(1, 'mm')}, true |heading| "
                      f"{pr.abs_heading_deg.fmt(2, 'deg')}, estimated |heading| "
@@ -93,9 +104,9 @@ back to its start (with the gyro, {est_plain:.2f} deg left over with plain turns
 deg with closure, mean over both shapes). But the moves leave little over to begin with (each
 turn ends within the ±{tol:g} deg turn tolerance, each side within the dead zone), so the true gap
 is set by what closure cannot see - an error in the heading *sensor* itself: the gyro's scale
-factor (every turn {sf:.1%} short) and its residual bias, or, without the gyro, the effective
-wheelbase (every turn {eb - 1:.1%} short by the encoders' own measure) and the unequal diameters
-(every side an arc),
+factor (what the scale calibration left, section 5) and its residual bias, or, without the
+gyro, the effective wheelbase (every turn {eb - 1:.1%} short by the encoders' own measure) and
+the unequal diameters (every side an arc),
 which is why the encoder-only polygons stay open with or without closure. Each run of a
 setting is its own boot with its seed, so closure and plain turns meet the same sensor errors:
 paired, closure changes the true gap by {pair_gap} (within the noise of the runs), while it
