@@ -309,15 +309,38 @@ def truth_end_error(report: dict[str, Any]) -> float:
     return (actual - 360.0 * turns + 180.0) % 360.0 - 180.0
 
 
-def calibrate_scale(link: Link, turns: int, speed_m_s: float, end_error: EndErrorFn, *,
-                    calibrate_s: float, write: bool = True,
-                    progress: ProgressFn | None = None) -> dict[str, Any]:
-    """The gyro scale calibration: null at rest, ``turns`` full turns on the spot by the
-    gyro, the end heading error from ``end_error``, and ``gyro_scale`` = old x true turn /
-    the gyro's estimate (:func:`protocol.scalecal.new_gyro_scale_ppm`), written with
-    PARAM_SET unless ``write`` is False. Raises ScaleCalibrationError (a ValueError) on inputs
-    that give no usable scale; nothing is written then."""
-    from protocol.scalecal import MAX_TURNS, new_gyro_scale_ppm
+SCALE_TURNS = 2
+"""Full turns of a scale calibration unless the operator says otherwise (CLI and UI)."""
+SCALE_SPEED_M_S = 0.32
+"""Wheel speed of the calibration turns unless the operator says otherwise (CLI and UI)."""
+
+
+@dataclass(frozen=True)
+class ScaleTurns:
+    """The first half of a scale calibration: what the gyro said of ``turns`` full turns.
+
+    The second half, :func:`scale_from`, needs the end heading error, which an operator may
+    take any time to give (the UI asks in a dialog, the CLI on stdin)."""
+
+    turns: int
+    old_ppm: int
+    estimated_deg: float
+    report: dict[str, Any]
+
+    @property
+    def truth_error_deg(self) -> float | None:
+        """The end heading error from SIM_TRUTH, None when the device sent none."""
+        if self.report.get("truth") is None:
+            return None
+        return truth_end_error(self.report)
+
+
+def scale_turns(link: Link, turns: int, speed_m_s: float, *, calibrate_s: float,
+                progress: ProgressFn | None = None) -> ScaleTurns:
+    """Null at rest, then ``turns`` full turns on the spot by the gyro (nothing is written).
+    Raises ValueError for a number of turns that cannot give a scale, GroundStationError when
+    the turn did not end with the gyro's measurement (stopped, e-stopped, refused)."""
+    from protocol.scalecal import MAX_TURNS
 
     if turns == 0 or abs(turns) > MAX_TURNS:
         raise ValueError(f"turns must be 1..{MAX_TURNS} full turns either way, got {turns}")
@@ -331,13 +354,35 @@ def calibrate_scale(link: Link, turns: int, speed_m_s: float, end_error: EndErro
     # gyro measured, which is all the calibration needs
     if report.get("result") not in ("COMPLETED", "FAILED") or "odometry_turn_deg" not in report:
         raise GroundStationError(f"the calibration turn ended {report.get('result')}")
-    estimated = float(report["odometry_turn_deg"])
-    error = float(end_error(report))
-    new = new_gyro_scale_ppm(old, turns, estimated, error)
+    return ScaleTurns(turns, old, float(report["odometry_turn_deg"]), report)
+
+
+def scale_from(measured: ScaleTurns, end_error_deg: float) -> int:
+    """The new ``gyro_scale`` (ppm) for the operator's end heading error; raises
+    ScaleCalibrationError (a ValueError, its text in degrees) when it gives no usable scale."""
+    from protocol.scalecal import new_gyro_scale_ppm
+
+    return new_gyro_scale_ppm(measured.old_ppm, measured.turns, measured.estimated_deg,
+                              end_error_deg)
+
+
+def calibrate_scale(link: Link, turns: int, speed_m_s: float, end_error: EndErrorFn, *,
+                    calibrate_s: float, write: bool = True,
+                    progress: ProgressFn | None = None) -> dict[str, Any]:
+    """The gyro scale calibration: null at rest, ``turns`` full turns on the spot by the
+    gyro, the end heading error from ``end_error``, and ``gyro_scale`` = old x true turn /
+    the gyro's estimate (:func:`protocol.scalecal.new_gyro_scale_ppm`), written with
+    PARAM_SET unless ``write`` is False. Raises ScaleCalibrationError (a ValueError) on inputs
+    that give no usable scale; nothing is written then."""
+    measured = scale_turns(link, turns, speed_m_s, calibrate_s=calibrate_s, progress=progress)
+    error = float(end_error(measured.report))
+    new = scale_from(measured, error)
     if write:
         result = link.param_set_raw("gyro_scale", new).wait(10)
         if not result.ok:
             raise ParamError(f"PARAM_SET gyro_scale={new}: {result.result.name}")
-    return {"turns": turns, "estimated_turn_deg": estimated, "end_error_deg": error,
-            "old_gyro_scale_ppm": old, "gyro_scale_ppm": new, "written": write,
+    report = measured.report
+    return {"turns": turns, "estimated_turn_deg": measured.estimated_deg,
+            "end_error_deg": error, "old_gyro_scale_ppm": measured.old_ppm,
+            "gyro_scale_ppm": new, "written": write,
             "turn_result": report.get("result"), "odometry": report.get("odometry")}

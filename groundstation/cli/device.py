@@ -15,6 +15,8 @@ from groundstation.cli.common import (
 from groundstation.errors import CommandRefused, ParamError
 from groundstation.link import EmbeddedTransport, Link
 from groundstation.moves import (
+    SCALE_SPEED_M_S,
+    SCALE_TURNS,
     calibrate,
     calibrate_scale,
     get_param,
@@ -108,11 +110,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    type=argtypes.field_number(CmdCalibrate, "duration_ms", "s", 1e-3,
                                               what="a duration"),
                    help=f"null averaging time in seconds (default {DEFAULT_CALIBRATION_S:g})")
-    p.add_argument("--turns", type=_full_turns, default=2, metavar="N",
-                   help="scale: full turns, negative clockwise (default 2, at most 4)")
+    p.add_argument("--turns", type=_full_turns, default=SCALE_TURNS, metavar="N",
+                   help=f"scale: full turns, negative clockwise (default {SCALE_TURNS}, at most "
+                        f"{MAX_TURNS})")
     p.add_argument("--speed", type=argtypes.number(0.0, 2.0, "m/s", lo_open=True,
-                                                   what="a speed"), default=0.32, metavar="M/S",
-                   help="scale: wheel speed of the turns (default 0.32)")
+                                                   what="a speed"), default=SCALE_SPEED_M_S,
+                   metavar="M/S",
+                   help=f"scale: wheel speed of the turns (default {SCALE_SPEED_M_S:g})")
     how = p.add_mutually_exclusive_group()
     how.add_argument("--error", type=argtypes.number(-180.0, 180.0, "deg", lo_open=True,
                                                      what="an end heading error"), default=None,
