@@ -42,7 +42,7 @@ from groundstation.ui.backend import (
     ParamInfo,
 )
 from groundstation.ui.intended import IntendedPath, Pose, intended_path
-from groundstation.ui.keys import ESTOP_KEYS, OPEN_REPLAY, RECORD, SCREENS
+from groundstation.ui.keys import ESTOP_KEYS, OPEN_REPLAY, RECORD, SCALE_CAL, SCREENS
 from groundstation.ui.messages import (
     CommandFinished,
     CommandProgress,
@@ -64,6 +64,7 @@ from groundstation.ui.screens.link import LinkScreen
 from groundstation.ui.screens.log import LogScreen
 from groundstation.ui.screens.params import DERIVING, ParamsScreen
 from groundstation.ui.screens.replay import ReplayScreen
+from groundstation.ui.screens.scalecal import ScaleCalibrationScreen
 from groundstation.ui.series import TelemetrySource
 from groundstation.ui.validation import PLACEHOLDER_REQUEST_ID, SpeedLimits
 from groundstation.ui.widgets.command_panel import (
@@ -119,6 +120,7 @@ class GroundStationApp(App[int]):
         Binding("escape", "leave_field", "Leave field", priority=True, show=False),
         Binding("s", "dash('stop')", "Stop", priority=True),
         Binding("c", "dash('calibrate')", "Calib", priority=True),
+        Binding(SCALE_CAL, "dash('calibrate_scale')", "Scale cal", priority=True),
         Binding("g", "dash('toggle_gyro')", "Gyro", priority=True),
         Binding("x", "dash('clear_estop')", "Clr E-stop", priority=True),
         Binding("z", "dash('reset_pose')", "Zero pose", priority=True, show=False),
@@ -505,6 +507,17 @@ class GroundStationApp(App[int]):
         if cmd is not None:
             self.send_command(cmd, "calibrate 2 s")
 
+    def action_calibrate_scale(self) -> None:
+        """The gyro scale calibration dialog (the CLI's ``calibrate scale``)."""
+        if isinstance(self.screen, ScaleCalibrationScreen):
+            return
+        if self.backend is None or not self.connected:
+            self._report("scale calibration needs a link")
+            return
+        identity = self.snapshot.identity
+        self.push_screen(ScaleCalibrationScreen(
+            self.speed_limits, truth=identity is not None and identity.is_emulator))
+
     def action_clear_estop(self) -> None:
         self.send_command(CmdClearEstop(request_id=PLACEHOLDER_REQUEST_ID), "clear e-stop")
 
@@ -758,6 +771,8 @@ class GroundStationApp(App[int]):
                             self.action_estop)
         yield SystemCommand("Stop", "Ramp down and end the move (s)", self.action_stop)
         yield SystemCommand("Calibrate gyro", "2 s at rest (c)", self.action_calibrate)
+        yield SystemCommand("Calibrate gyro scale", f"Full turns, then the end heading error "
+                            f"({SCALE_CAL})", self.action_calibrate_scale)
         yield SystemCommand("Gyro on/off", "Toggle gyro_enabled (g)", self.action_toggle_gyro)
         yield SystemCommand("Clear emergency stop", "Release a latched e-stop (x)",
                             self.action_clear_estop)

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Protocol
 
+from groundstation.moves import ScaleTurns
 from groundstation.store import LogEntry
 from groundstation.ui.series import TelemetrySource
 from protocol import (
@@ -188,6 +189,8 @@ class ParamInfo:
 
 #: Progress callback of a long command: (interim result code, percent done).
 ProgressCallback = Callable[[ResultCode, int], None]
+#: Progress of a procedure of several commands: (fraction done, what it is doing).
+StepProgress = Callable[[float, str], None]
 
 
 class Backend(Protocol):
@@ -239,6 +242,13 @@ class Backend(Protocol):
     def set_param(self, param_id: int, raw: int) -> ParamInfo:
         """PARAM_SET: the value now in force. Blocking; raises
         :class:`groundstation.errors.CommandRefused` (with the result code) when refused."""
+        ...
+
+    def scale_turns(self, turns: int, speed_m_s: float, calibrate_s: float,
+                    on_progress: StepProgress | None = None) -> ScaleTurns:
+        """The first half of the gyro scale calibration (:func:`groundstation.moves.scale_turns`:
+        null, then ``turns`` full turns; nothing written). Blocking; raises
+        :class:`groundstation.errors.GroundStationError` when the turns end otherwise."""
         ...
 
     def start_recording(self, directory: Path) -> RecordingStatus:

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from groundstation.errors import CommandRefused, GroundStationError
+from groundstation.moves import ScaleTurns
 from groundstation.store import LogEntry
 from groundstation.ui.backend import (
     CommandOutcome,
@@ -25,6 +26,7 @@ from groundstation.ui.backend import (
     ParamInfo,
     ProgressCallback,
     RecordingStatus,
+    StepProgress,
 )
 from groundstation.ui.intended import Pose, intended_path
 from groundstation.ui.replay_data import RecordedMove, ReplayData
@@ -231,6 +233,18 @@ class FakeBackend:
             self.params[i] = replace(p, value=raw)
             return self.params[i]
         raise CommandRefused("PARAM_SET", 1, ResultCode.UNKNOWN_PARAM, None, 0)
+
+    def scale_turns(self, turns: int, speed_m_s: float, calibrate_s: float,
+                    on_progress: StepProgress | None = None) -> ScaleTurns:
+        """A unit whose gyro reads 3 % high: it stops 3 % short of the turns it believes."""
+        commanded = 360.0 * turns
+        if on_progress is not None:
+            on_progress(0.0, "calibrating   0%")
+            on_progress(1.0, "turn 100.0%")
+        report = {"result": "COMPLETED", "commanded_deg": commanded,
+                  "odometry_turn_deg": commanded + 0.1,
+                  "truth": {"actual_turn_deg": commanded / 1.03}}
+        return ScaleTurns(turns, 1_000_000, commanded + 0.1, report)
 
     def start_recording(self, directory: Path) -> RecordingStatus:
         path = Path(directory) / "gyrobot-20240504-100000.mcap"

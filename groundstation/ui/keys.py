@@ -22,3 +22,4 @@ SCREENS: dict[str, tuple[str, str]] = {  # mode -> (key, title)
 RECORD = "ctrl+r"
 OPEN_REPLAY = "ctrl+o"
 QUIT = "ctrl+q"
+SCALE_CAL = "k"  # the gyro scale calibration dialog (dashboard); c is the null

@@ -18,6 +18,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from groundstation import moves
 from groundstation.errors import (
     CommandRefused,
     CommandTimeout,
@@ -39,6 +40,7 @@ from groundstation.ui.backend import (
     ParamInfo,
     ProgressCallback,
     RecordingStatus,
+    StepProgress,
 )
 from groundstation.ui.live_source import LiveSource
 from protocol import (
@@ -349,6 +351,11 @@ class LinkBackend:
         if state is None:
             raise ParamError(f"parameter {param_id}: no PARAM_VALUE came back")
         return param_info(state.msg)
+
+    def scale_turns(self, turns: int, speed_m_s: float, calibrate_s: float,
+                    on_progress: StepProgress | None = None) -> moves.ScaleTurns:
+        return moves.scale_turns(self._require_link(), turns, speed_m_s,
+                                 calibrate_s=calibrate_s, progress=on_progress)
 
     # --- recording --------------------------------------------------------------------------
 

@@ -31,7 +31,7 @@ class DashboardScreen(GsScreen):
     DashboardScreen #path { height: 1fr; min-height: 5; }
     DashboardScreen #short-log { height: 5; border-top: solid $panel-lighten-2; }
     """
-    # the dashboard's keys (s c g x z 1 2 3 [ ]) are app bindings: see GroundStationApp
+    # the dashboard's keys (s c k g x z 1 2 3 [ ]) are app bindings: see GroundStationApp
     BINDINGS: ClassVar[list[BindingType]] = [
         Binding("enter", "send", "Send", show=False),
     ]

@@ -17,7 +17,7 @@ from textual.widgets import Input, Label, OptionList, Static
 from textual.widgets.option_list import Option
 
 from groundstation.ui.formatting import fmt_bytes
-from groundstation.ui.keys import ESTOP_LABEL, HELP, OPEN_REPLAY, QUIT, RECORD, SCREENS
+from groundstation.ui.keys import ESTOP_LABEL, HELP, OPEN_REPLAY, QUIT, RECORD, SCALE_CAL, SCREENS
 
 HELP_SECTIONS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
     ("Everywhere", (
@@ -34,6 +34,7 @@ HELP_SECTIONS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
         ("tab", "into the form fields; enter sends; escape leaves a field"),
         ("s", "stop (ramps down, ends the move)"),
         ("c", "calibrate the gyro (robot at rest, 2 s)"),
+        (SCALE_CAL, "calibrate the gyro scale (full turns, then the end heading error)"),
         ("g", "gyro on / off (gyro_enabled)"),
         ("x", "clear a latched emergency stop"),
         ("z", "zero the pose (at rest)"),

@@ -17,7 +17,7 @@ from textual.message import Message
 from textual.widgets import Button, Checkbox, ContentSwitcher, Input, Label, Static
 
 from groundstation.ui.backend import CommandOutcome, MoveView
-from groundstation.ui.keys import ESTOP_KEYS
+from groundstation.ui.keys import ESTOP_KEYS, SCALE_CAL
 from groundstation.ui.validation import (
     FORMS,
     PLACEHOLDER_REQUEST_ID,
@@ -129,6 +129,7 @@ class CommandPanel(Vertical):
             yield Button("Stop s", id="stop", variant="warning", compact=True)
         with Horizontal(classes="buttons"):
             yield Button("Calib c", id="calibrate", compact=True)
+            yield Button(f"Scale {SCALE_CAL}", id="calibrate-scale", compact=True)
             yield Button("Gyro g", id="gyro", compact=True)
             yield Button("Clr x", id="clear-estop", compact=True)
         yield self._outcome
@@ -205,6 +206,8 @@ class CommandPanel(Vertical):
                 CmdClearEstop(request_id=PLACEHOLDER_REQUEST_ID), "clear e-stop"))
         elif bid == "gyro":
             self.app.run_action("toggle_gyro")
+        elif bid == "calibrate-scale":
+            self.app.run_action("calibrate_scale")
 
     @on(Input.Submitted)
     def _submitted(self, event: Input.Submitted) -> None:
