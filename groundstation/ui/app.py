@@ -120,7 +120,10 @@ class GroundStationApp(App[int]):
         Binding("escape", "leave_field", "Leave field", priority=True, show=False),
         Binding("s", "dash('stop')", "Stop", priority=True),
         Binding("c", "dash('calibrate')", "Calib", priority=True),
-        Binding(SCALE_CAL, "dash('calibrate_scale')", "Scale cal", priority=True),
+        # not in the footer: at 80 columns it would push "^r Rec" out; the panel's
+        # "Scale k" button shows the key instead
+        Binding(SCALE_CAL, "dash('calibrate_scale')", "Scale cal", priority=True,
+                show=False),
         Binding("g", "dash('toggle_gyro')", "Gyro", priority=True),
         Binding("x", "dash('clear_estop')", "Clr E-stop", priority=True),
         Binding("z", "dash('reset_pose')", "Zero pose", priority=True, show=False),

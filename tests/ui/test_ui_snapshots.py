@@ -92,3 +92,28 @@ def test_replay_screen(snap_compare, make_fake_app, replay_clock) -> None:
         await pilot.pause()
 
     assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
+
+
+@pytest.mark.slow
+def test_scale_calibration_dialog(snap_compare, make_fake_app) -> None:
+    async def run_before(pilot) -> None:
+        await _ready(pilot)
+        await pilot.press("k")
+        await pilot.pause()
+
+    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
+
+
+@pytest.mark.slow
+def test_scale_calibration_dialog_confirm(snap_compare, make_fake_app) -> None:
+    async def run_before(pilot) -> None:
+        await _ready(pilot)
+        await pilot.press("k", "enter")  # the defaults: 2 turns at 0.32 m/s
+        await wait_until(pilot, lambda: getattr(pilot.app.screen, "step", "") == "answer",
+                         what="the turns measured")
+        await pilot.press(*"-21", "enter")
+        await wait_until(pilot, lambda: getattr(pilot.app.screen, "step", "") == "confirm",
+                         what="the new scale shown")
+        await pilot.pause()
+
+    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)

@@ -105,8 +105,8 @@ class ScaleCalibrationScreen(ModalScreen[int | None]):
     }
     ScaleCalibrationScreen .row { height: 1; }
     ScaleCalibrationScreen .row Label { width: 14; }
-    ScaleCalibrationScreen .row .unit { width: 6; color: $text-muted; padding-left: 1; }
-    ScaleCalibrationScreen #scale-answer-row Label { width: 14; }
+    ScaleCalibrationScreen .row FieldInput { width: 12; }
+    ScaleCalibrationScreen .row .unit { width: 1fr; color: $text-muted; padding-left: 1; }
     ScaleCalibrationScreen .buttons { height: 1; margin-top: 1; }
     ScaleCalibrationScreen .buttons Button { width: 1fr; min-width: 8; margin-right: 1; }
     ScaleCalibrationScreen #scale-status { height: auto; }
@@ -143,7 +143,7 @@ class ScaleCalibrationScreen(ModalScreen[int | None]):
             with Horizontal(classes="row"):
                 yield Label("Full turns")
                 yield FieldInput(str(SCALE_TURNS), id="scale-turns")
-                yield Label("±1…4", classes="unit")
+                yield Label(f"±1…{MAX_TURNS} (negative: clockwise)", classes="unit")
             with Horizontal(classes="row"):
                 yield Label("Speed")
                 yield FieldInput(f"{SCALE_SPEED_M_S:g}", id="scale-speed")
@@ -151,7 +151,7 @@ class ScaleCalibrationScreen(ModalScreen[int | None]):
             with Horizontal(classes="row", id="scale-answer-row"):
                 yield Label("End error")
                 yield FieldInput("", id="scale-answer")
-                yield Label("deg", classes="unit")
+                yield Label("deg, counter-clockwise positive  ⏎", classes="unit")
             yield Static("", id="scale-status")
             yield Static("", id="scale-error")
             with Horizontal(classes="buttons"):
@@ -163,6 +163,7 @@ class ScaleCalibrationScreen(ModalScreen[int | None]):
 
     def on_mount(self) -> None:
         self._show_step()
+        self.query_one("#scale-error").display = False
         self.query_one("#scale-turns", FieldInput).focus()
 
     # --- steps --------------------------------------------------------------------------------
@@ -186,7 +187,9 @@ class ScaleCalibrationScreen(ModalScreen[int | None]):
 
     def _refuse(self, reason: str) -> None:
         self.refusal = reason
-        self.query_one("#scale-error", Static).update(f"✖ {reason}" if reason else "")
+        error = self.query_one("#scale-error", Static)
+        error.update(f"✖ {reason}" if reason else "")
+        error.display = bool(reason)
 
     def _start(self) -> None:
         try:

@@ -84,6 +84,8 @@ class CommandPanel(Vertical):
     CommandPanel Checkbox { border: none; padding: 0; height: 1; width: 1fr; background: $surface; }
     CommandPanel .buttons { height: 1; margin-top: 0; }
     CommandPanel .buttons Button { min-width: 5; width: 1fr; }
+    CommandPanel .buttons Button.tight { margin-left: 1; }
+    CommandPanel .buttons Button.tight:first-child { margin-left: 0; }
     CommandPanel #outcome { height: 3; }
     """
 
@@ -128,10 +130,14 @@ class CommandPanel(Vertical):
             yield Button("Send ⏎", id="send", variant="primary", compact=True)
             yield Button("Stop s", id="stop", variant="warning", compact=True)
         with Horizontal(classes="buttons"):
-            yield Button("Calib c", id="calibrate", compact=True)
-            yield Button(f"Scale {SCALE_CAL}", id="calibrate-scale", compact=True)
-            yield Button("Gyro g", id="gyro", compact=True)
-            yield Button("Clr x", id="clear-estop", compact=True)
+            for label, bid in (("Calib c", "calibrate"), (f"Scale {SCALE_CAL}", "calibrate-scale"),
+                               ("Gyro g", "gyro"), ("Clr x", "clear-estop")):
+                button = Button(label, id=bid, compact=True, classes="tight")
+                # four in 30 cells at 80 columns: without the label's padding, a cell apart,
+                # each keeps its key letter (CSS refuses "line-pad: 0", the style takes it)
+                button.styles.line_pad = 0
+                button.styles.min_width = len(label)
+                yield button
         yield self._outcome
 
     # --- forms ------------------------------------------------------------------------------
