@@ -99,6 +99,9 @@ def test_scale_calibration_dialog(snap_compare, make_fake_app) -> None:
     async def run_before(pilot) -> None:
         await _ready(pilot)
         await pilot.press("k")
+        await wait_until(pilot, lambda: getattr(pilot.app.focused, "id", "") == "scale-turns",
+                         what="the dialog, its turns field focused")
+        pilot.app.focused.cursor_blink = False  # a blinking cursor is a coin toss per picture
         await pilot.pause()
 
     assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
