@@ -521,6 +521,11 @@ class GroundStationApp(App[int]):
         self.push_screen(ScaleCalibrationScreen(
             self.speed_limits, truth=identity is not None and identity.is_emulator))
 
+    def procedure_running(self, label: str | None) -> None:
+        """A procedure of several moves (the scale calibration) started (``label``) or ended
+        (None): the dashboard shows its moves' progress, and quitting stops the robot first."""
+        self._active_move = label
+
     def action_clear_estop(self) -> None:
         self.send_command(CmdClearEstop(request_id=PLACEHOLDER_REQUEST_ID), "clear e-stop")
 

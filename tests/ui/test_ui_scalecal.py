@@ -33,8 +33,9 @@ async def _open(pilot, app: GroundStationApp) -> ScaleCalibrationScreen:
     await wait_until(pilot, lambda: app.connected and app.params, timeout=20,
                      what="handshake and PARAM_LIST")
     await press(pilot, "k")
-    await wait_until(pilot, lambda: isinstance(app.screen, ScaleCalibrationScreen),
-                     what="the scale calibration dialog")
+    await wait_until(pilot, lambda: isinstance(app.screen, ScaleCalibrationScreen)
+                     and getattr(app.focused, "id", "") == "scale-turns",
+                     what="the scale calibration dialog, its turns field focused")
     return _dialog(app)
 
 
@@ -126,10 +127,27 @@ async def test_the_emergency_stop_ends_the_turns_and_nothing_is_written(emulator
         dialog = await _open(pilot, app)
         await press(pilot, *CLEAR, "4", "enter")
         await wait_until(pilot, lambda: app.snapshot.state == MoveState.TURN, timeout=30,
-                         what="turning")
+                         what=f"turning ({dialog.step}: {dialog.refusal})")
         await press(pilot, "space")
         await wait_until(pilot, lambda: dialog.step == "setup", timeout=20,
                          what="the calibration ended")
         assert "ABORTED_ESTOP" in dialog.refusal and "gyro_scale not changed" in dialog.refusal
-        assert app.snapshot.state == MoveState.ESTOP
+        await wait_until(pilot, lambda: app.snapshot.state == MoveState.ESTOP, what="ESTOP")
         assert emulator_backend.link.stats.tx_by_type.get("PARAM_SET", 0) == 0
+
+
+@pytest.mark.slow
+async def test_stop_in_the_dialog_ends_the_turns_and_nothing_is_written(emulator_backend,
+                                                                        tmp_path) -> None:
+    app = GroundStationApp(emulator_backend, log_dir=tmp_path)
+    async with app.run_test(size=SIZE) as pilot:
+        dialog = await _open(pilot, app)
+        await press(pilot, *CLEAR, *"-4", "enter")  # four turns clockwise
+        await wait_until(pilot, lambda: app.snapshot.state == MoveState.TURN, timeout=30,
+                         what=f"turning ({dialog.step}: {dialog.refusal})")
+        await press(pilot, "s")
+        await wait_until(pilot, lambda: dialog.step == "setup", timeout=20,
+                         what="the calibration ended")
+        assert "ABORTED" in dialog.refusal and "gyro_scale not changed" in dialog.refusal
+        assert emulator_backend.link.stats.tx_by_type.get("PARAM_SET", 0) == 0
+        assert emulator_backend.link.stats.tx_by_type.get("CMD_STOP", 0) >= 1

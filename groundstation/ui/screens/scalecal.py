@@ -210,6 +210,7 @@ class ScaleCalibrationScreen(ModalScreen[int | None]):
                          f"{speed:g} m/s")
         self.gs.log_ui(Severity.INFO, "command", f"scale calibration: {turns} turn(s) at "
                                                   f"{speed:g} m/s")
+        self.gs.procedure_running("scale calibration")
         self.run_worker(partial(self._turns_worker, turns, speed), thread=True,
                         exit_on_error=False, group="scale-calibration", name="scale turns")
 
@@ -234,6 +235,7 @@ class ScaleCalibrationScreen(ModalScreen[int | None]):
 
     @on(ScaleFailed)
     def _failed(self, message: ScaleFailed) -> None:
+        self.gs.procedure_running(None)
         self.step = "setup"
         self._show_step()
         self._set_status("")
@@ -243,6 +245,7 @@ class ScaleCalibrationScreen(ModalScreen[int | None]):
 
     @on(ScaleMeasured)
     def _measured(self, message: ScaleMeasured) -> None:
+        self.gs.procedure_running(None)
         m = self.measured = message.measured
         self.step = "answer"
         self._show_step()
