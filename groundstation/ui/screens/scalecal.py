@@ -156,7 +156,7 @@ class ScaleCalibrationScreen(ModalScreen[int | None]):
             yield Static("", id="scale-error")
             with Horizontal(classes="buttons"):
                 yield Button("Start ⏎", id="scale-start", variant="primary", compact=True)
-                yield Button("Truth", id="scale-truth", compact=True)
+                yield Button("Truth (sim)", id="scale-truth", compact=True)
                 yield Button("Write ⏎", id="scale-write", variant="primary", compact=True)
                 yield Button("Stop s", id="scale-stop", variant="warning", compact=True)
                 yield Button("Cancel esc", id="scale-cancel", compact=True)
