@@ -7,6 +7,7 @@ from __future__ import annotations
 import asyncio
 
 import pytest
+from textual.widgets import Button
 from ui_support import log_texts, press, screen_text, wait_until
 
 from firmware_emulator.hardware import Plant, PlantParams
@@ -90,11 +91,13 @@ async def test_a_scale_calibration_answered_from_the_truth_writes_the_units_scal
         assert dialog.query_one("#scale-truth").display  # an emulator: the truth may answer
         await press(pilot, *"400", "enter")
         await wait_until(pilot, lambda: "-180..180 deg" in dialog.refusal, what="refused")
-        await pilot.click("#scale-truth")
+        # press(), not a click: the refusal line just moved the buttons, a click could land on
+        # the layout before it
+        dialog.query_one("#scale-truth", Button).press()
         await wait_until(pilot, lambda: dialog.step == "confirm", what="the new scale shown")
         new = dialog.new_ppm
         sets = emulator_backend.link.stats.tx_by_type.get("PARAM_SET", 0)
-        await pilot.click("#scale-write")
+        dialog.query_one("#scale-write", Button).press()
         await wait_until(pilot, lambda: _gyro_scale(app) == new, timeout=20,
                          what="gyro_scale written and read back")
         assert emulator_backend.link.stats.tx_by_type.get("PARAM_SET", 0) > sets
