@@ -52,7 +52,13 @@ from protocol import (
 from protocol.constants import PROTOCOL_MINOR
 from protocol.framing import encode_raw_frame
 from protocol.messages import clock_ms
-from protocol.timing import LOCKSTEP_HOST_GONE_MS, LOCKSTEP_WINDOW_MS, U32_HALF, u32_diff
+from protocol.timing import (
+    LOCKSTEP_HOST_GONE_MS,
+    LOCKSTEP_WINDOW_MS,
+    U32_HALF,
+    u32_after,
+    u32_diff,
+)
 from protocol.versions import MINORS, schema_hash_at
 
 R = ResultCode
@@ -208,10 +214,10 @@ def hold_at_start(ctx: Context) -> str:
         t = None if r.msg is None else clock_ms(r.msg)
         if t is None:
             return False
-        if not base or (t - base[0]) & 0xFFFFFFFF >= 0x80000000:
+        if not base or not u32_after(t, base[0]):
             base[:] = [t]  # the first, or the clock went back (a reboot): from here on
             return False
-        advance = (t - base[0]) & 0xFFFFFFFF
+        advance = u32_diff(t, base[0])
         ours = max(0.0, r.host_time - opened)
         if advance > worst[0]:
             worst[:] = [advance, ours]

@@ -18,12 +18,12 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from differential import Action, Overruns, Trace, _field_diff, _frames
+from differential import Action, Trace, _field_diff, _frames, drive
 from differential import run as run_device
 
 from firmware_emulator.arm import ArmDevice
 from firmware_emulator.config import EmulatorConfig
-from protocol import DeviceInfo, DeviceStatus, FrameEncoder, Heartbeat, Message, StreamDecoder
+from protocol import DeviceInfo, DeviceStatus, Message, StreamDecoder
 from protocol import Frame as ProtoFrame
 
 BY_DESIGN = ("board", "serial_number", "bytes_tx")
@@ -39,43 +39,8 @@ def run_arm(script: Iterable[tuple[int, Action]], periods: int, *,
     kept and whose motor events are not: what UART0 still had to send at the script's end
     (at 115200 baud a period carries 113 bytes; the native run hands its bytes over at once)."""
     cfg = replace(config or EmulatorConfig(), firmware="model")
-    dev = ArmDevice(cfg, elf=elf)
-    trace = Trace("arm")
-    events: list[tuple[Any, ...]] = []
-    plant = dev.plant
-    command, cut = plant.command_wheels, plant.emergency_cut
-
-    def record_command(left: int, right: int, tick: int | None = None) -> int:
-        events.append(("command", tick, left, right))
-        return command(left, right, tick)
-
-    def record_cut() -> None:
-        events.append(("cut", dev.tick))
-        cut()
-
-    plant.command_wheels = record_command
-    plant.emergency_cut = record_cut
-    by_period: dict[int, list[Action]] = {}
-    for k, action in script:
-        by_period.setdefault(k, []).append(action)
-    enc = FrameEncoder()
-    for k in range(periods + drain):
-        for action in by_period.get(k, ()):
-            if isinstance(action, Overruns):
-                dev.note_uart_overruns(action.n)
-            elif isinstance(action, bytes):
-                dev.receive(action)
-            else:
-                dev.receive(enc.encode(action))
-        if heartbeat_every and k % heartbeat_every == 0 and not (silent and k in silent):
-            dev.receive(enc.encode(Heartbeat(dev.time_ms & 0xFFFFFFFF, 0, 0, 0)))
-        dev.advance()
-        trace.host.append(dev.take_tx(1 << 20))
-        if k < periods:
-            trace.motor.append(list(events))
-        events.clear()
-    trace.device = dev
-    return trace
+    return drive(ArmDevice(cfg, elf=elf), Trace("arm"), script, periods, tx_budget=1 << 20,
+                 heartbeat_every=heartbeat_every, silent=silent, drain_periods=drain)
 
 
 def _normalise(msg: Any) -> Any:

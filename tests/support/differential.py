@@ -22,7 +22,7 @@ from typing import Any
 
 from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.device import Device
-from protocol import FrameEncoder, Heartbeat, Message, StreamDecoder
+from protocol import FrameEncoder, Heartbeat, Message, StreamDecoder, u32
 from protocol.framing import Frame
 
 
@@ -52,8 +52,17 @@ def run(firmware: str, script: Iterable[tuple[int, Action]], periods: int, *,
         silent: range | None = None) -> Trace:
     """Run ``periods`` servo periods of ``script`` on ``firmware`` (see the module docstring)."""
     cfg = replace(config or EmulatorConfig(), firmware=firmware)
-    dev = Device(cfg)
-    trace = Trace(firmware)
+    return drive(Device(cfg), Trace(firmware), script, periods, tx_budget=drain,
+                 heartbeat_every=heartbeat_every, silent=silent)
+
+
+def drive(dev: Any, trace: Trace, script: Iterable[tuple[int, Action]], periods: int, *,
+          tx_budget: int, heartbeat_every: int, silent: range | None,
+          drain_periods: int = 0) -> Trace:
+    """The one stepping loop of every differential harness: ``script`` into ``dev`` period by
+    period, heartbeats, then ``drain_periods`` more (heartbeats only) whose host bytes are kept
+    and whose motor events are not; each period's host bytes (at most ``tx_budget``) and
+    motor-link events (every wheel command and cut, with its tick) go into ``trace``."""
     events: list[tuple[Any, ...]] = []
     plant = dev.plant
     command, cut = plant.command_wheels, plant.emergency_cut
@@ -72,7 +81,7 @@ def run(firmware: str, script: Iterable[tuple[int, Action]], periods: int, *,
     for k, action in script:
         by_period.setdefault(k, []).append(action)
     enc = FrameEncoder()
-    for k in range(periods):
+    for k in range(periods + drain_periods):
         for action in by_period.get(k, ()):
             if isinstance(action, Overruns):
                 dev.note_uart_overruns(action.n)
@@ -81,10 +90,11 @@ def run(firmware: str, script: Iterable[tuple[int, Action]], periods: int, *,
             else:
                 dev.receive(enc.encode(action))
         if heartbeat_every and k % heartbeat_every == 0 and not (silent and k in silent):
-            dev.receive(enc.encode(Heartbeat(dev.time_ms & 0xFFFFFFFF, 0, 0, 0)))
+            dev.receive(enc.encode(Heartbeat(u32(dev.time_ms), 0, 0, 0)))
         dev.advance()
-        trace.host.append(dev.take_tx(drain))
-        trace.motor.append(list(events))
+        trace.host.append(dev.take_tx(tx_budget))
+        if k < periods:
+            trace.motor.append(list(events))
         events.clear()
     trace.device = dev
     return trace
