@@ -223,8 +223,7 @@ def _run(link: Link, spec: MoveSpec, gyro: bool, calibrate_s: float,
     truth = has_truth(link)
     if truth and not link.wait_for(lambda: store.truth.total > 0, 3.0):
         truth = False
-    start_row = store.truth.last() if truth else None
-    cursor = store.truth.total
+    start_row, cursor = _truth_start(link) if truth else (None, store.truth.total)
     handle = _send(link, spec)
     try:
         _follow(handle, progress, spec.kind)
@@ -233,8 +232,7 @@ def _run(link: Link, spec: MoveSpec, gyro: bool, calibrate_s: float,
         if exc.result != ResultCode.NOT_CALIBRATED or calibrated_now:
             raise
         calibrate(link, calibrate_s, progress)  # the flags we saw were stale
-        start_row = store.truth.last() if truth else None
-        cursor = store.truth.total
+        start_row, cursor = _truth_start(link) if truth else (None, store.truth.total)
         handle = _send(link, spec)
         _follow(handle, progress, spec.kind)
         result = _wait(handle)
@@ -286,6 +284,19 @@ def _wait(handle: Handle) -> CommandResult | CommandLost:
         return handle.wait()
     except CommandLost as exc:
         return exc
+
+
+def _truth_start(link: Link) -> tuple[Any, int]:
+    """The move's start pose: a SIM_TRUTH stamped after the latest device time seen, and the
+    row count before it. A calibration resets the pose (and so the frame SIM_TRUTH is given
+    in) in the period of its final ACK, and SIM_TRUTH comes only every other period: the last
+    row received with the ACK may still be in the old frame, off by the previous moves'
+    heading."""
+    store = link.store
+    now_ms = link.device_time_ms
+    if now_ms is not None:
+        link.wait_for(lambda: _truth_after(store, now_ms), 3.0)
+    return store.truth.last(), store.truth.total
 
 
 def _truth_after(store: Any, time_ms: int) -> bool:
