@@ -10,6 +10,7 @@ bench), against 0 (off). Paired: a seed meets the same unit and noise in both.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -47,13 +48,42 @@ class Summary:
     on_mm: Spread
     paired_gain_mm: Spread
     """Per seed |y| without compensation minus |y| with it (positive: it helped)."""
+    off_heading_deg: Spread
+    """True end heading (SIM_TRUTH, signed, CCW +) without compensation: the warm-up's
+    systematic part is its mean, the seeds' own errors its spread."""
+    on_heading_deg: Spread
+    paired_shift_deg: Spread
+    """Per seed end heading with compensation minus without: what the compensation removed."""
+    duration_s: Spread
 
 
 def summarise(records: Sequence[RunRecord], opts: Options) -> Summary:
-    by: dict[int, dict[int, float]] = {}
+    lat: dict[int, dict[int, float]] = {}
+    head: dict[int, dict[int, float]] = {}
+    dur: list[float] = []
     for r in records:
         if r.ok and r.lateral_mm():
-            by.setdefault(int(r.tags["gyro_tc"]), {})[r.seed] = abs(r.lateral_mm()[-1])
-    off, on = by.get(0, {}), by.get(TC_UDPS_K, {})
+            tc = int(r.tags["gyro_tc"])
+            lat.setdefault(tc, {})[r.seed] = abs(r.lateral_mm()[-1])
+            head.setdefault(tc, {})[r.seed] = float(r.truth["heading_change_deg"])
+            dur.append(float(r.odometry["duration_s"]))
+    off, on = lat.get(0, {}), lat.get(TC_UDPS_K, {})
+    h_off, h_on = head.get(0, {}), head.get(TC_UDPS_K, {})
     return Summary(distance(opts), Spread.of(off.values()), Spread.of(on.values()),
-                   Spread.of(off[k] - on[k] for k in off if k in on))
+                   Spread.of(off[k] - on[k] for k in off if k in on),
+                   Spread.of(h_off.values()), Spread.of(h_on.values()),
+                   Spread.of(h_on[k] - h_off[k] for k in h_off if k in h_on), Spread.of(dur))
+
+
+def warmup_heading_deg(slope_dps_per_c: float, warmup_c: float, tau_s: float,
+                       calibrate_s: float, run_s: float) -> float:
+    """The first-order model's heading error from the warm-up (deg, CCW +): the null rises by
+    slope x warmup x (1 - exp(-t / tau)) after power-on; the calibration (taken as starting at
+    power-on) removes its mean over [0, calibrate_s], and the loop, holding the gyro's heading,
+    turns the body by minus the integral of the rest over the run that follows."""
+    def integral(t0: float, t1: float) -> float:  # of 1 - exp(-t / tau) dt
+        return (t1 - t0) + tau_s * (math.exp(-t1 / tau_s) - math.exp(-t0 / tau_s))
+
+    cal = integral(0.0, calibrate_s) / calibrate_s
+    rise = integral(calibrate_s, calibrate_s + run_s) - cal * run_s
+    return -slope_dps_per_c * warmup_c * rise

@@ -7,6 +7,7 @@ from groundstation.experiments.session import SETTLE_MS, SPEEDUP
 from groundstation.link.heartbeat import LOCKSTEP_STEP_MS
 from groundstation.report.markdown import num
 from groundstation.report.sections.base import Context, Section
+from groundstation.report.sections.model import REST_QUANTUM_S
 
 
 def render(ctx: Context) -> Section:
@@ -51,9 +52,11 @@ holds at any speed-up. Host bytes enter the emulated line at the simulation's fr
 effect depends on the order of bytes and periods, never on the wall clock. Finally, per-move
 random epochs: at each accepted move or calibration the plant's process noise restarts from
 `SeedSequence([seed, epoch])` (epoch = accepted moves and calibrations since boot), move
-references are taken relative to the move's start, and the gyro drift is put back to the value
-its calibration saw. The ground station adds one rule of its own: after each move it lets
-{SETTLE_MS} ms of device time pass before the next command, so that every command meets a
+references are taken relative to the move's start, and the gyro drift evolves over the rest
+between moves in whole {REST_QUANTUM_S} s steps of device time (section 3), so how long the host
+took to send the next command cannot change it. The ground station adds one rule of its own:
+after each move it lets {SETTLE_MS} ms of device time pass before the next command, so that
+every command meets a
 plant at exact rest (the motors' speed decays for some 0.8 s after a stop, and a command sent
 inside that tail would depend on how fast the host reacted). So a run depends on its seed and
 its command sequence only: not on the wall clock, the speed-up, or how two jobs share the CPU
