@@ -27,7 +27,16 @@ from groundstation.errors import (
 from groundstation.link import CommandHandle as Handle
 from groundstation.link import CommandResult, Link
 from groundstation.link.link import LinkState
-from protocol import Capability, ParamValue, ResultCode, StatusFlags, u32_after, u32_signed
+from protocol import (
+    Ack,
+    Capability,
+    ParamValue,
+    ResultCode,
+    StatusFlags,
+    u32,
+    u32_after,
+    u32_signed,
+)
 from protocol.procedures import DEFAULT_CALIBRATION_S
 
 ProgressFn = Callable[[float, str], None]
@@ -287,15 +296,20 @@ def _wait(handle: Handle) -> CommandResult | CommandLost:
 
 
 def _truth_start(link: Link) -> tuple[Any, int]:
-    """The move's start pose: a SIM_TRUTH stamped after the latest device time seen, and the
-    row count before it. A calibration resets the pose (and so the frame SIM_TRUTH is given
-    in) in the period of its final ACK, and SIM_TRUTH comes only every other period: the last
-    row received with the ACK may still be in the old frame, off by the previous moves'
-    heading."""
+    """The move's start pose, and the row count before it: a SIM_TRUTH stamped after both the
+    latest device time seen and the period of the latest ACK. A calibration resets the pose
+    (and with it the frame SIM_TRUTH is given in) in the period of its final ACK, and SIM_TRUTH
+    comes only every other period: the row last received may still be in the old frame, off by
+    the previous moves' heading (4 of 2220 report runs were)."""
     store = link.store
-    now_ms = link.device_time_ms
-    if now_ms is not None:
-        link.wait_for(lambda: _truth_after(store, now_ms), 3.0)
+    since = link.device_time_ms
+    latest_ack = store.latest.get(Ack.DEF.name)
+    if latest_ack is not None and latest_ack[1].time_ms:  # a 1.0 device leaves ACK.time_ms 0
+        after_ack = u32(latest_ack[1].time_ms + 1)
+        if since is None or u32_after(after_ack, since):
+            since = after_ack
+    if since is not None:
+        link.wait_for(lambda: _truth_after(store, since), 3.0)
     return store.truth.last(), store.truth.total
 
 
