@@ -1,10 +1,11 @@
 """``simulate``: rerun the paper's experiments in-process, as fast as the CPU allows.
 
-Each run boots a :class:`~firmware_emulator.device.Device` with the in-process transport (the
-C firmware of ``--firmware native`` is fed and read through frames), plays
-the host's part (HELLO, a HEARTBEAT every 100 ms of device time so failsafe never triggers,
-CMD_CALIBRATE at rest unless the gyro is off), sends one move and returns a JSON-able dict of
-the TRUE results measured on the plant, next to what the firmware believed (MOVE_RESULT).
+Each run boots a :class:`~firmware_emulator.device.Device` with the wire transport and no UART
+(the firmware's bytes go straight to the host and back), plays the host's part with the
+protocol's host session (:class:`InProcessHost`: the handshake, a HEARTBEAT every 100 ms of
+device time so failsafe never triggers, CMD_CALIBRATE at rest unless the gyro is off), sends
+one move and returns a JSON-able dict of the TRUE results measured on the plant, next to what
+the firmware believed (MOVE_RESULT).
 
 All true quantities are in the frame of the robot at the move's start: x along the start
 heading, y to its left (REP-103). The straight run's lateral deviation is y at each metre of
@@ -24,29 +25,26 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, replace
 from typing import Any
 
 from protocol import (
     PARAMS,
-    SCHEMA_HASH,
     Ack,
     CmdCalibrate,
     CmdPolygon,
     CmdStraight,
     CmdTurn,
-    Heartbeat,
-    Hello,
+    DeviceInfo,
+    Frame,
     Message,
     MoveResult,
     ResultCode,
-    next_request_id,
-    u32,
 )
+from protocol.host import CommandHandle, HostSession, InvalidCommand, SessionOptions
 from protocol.procedures import DEFAULT_CALIBRATION_S
 from protocol.scalecal import new_gyro_scale_ppm
-from protocol.timing import HEARTBEAT_PERIOD_MS
 
 from .config import EmulatorConfig, add_error_model_args, config_from_args
 from .device import Device
@@ -57,51 +55,109 @@ DEFAULT_CALIBRATE_MS = round(DEFAULT_CALIBRATION_S * 1000)
 (:data:`protocol.procedures.DEFAULT_CALIBRATION_S`, justified there)."""
 TRACK_POINTS = 400
 """Polygon tracks are downsampled to about this many points."""
-_HEARTBEAT_PERIODS = HEARTBEAT_PERIOD_MS // 10  # in servo periods of 10 ms
 _RAD2DEG = 180.0 / math.pi
 
 
+IN_PROCESS_OPTIONS = SessionOptions(
+    host_name="simulate",
+    command_options={"max_retries": 0, "probe_after": math.inf, "lost_after": math.inf})
+"""The in-process host's session settings. The link loses nothing, so no retransmissions and
+no probes (they would only add frames the device's tests count); a command the device does
+not answer ends in CommandTimeout after 250 ms of device time, and run_until_final's budget of
+periods bounds a long one."""
+
+
 class InProcessHost:
-    """The host side of an in-process session: numbered commands, a HEARTBEAT every 100 ms
-    of device time (echoing the device clock, so failsafe never triggers), and the messages
-    the device emitted. Also a convenient driver for tests.
+    """The host side of an in-process session: the protocol's host session
+    (:class:`protocol.host.HostSession`) on the device's clock, and the device it drives.
 
-    It speaks messages, not bytes, and paces itself on the device it holds, with the SPEC's
-    rules from :mod:`protocol.timing`; it does not drive the ground station's host session,
-    which would make the emulator import the ground station (the layers are protocol <-
-    emulator and protocol <- ground station)."""
+    Each :meth:`step` runs the session's timers at the device's time (its heartbeats: every
+    100 ms of device time, from the first step), hands the session's outbox to the device,
+    runs one servo period and feeds the device's output back to the session: bytes through
+    ``feed(bytes, t)`` with the wire transport, the decoded messages with ``transport=
+    "messages"``. Commands get the session's request ids and are tracked by its command
+    manager (final ACKs, long commands). Also a convenient driver for tests: :meth:`send`
+    queues any frame untracked, and ``heartbeats`` may be switched off and on.
 
-    def __init__(self, device: Device, *, heartbeats: bool = True) -> None:
+    The session is the protocol package's, not the ground station's (the layers are protocol
+    <- emulator and protocol <- ground station)."""
+
+    def __init__(self, device: Device, *, heartbeats: bool = True,
+                 options: SessionOptions = IN_PROCESS_OPTIONS) -> None:
         self.device = device
+        self.session = HostSession(port="in-process", now=self._now(), options=options)
+        self._wire = device.firmware.transport == "wire"
+        self._handles: dict[int, CommandHandle] = {}
         self.heartbeats = heartbeats
-        self._next_id = 1
 
-    def send(self, msg: Message) -> None:
-        self.device.submit(msg)
+    def _now(self) -> float:
+        return self.device.tick * 1e-4  # the session's time is the device's (s)
+
+    @property
+    def heartbeats(self) -> bool:
+        """Whether the session sends its heartbeats (on without a handshake, for tests that
+        send their own HELLO)."""
+        return self.session.heartbeat.enabled
+
+    @heartbeats.setter
+    def heartbeats(self, on: bool) -> None:
+        self.session.heartbeat.enabled = on
+
+    def handshake(self) -> DeviceInfo:
+        """SPEC §6 through the session: HELLO until DEVICE_INFO (heartbeats start then)."""
+        session = self.session
+        session.start_handshake(self._now())
+        for _ in range(100):
+            self.step()
+            if not session.handshaking:
+                break
+        if session.device_info is None:
+            raise SimulationError("the device did not answer HELLO")
+        return session.device_info
+
+    def send(self, msg: Message, flags: int = 0) -> None:
+        """Queue a frame as it is (not tracked); the device gets it at the next step."""
+        self.session.send(msg, flags)
 
     def next_request_id(self) -> int:
-        rid = self._next_id
-        self._next_id = next_request_id(rid)
-        return rid
+        """The session's next request id (for a command sent by hand with :meth:`send`)."""
+        return self.session.request_id()
 
     def command(self, cls: type[Message], **fields: Any) -> int:
         """Send a command with the next request_id; returns that id."""
         return self.submit(cls(request_id=0, **fields))
 
     def submit(self, msg: Message) -> int:
-        """Send a command message with the next request_id (replacing its own); returns it."""
-        rid = self.next_request_id()
-        self.send(msg._replace(request_id=rid))
-        return rid
+        """Send a command message with the next request_id (replacing its own); returns it.
+
+        A command outside the message table's ranges goes untracked, as it is: the device's
+        own checks are what a test of it wants to see."""
+        try:
+            handle = self.session.submit(msg, self._now())
+        except InvalidCommand:
+            rid = self.next_request_id()
+            self.send(msg._replace(request_id=rid))
+            return rid
+        self._handles[handle.request_id] = handle
+        return handle.request_id
 
     def step(self) -> list[Message]:
         """One servo period (with a heartbeat when one is due); the messages it produced."""
         dev = self.device
-        if self.heartbeats and (dev.tick // 100) % _HEARTBEAT_PERIODS == 0:
-            now = u32(dev.time_ms)
-            self.send(Heartbeat(now, now, 0, 0))
+        session = self.session
+        session.poll(self._now())
+        for out in session.frames_to_send():
+            if self._wire:
+                dev.receive(out.wire)
+            elif out.msg is not None:  # the messages transport takes no delimiters
+                dev.submit(out.msg)
         dev.advance()
-        return dev.drain_messages()
+        now = self._now()
+        if self._wire:
+            events = session.feed(dev.take_tx(dev.tx_pending), now)
+        else:
+            events = session.receive_messages(dev.drain_messages(), now)
+        return [ev.msg for ev in events if isinstance(ev, Frame)]
 
     def run(self, periods: int) -> list[Message]:
         """``periods`` servo periods; all the messages they produced."""
@@ -111,20 +167,22 @@ class InProcessHost:
         return out
 
     def run_until_final(self, request_id: int, max_periods: int,
-                        on_period: Any = None) -> tuple[Ack, MoveResult | None]:
-        """Step until the final ACK of ``request_id``; returns it and the MOVE_RESULT."""
-        result: MoveResult | None = None
+                        on_period: Callable[[], object] | None = None,
+                        ) -> tuple[Ack, MoveResult | None]:
+        """Step until the final ACK of a command sent with :meth:`submit` or :meth:`command`;
+        returns it and the MOVE_RESULT (from the session's command manager)."""
+        handle = self._handles.get(request_id)
+        if handle is None:
+            raise SimulationError(f"request {request_id} was not submitted through this host")
         for _ in range(max_periods):
-            for msg in self.step():
-                if isinstance(msg, MoveResult) and msg.request_id == request_id:
-                    result = msg
-                elif (isinstance(msg, Ack) and msg.request_id == request_id
-                      and ResultCode(msg.result).final):
-                    if on_period is not None:
-                        on_period()
-                    return msg, result
+            self.step()
             if on_period is not None:
                 on_period()
+            if handle.done():
+                del self._handles[request_id]
+                if handle.final is None:
+                    raise SimulationError(f"request {request_id}: {handle.error}")
+                return handle.final, handle.move_result
         raise SimulationError(f"request {request_id} did not finish in {max_periods} periods")
 
 
@@ -153,14 +211,13 @@ def _prepare(config: EmulatorConfig | None, seed: int, gyro: bool) -> EmulatorCo
     params = dict(cfg.params)
     params["gyro_enabled"] = 1 if gyro else 0
     params.setdefault("telemetry_rate", 0)  # the host reads the plant directly: no telemetry
-    return replace(cfg, seed=seed, transport="messages", params=params)
+    return replace(cfg, seed=seed, transport="wire", params=params)
 
 
 def _boot(cfg: EmulatorConfig, gyro: bool, calibrate_ms: int) -> tuple[Device, InProcessHost]:
     dev = Device(cfg)
-    host = InProcessHost(dev)
-    host.send(Hello(1, 0, SCHEMA_HASH, "simulate"))
-    host.step()
+    host = InProcessHost(dev, heartbeats=False)
+    host.handshake()
     if gyro:
         rid = host.command(CmdCalibrate, duration_ms=calibrate_ms)
         ack, _ = host.run_until_final(rid, calibrate_ms // 10 + 100)

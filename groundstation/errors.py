@@ -5,16 +5,15 @@ them into one line on stderr and exit status 1. Each failure the operator must t
 that cannot be opened, a silent device, another protocol version, another message table) has its
 own class, following rosserial's lesson that "lost sync" and "version mismatch" must not be
 confused.
+
+The link's and the commands' errors are the protocol's host session's
+(:mod:`protocol.host.errors`), each subclassed into this tree: :data:`HOST_ERRORS` makes the
+ground station's session raise these, which ``except protocol.host.X`` catches too.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
-from protocol import ResultCode
-
-if TYPE_CHECKING:  # pragma: no cover
-    from protocol import Ack, DeviceInfo
+from protocol.host import errors as host
 
 
 class GroundStationError(Exception):
@@ -47,7 +46,7 @@ class PortInUse(PortError):
         self.holder = holder
 
 
-class LinkClosed(LinkError):
+class LinkClosed(LinkError, host.LinkClosed):
     """The link was closed (by us, or the port went away) while something waited on it."""
 
 
@@ -55,132 +54,53 @@ class EmbeddedEmulatorError(LinkError):
     """The embedded emulator could not be started or died."""
 
 
-class HandshakeError(LinkError):
+class HandshakeError(LinkError, host.HandshakeError):
     """The handshake of SPEC §6 did not succeed."""
 
+    HOST = "this ground station"
 
-class NoAnswer(HandshakeError):
+
+class NoAnswer(HandshakeError, host.NoAnswer):
     """No DEVICE_INFO after the last HELLO: nothing answers on that port."""
 
-    def __init__(self, port: str, attempts: int, bytes_seen: int, frames_seen: int, *,
-                 device_rate: float | None = None, frames_per_s: float | None = None) -> None:
-        if bytes_seen == 0:
-            why = "nothing received"
-        elif frames_seen == 0:
-            why = f"{bytes_seen} bytes received but no valid frame (wrong baud rate or device?)"
-        else:
-            why = f"{frames_seen} valid frames received but no DEVICE_INFO"
-        if device_rate is not None and device_rate < 0.5:
-            why += (f"; the device runs slower than real time (its clock advanced "
-                    f"{device_rate:.3g} s per second): a slow emulator needs a longer wait")
-        elif frames_seen and frames_per_s is not None and frames_per_s < 2:
-            why += (f"; only {frames_per_s:.2g} frames/s arrive, where a device at real time "
-                    "sends at least 10 HEARTBEATs/s: it may run slower than real time")
-        super().__init__(f"{port}: no answer to {attempts} HELLOs ({why})")
-        self.device_rate = device_rate
-        self.port = port
-        self.attempts = attempts
-        self.bytes_seen = bytes_seen
-        self.frames_seen = frames_seen
 
-
-def _device_name(info: DeviceInfo) -> str:
-    name = info.firmware_name or "device"
-    return f"{name} {info.fw_major}.{info.fw_minor}.{info.fw_patch}"
-
-
-class VersionMismatch(HandshakeError):
+class VersionMismatch(HandshakeError, host.VersionMismatch):
     """The device speaks another protocol major version (read from the frozen DEVICE_INFO)."""
 
-    def __init__(self, port: str, device_major: int, ours: int, info: DeviceInfo | None) -> None:
-        who = _device_name(info) if info is not None else "the device"
-        super().__init__(f"{port}: protocol version mismatch: {who} speaks protocol "
-                         f"{device_major}.x, this ground station speaks {ours}.x")
-        self.port = port
-        self.device_major = device_major
-        self.ours = ours
-        self.info = info
 
-
-class SchemaMismatch(HandshakeError):
+class SchemaMismatch(HandshakeError, host.SchemaMismatch):
     """Same major version, but another message table (schema hash) at the same minor version."""
 
-    def __init__(self, port: str, device_hash: int, ours: int, info: DeviceInfo) -> None:
-        super().__init__(f"{port}: schema mismatch: {_device_name(info)} has message table "
-                         f"0x{device_hash:08X} (protocol {info.proto_major}.{info.proto_minor}), "
-                         f"this ground station 0x{ours:08X}")
-        self.port = port
-        self.device_hash = device_hash
-        self.ours = ours
-        self.info = info
 
-
-class DeviceRebooted(LinkError):
+class DeviceRebooted(LinkError, host.DeviceRebooted):
     """The device's clock went backwards: it rebooted and forgot every running command."""
 
 
 # --- commands -----------------------------------------------------------------------------------
 
 
-class CommandError(GroundStationError):
+class CommandError(GroundStationError, host.CommandError):
     """A command did not complete."""
 
 
-class InvalidCommand(CommandError, ValueError):
+class InvalidCommand(CommandError, host.InvalidCommand):
     """A command field is outside the range of the message table; it was not sent."""
 
-    def __init__(self, command: str, field: str, value: object, message: str) -> None:
-        super().__init__(f"{command}: {message}")
-        self.command = command
-        self.field = field
-        self.value = value
 
-
-class CommandTimeout(CommandError):
+class CommandTimeout(CommandError, host.CommandTimeout):
     """No ACK after the last retransmission (SPEC §8: 250 ms, 3 retries)."""
 
-    def __init__(self, command: str, request_id: int, sends: int) -> None:
-        super().__init__(f"{command} (request {request_id}): no ACK after {sends} sends")
-        self.command = command
-        self.request_id = request_id
-        self.sends = sends
 
-
-class CommandLost(CommandTimeout):
+class CommandLost(CommandTimeout, host.CommandLost):
     """A long command was accepted, then nothing was heard of it for 3 s (SPEC §8)."""
 
-    def __init__(self, command: str, request_id: int, sends: int, silent_s: float) -> None:
-        CommandError.__init__(self, f"{command} (request {request_id}): accepted, then no "
-                              f"progress for {silent_s:.1f} s")
-        self.command = command
-        self.request_id = request_id
-        self.sends = sends
 
-
-class CommandRefused(CommandError):
+class CommandRefused(CommandError, host.CommandRefused):
     """The device refused the command; ``field`` names the offending field for INVALID_ARGUMENT."""
 
-    def __init__(self, command: str, request_id: int, result: ResultCode,
-                 field: str | None, detail: int) -> None:
-        text = f"{command} refused: {result.name}"
-        if field is not None:
-            text += f" (field {field}, limit {detail})"
-        super().__init__(text)
-        self.command = command
-        self.request_id = request_id
-        self.result = result
-        self.field = field
-        self.detail = detail
 
-
-class CommandFailed(CommandError):
+class CommandFailed(CommandError, host.CommandFailed):
     """The device ran the command but it ended early (ABORTED_*) or FAILED."""
-
-    def __init__(self, command: str, ack: Ack) -> None:
-        super().__init__(f"{command}: {ResultCode(ack.result).name}")
-        self.command = command
-        self.ack = ack
-        self.result = ResultCode(ack.result)
 
 
 class ParamError(CommandError):
@@ -196,3 +116,12 @@ class RecordingError(GroundStationError):
 
 class ReplayError(RecordingError):
     """A recording cannot be replayed (no frames, bad time range...)."""
+
+
+HOST_ERRORS = host.ErrorTypes(
+    no_answer=NoAnswer, version_mismatch=VersionMismatch, schema_mismatch=SchemaMismatch,
+    device_rebooted=DeviceRebooted, invalid_command=InvalidCommand,
+    command_timeout=CommandTimeout, command_lost=CommandLost, command_refused=CommandRefused,
+    command_failed=CommandFailed)
+"""What the ground station's host session raises: the protocol session's errors, as members
+of this tree (so ``main()`` reports each as one line)."""

@@ -26,13 +26,6 @@ from groundstation.errors import (
     ParamError,
 )
 from groundstation.link.commands import CommandHandle
-from groundstation.link.handshake import (
-    HELLO_ATTEMPTS,
-    HELLO_BUDGET_S,
-    HELLO_INTERVAL_S,
-    HOST_NAME,
-)
-from groundstation.link.heartbeat import HEARTBEAT_PERIOD_S, LOCKSTEP_STEP_MS
 from groundstation.link.reader import ReaderThread
 from groundstation.link.session import (
     LINK_LOST_S,
@@ -46,6 +39,7 @@ from groundstation.link.session import (
     LinkState,
     Rebooted,
     SessionEvent,
+    SessionOptions,
     StateChanged,
 )
 from groundstation.link.transport import Transport
@@ -135,26 +129,19 @@ class _SessionAttr:
 
 
 class Link:
-    """A session with one device over one transport. Use as a context manager or open/close."""
+    """A session with one device over one transport. Use as a context manager or open/close.
+
+    The session's settings are its :class:`SessionOptions`: ``options``, or keyword arguments
+    naming their fields (``Link(transport, handshake_budget_s=1.0)``), or both."""
 
     def __init__(self, transport: Transport, *, store: Store | None = None,
-                 listeners: Iterable[LinkListener] = (), host_name: str = HOST_NAME,
-                 lost_after_s: float = LINK_LOST_S,
-                 heartbeat_period_s: float = HEARTBEAT_PERIOD_S,
-                 lockstep_step_ms: int = LOCKSTEP_STEP_MS,
-                 handshake_attempts: int | None = HELLO_ATTEMPTS,
-                 handshake_budget_s: float = HELLO_BUDGET_S,
-                 handshake_interval_s: float = HELLO_INTERVAL_S,
-                 command_options: dict[str, float] | None = None) -> None:
+                 listeners: Iterable[LinkListener] = (), options: SessionOptions | None = None,
+                 **settings: Any) -> None:
         self.transport = transport
         self.store = store if store is not None else Store()
         self._listeners: list[LinkListener] = list(listeners)
-        self.session = HostSession(
-            port=transport.name, host_name=host_name, now=time.monotonic(),
-            lost_after_s=lost_after_s, heartbeat_period_s=heartbeat_period_s,
-            lockstep_step_ms=lockstep_step_ms, handshake_attempts=handshake_attempts,
-            handshake_budget_s=handshake_budget_s, handshake_interval_s=handshake_interval_s,
-            command_options=command_options)
+        self.session = HostSession(port=transport.name, now=time.monotonic(), options=options,
+                                   **settings)
         # one lock around every session call and the write of what it queued, so frames
         # leave in the order the session built them (heartbeats in the order of their echoes);
         # the store and the listeners get the events outside it, so a slow listener (a

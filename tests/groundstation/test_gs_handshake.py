@@ -9,8 +9,9 @@ from gs_fakedevice import FakeDevice, PtyPort, device_info
 
 from groundstation.errors import NoAnswer, PortError, SchemaMismatch, VersionMismatch
 from groundstation.link import Link, LinkState, SerialTransport
-from groundstation.link.handshake import HELLO_BUDGET_S, _DeviceRate
+from groundstation.link.handshake import HELLO_BUDGET_S
 from protocol import PROTOCOL_MINOR, SCHEMA_HASH, Hello
+from protocol.host.handshake import _DeviceRate
 
 
 def test_handshake_succeeds_and_starts_heartbeats(pty_device: FakeDevice) -> None:

@@ -1,20 +1,48 @@
-"""The sans-I/O host session: bytes in, events out, an outbox; times given, no threads."""
+"""The sans-I/O host session (protocol.host): bytes in, events out, an outbox; times given,
+no threads. The ground station's session is this one with its own errors (last tests)."""
 
 from __future__ import annotations
 
 from itertools import pairwise
 
 import pytest
-from gs_fakedevice import device_info
 
 import protocol as p
-from groundstation.errors import CommandTimeout, DeviceRebooted, NoAnswer
-from groundstation.link import session as hs
-from groundstation.link.commands import CommandState
-from protocol import Ack, CmdStop, CmdStraight, Frame, FrameFlags, Heartbeat, Hello, Telemetry
+import protocol.host
+from protocol import (
+    Ack,
+    Capability,
+    CmdStop,
+    CmdStraight,
+    DeviceInfo,
+    Frame,
+    FrameFlags,
+    Heartbeat,
+    Hello,
+    Telemetry,
+)
+from protocol.host import (
+    CommandManager,
+    CommandState,
+    CommandTimeout,
+    DeviceRebooted,
+    NoAnswer,
+    SessionOptions,
+)
+from protocol.host import session as hs
 
 LinkState = hs.LinkState
 HostSession = hs.HostSession
+
+
+def device_info(**over: object) -> DeviceInfo:
+    values: dict[str, object] = dict(
+        proto_major=1, proto_minor=p.PROTOCOL_MINOR, schema_hash=p.SCHEMA_HASH,
+        capabilities=int(Capability.GYRO | Capability.ENCODERS), fw_major=0, fw_minor=9,
+        fw_patch=1, servo_period_us=10_000, serial_number=7, firmware_name="fake-fw",
+        board="test-board")
+    values.update(over)
+    return DeviceInfo(**values)
 
 
 class Device:
@@ -221,3 +249,71 @@ def test_a_refused_handshake_after_a_reboot_is_retried_a_hello_interval_later() 
     session.poll(0.46)
     assert Hello in [type(f.msg) for f in device.heard(session)]
     assert session.handshaking
+
+
+# --- settings ---------------------------------------------------------------------------------
+
+
+def test_settings_come_as_options_or_as_their_field_names() -> None:
+    opts = SessionOptions(handshake_budget_s=1.0, host_name="bench")
+    assert opts.but() is opts and opts.but(host_name="x").host_name == "x"
+    session = HostSession(options=opts, handshake_interval_s=0.5)
+    assert (session.handshake_budget_s, session.handshake_interval_s) == (1.0, 0.5)
+    assert session.host_name == "bench"
+    assert HostSession().host_name == "host" and HostSession().lost_after_s == 0.5
+    with pytest.raises(TypeError):
+        HostSession(handshake_budget=1.0)  # a misspelt setting is an error, not ignored
+
+
+def test_command_options_reach_the_command_manager() -> None:
+    session = HostSession(command_options={"max_retries": 0, "retry_interval": 0.1})
+    assert session.commands.max_retries == 0 and session.commands.retry_interval == 0.1
+
+
+# --- a client's exception tree ----------------------------------------------------------------
+
+
+def test_the_protocol_session_raises_the_protocol_errors() -> None:
+    sent: list[p.Message] = []
+    mgr = CommandManager(lambda msg, flags: sent.append(msg), clock=lambda: 0.0)
+    with pytest.raises(p.host.InvalidCommand) as exc:
+        mgr.submit(CmdStraight(request_id=0, distance_mm=1, speed_mm_s=60_000))
+    assert type(exc.value) is p.host.InvalidCommand and isinstance(exc.value, ValueError)
+    assert isinstance(exc.value, p.ProtocolError) and not sent
+
+
+def test_the_ground_station_session_raises_its_own_subclasses() -> None:
+    from groundstation import errors as gs
+    from groundstation.link.session import HostSession as GroundStationSession
+
+    session = GroundStationSession(port="mem", handshake_budget_s=0.25)
+    assert session.host_name == "groundstation"
+    session.start_handshake(0.0)
+    (failed,) = _kinds(session.poll(0.25), hs.HandshakeFailed)
+    # one class in both trees: the CLI reports it, and the protocol's except catches it
+    assert type(failed.error) is gs.NoAnswer and isinstance(failed.error, NoAnswer)
+    assert isinstance(failed.error, gs.GroundStationError)
+    session = GroundStationSession(port="mem")
+    session.start_handshake(0.0)
+    wrong = Device().frames(device_info(schema_hash=p.SCHEMA_HASH ^ 1))
+    (failed,) = _kinds(session.feed(wrong, 0.01), hs.HandshakeFailed)
+    assert type(failed.error) is gs.SchemaMismatch
+    assert isinstance(failed.error, p.host.SchemaMismatch)
+    assert "this ground station 0x" in str(failed.error)
+    assert str(p.host.VersionMismatch("p", 2, 1, None)).endswith("this host speaks 1.x")
+    session = GroundStationSession(port="mem")
+    handle = session.submit(CmdStop(request_id=0), 0.0)
+    for k in range(1, 5):
+        session.poll(0.25 * k)
+    assert type(handle.error) is gs.CommandTimeout
+
+
+def test_the_protocol_package_does_not_import_the_ground_station() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys, protocol.host, firmware_emulator.simulate\n"
+            "print(sorted(m for m in sys.modules if m.startswith('groundstation')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=60, check=True)
+    assert out.stdout.strip() == "[]"
