@@ -37,11 +37,11 @@ from protocol import (
     CmdStraight,
     CmdTurn,
     DeviceInfo,
-    Frame,
     Message,
     MoveResult,
     ResultCode,
 )
+from protocol.framing import Frame
 from protocol.host import CommandHandle, HostSession, InvalidCommand, SessionOptions
 from protocol.procedures import DEFAULT_CALIBRATION_S
 from protocol.scalecal import new_gyro_scale_ppm

@@ -27,28 +27,15 @@ from groundstation.errors import (
 )
 from groundstation.link.commands import CommandHandle
 from groundstation.link.reader import ReaderThread
-from groundstation.link.session import (
-    LINK_LOST_S,
-    REBOOT_MARGIN_MS,
-    CommandEvent,
-    HandshakeDone,
-    HandshakeFailed,
-    HostSession,
-    LinkLost,
-    LinkRestored,
-    LinkState,
-    Rebooted,
-    SessionEvent,
-    SessionOptions,
-    StateChanged,
-)
+from groundstation.link.session import HostSession
 from groundstation.link.transport import Transport
 from groundstation.store import Store
 from protocol import DeviceInfo, Frame, FrameError, Message, Severity
+from protocol.host import session as hs
+from protocol.host.session import LinkState, SessionEvent, SessionOptions
 
 SERVICE_PERIOD_S = 0.02
-__all__ = ["LINK_LOST_S", "REBOOT_MARGIN_MS", "SERVICE_PERIOD_S", "Link", "LinkListener",
-           "LinkState", "QueueListener"]
+__all__ = ["SERVICE_PERIOD_S", "Link", "LinkListener", "LinkState", "QueueListener"]
 
 
 class LinkListener:
@@ -311,10 +298,10 @@ class Link:
 
     def _session_event(self, ev: SessionEvent) -> None:
         store = self.store
-        if isinstance(ev, StateChanged):
+        if isinstance(ev, hs.StateChanged):
             store.set_link_state(ev.state.value)
             self._tell("on_state", ev.state, ev.reason)
-        elif isinstance(ev, HandshakeDone):
+        elif isinstance(ev, hs.HandshakeDone):
             info = ev.info
             for text in ev.warnings:
                 store.note(Severity.WARNING, "SCHEMA", text)
@@ -324,22 +311,22 @@ class Link:
             if ev.requested:
                 self._handshake_result = info
                 self._handshake_signal.set()
-        elif isinstance(ev, HandshakeFailed):
+        elif isinstance(ev, hs.HandshakeFailed):
             if ev.requested:
                 self._handshake_result = ev.error
                 self._handshake_signal.set()
             else:
                 store.note(Severity.ERROR, "HANDSHAKE", str(ev.error))
-        elif isinstance(ev, Rebooted):
+        elif isinstance(ev, hs.Rebooted):
             store.note(Severity.WARNING, "REBOOT",
                        f"device rebooted (clock {ev.previous_ms} ms -> {ev.time_ms} ms): "
                        "handshaking again")
-        elif isinstance(ev, LinkLost):
+        elif isinstance(ev, hs.LinkLost):
             store.note(Severity.WARNING, "LINK",
                        f"link lost: nothing valid for {self.lost_after_s * 1e3:.0f} ms")
-        elif isinstance(ev, LinkRestored):
+        elif isinstance(ev, hs.LinkRestored):
             store.note(Severity.INFO, "LINK", f"link restored after {ev.gap_s:.1f} s")
-        elif (isinstance(ev, CommandEvent) and ev.kind == "error"
+        elif (isinstance(ev, hs.CommandEvent) and ev.kind == "error"
               and ev.handle.error is not None):
             store.note(Severity.WARNING, "COMMAND", str(ev.handle.error))
 

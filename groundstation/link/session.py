@@ -14,22 +14,7 @@ from typing import ClassVar
 from groundstation.errors import HOST_ERRORS
 from protocol.host import session as _host
 from protocol.host.errors import ErrorTypes
-from protocol.host.session import (
-    LINK_LOST_S,
-    RATES_PERIOD_S,
-    REBOOT_MARGIN_MS,
-    CommandEvent,
-    HandshakeDone,
-    HandshakeFailed,
-    LinkLost,
-    LinkRestored,
-    LinkState,
-    Outgoing,
-    Rebooted,
-    SessionEvent,
-    SessionOptions,
-    StateChanged,
-)
+from protocol.host.session import SessionOptions
 
 HOST_NAME = "groundstation"
 OPTIONS = SessionOptions(host_name=HOST_NAME)
@@ -43,8 +28,4 @@ class HostSession(_host.HostSession):
     default_options: ClassVar[SessionOptions] = OPTIONS
 
 
-__all__ = [
-    "HOST_NAME", "LINK_LOST_S", "OPTIONS", "RATES_PERIOD_S", "REBOOT_MARGIN_MS", "CommandEvent",
-    "HandshakeDone", "HandshakeFailed", "HostSession", "LinkLost", "LinkRestored", "LinkState",
-    "Outgoing", "Rebooted", "SessionEvent", "SessionOptions", "StateChanged",
-]
+__all__ = ["HOST_NAME", "OPTIONS", "HostSession"]

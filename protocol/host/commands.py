@@ -204,7 +204,6 @@ class CommandManager:
                  clock: Callable[[], float] = time.monotonic,
                  errors: ErrorTypes = HOST_ERRORS) -> None:
         self._send = send
-        self.errors = errors
         self._stats = stats
         self.retry_interval = retry_interval
         self.max_retries = max_retries
@@ -217,6 +216,7 @@ class CommandManager:
         self._pending: dict[tuple[int, int], CommandHandle] = {}
         self.device_time_ms: int | None = None  # latest device time seen (set by the link)
         self.on_event: Callable[[str, CommandHandle], None] | None = None
+        self.errors = errors  # the classes it raises (a client's subclasses of ours)
 
     # --- issuing ------------------------------------------------------------------------------
 

@@ -133,7 +133,6 @@ class Handshake:
                  interval: float = HELLO_INTERVAL_S, budget_s: float = HELLO_BUDGET_S,
                  host_name: str = HOST_NAME, errors: ErrorTypes = HOST_ERRORS) -> None:
         self.port = port
-        self.errors = errors
         self.attempts = attempts
         self.interval = interval
         self.budget_s = budget_s
@@ -142,6 +141,7 @@ class Handshake:
         self._t0 = now
         self._next = now
         self._rate = _DeviceRate()
+        self.errors = errors  # the classes it raises (a client's subclasses of ours)
 
     def due(self, now: float, device_ms: int | None) -> bool:
         """Whether a HELLO goes now (counted as sent). ``device_ms``: the latest device time
