@@ -42,7 +42,14 @@ from protocol import (
     ResultCode,
 )
 from protocol.framing import Frame
-from protocol.host import CommandHandle, HostSession, InvalidCommand, SessionOptions
+from protocol.host import (
+    CommandHandle,
+    HandshakeError,
+    HandshakeFailed,
+    HostSession,
+    InvalidCommand,
+    SessionOptions,
+)
 from protocol.procedures import DEFAULT_CALIBRATION_S
 from protocol.scalecal import new_gyro_scale_ppm
 
@@ -88,6 +95,7 @@ class InProcessHost:
         self.session = HostSession(port="in-process", now=self._now(), options=options)
         self._wire = device.firmware.transport == "wire"
         self._handles: dict[int, CommandHandle] = {}
+        self._refused: HandshakeError | None = None
         self.heartbeats = heartbeats
 
     def _now(self) -> float:
@@ -106,13 +114,16 @@ class InProcessHost:
     def handshake(self) -> DeviceInfo:
         """SPEC §6 through the session: HELLO until DEVICE_INFO (heartbeats start then)."""
         session = self.session
+        self._refused = None
         session.start_handshake(self._now())
         for _ in range(100):
             self.step()
             if not session.handshaking:
                 break
+        if self._refused is not None:
+            raise SimulationError(str(self._refused))
         if session.device_info is None:
-            raise SimulationError("the device did not answer HELLO")
+            raise SimulationError("the device did not answer HELLO in 1 s")
         return session.device_info
 
     def send(self, msg: Message, flags: int = 0) -> None:
@@ -145,7 +156,7 @@ class InProcessHost:
         """One servo period (with a heartbeat when one is due); the messages it produced."""
         dev = self.device
         session = self.session
-        session.poll(self._now())
+        events = session.poll(self._now())
         for out in session.frames_to_send():
             if self._wire:
                 dev.receive(out.wire)
@@ -154,9 +165,12 @@ class InProcessHost:
         dev.advance()
         now = self._now()
         if self._wire:
-            events = session.feed(dev.take_tx(dev.tx_pending), now)
+            events += session.feed(dev.take_tx(dev.tx_pending), now)
         else:
-            events = session.receive_messages(dev.drain_messages(), now)
+            events += session.receive_messages(dev.drain_messages(), now)
+        for ev in events:
+            if isinstance(ev, HandshakeFailed):
+                self._refused = ev.error
         return [ev.msg for ev in events if isinstance(ev, Frame)]
 
     def run(self, periods: int) -> list[Message]:

@@ -86,3 +86,10 @@ def test_the_messages_transport_gives_the_same_run_as_the_wire() -> None:
         return result, host.device.truth, host.device.tick
 
     assert run("messages") == run("wire")
+
+
+def test_a_1_0_device_answers_the_handshake_with_a_warning() -> None:
+    host = InProcessHost(Device(EmulatorConfig(seed=5, protocol_minor=0)))
+    info = host.handshake()
+    assert info.proto_minor == 0
+    assert host.session.warnings and "1.0" in host.session.warnings[0]
