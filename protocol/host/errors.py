@@ -66,30 +66,36 @@ def _device_name(info: DeviceInfo) -> str:
     return f"{name} {info.fw_major}.{info.fw_minor}.{info.fw_patch}"
 
 
-class VersionMismatch(HandshakeError):
+class _Mismatch(HandshakeError):
+    """A device that answered, with something we cannot use (``ours``: what we have)."""
+
+    def __init__(self, text: str, port: str, ours: int, info: DeviceInfo | None) -> None:
+        super().__init__(f"{port}: {text}")
+        self.port = port
+        self.ours = ours
+        self.info = info
+
+
+class VersionMismatch(_Mismatch):
     """The device speaks another protocol major version (read from the frozen DEVICE_INFO)."""
 
     def __init__(self, port: str, device_major: int, ours: int, info: DeviceInfo | None) -> None:
         who = _device_name(info) if info is not None else "the device"
-        super().__init__(f"{port}: protocol version mismatch: {who} speaks protocol "
-                         f"{device_major}.x, {self.HOST} speaks {ours}.x")
-        self.port = port
+        super().__init__(f"protocol version mismatch: {who} speaks protocol {device_major}.x, "
+                         f"{self.HOST} speaks {ours}.x", port, ours, info)
         self.device_major = device_major
-        self.ours = ours
-        self.info = info
 
 
-class SchemaMismatch(HandshakeError):
+class SchemaMismatch(_Mismatch):
     """Same major version, but another message table (schema hash) at the same minor version."""
 
+    info: DeviceInfo
+
     def __init__(self, port: str, device_hash: int, ours: int, info: DeviceInfo) -> None:
-        super().__init__(f"{port}: schema mismatch: {_device_name(info)} has message table "
+        super().__init__(f"schema mismatch: {_device_name(info)} has message table "
                          f"0x{device_hash:08X} (protocol {info.proto_major}.{info.proto_minor}), "
-                         f"{self.HOST} 0x{ours:08X}")
-        self.port = port
+                         f"{self.HOST} 0x{ours:08X}", port, ours, info)
         self.device_hash = device_hash
-        self.ours = ours
-        self.info = info
 
 
 class DeviceRebooted(HostError):
