@@ -26,35 +26,16 @@ from groundstation.errors import (
     ParamError,
 )
 from groundstation.link.commands import CommandHandle
-from groundstation.link.handshake import (
-    HELLO_ATTEMPTS,
-    HELLO_BUDGET_S,
-    HELLO_INTERVAL_S,
-    HOST_NAME,
-)
-from groundstation.link.heartbeat import HEARTBEAT_PERIOD_S, LOCKSTEP_STEP_MS
 from groundstation.link.reader import ReaderThread
-from groundstation.link.session import (
-    LINK_LOST_S,
-    REBOOT_MARGIN_MS,
-    CommandEvent,
-    HandshakeDone,
-    HandshakeFailed,
-    HostSession,
-    LinkLost,
-    LinkRestored,
-    LinkState,
-    Rebooted,
-    SessionEvent,
-    StateChanged,
-)
+from groundstation.link.session import HostSession
 from groundstation.link.transport import Transport
 from groundstation.store import Store
 from protocol import DeviceInfo, Frame, FrameError, Message, Severity
+from protocol.host import session as hs
+from protocol.host.session import LinkState, SessionEvent, SessionOptions
 
 SERVICE_PERIOD_S = 0.02
-__all__ = ["LINK_LOST_S", "REBOOT_MARGIN_MS", "SERVICE_PERIOD_S", "Link", "LinkListener",
-           "LinkState", "QueueListener"]
+__all__ = ["SERVICE_PERIOD_S", "Link", "LinkListener", "LinkState", "QueueListener"]
 
 
 class LinkListener:
@@ -135,26 +116,19 @@ class _SessionAttr:
 
 
 class Link:
-    """A session with one device over one transport. Use as a context manager or open/close."""
+    """A session with one device over one transport. Use as a context manager or open/close.
+
+    The session's settings are its :class:`SessionOptions`: ``options``, or keyword arguments
+    naming their fields (``Link(transport, handshake_budget_s=1.0)``), or both."""
 
     def __init__(self, transport: Transport, *, store: Store | None = None,
-                 listeners: Iterable[LinkListener] = (), host_name: str = HOST_NAME,
-                 lost_after_s: float = LINK_LOST_S,
-                 heartbeat_period_s: float = HEARTBEAT_PERIOD_S,
-                 lockstep_step_ms: int = LOCKSTEP_STEP_MS,
-                 handshake_attempts: int | None = HELLO_ATTEMPTS,
-                 handshake_budget_s: float = HELLO_BUDGET_S,
-                 handshake_interval_s: float = HELLO_INTERVAL_S,
-                 command_options: dict[str, float] | None = None) -> None:
+                 listeners: Iterable[LinkListener] = (), options: SessionOptions | None = None,
+                 **settings: Any) -> None:
         self.transport = transport
         self.store = store if store is not None else Store()
         self._listeners: list[LinkListener] = list(listeners)
-        self.session = HostSession(
-            port=transport.name, host_name=host_name, now=time.monotonic(),
-            lost_after_s=lost_after_s, heartbeat_period_s=heartbeat_period_s,
-            lockstep_step_ms=lockstep_step_ms, handshake_attempts=handshake_attempts,
-            handshake_budget_s=handshake_budget_s, handshake_interval_s=handshake_interval_s,
-            command_options=command_options)
+        self.session = HostSession(port=transport.name, now=time.monotonic(), options=options,
+                                   **settings)
         # one lock around every session call and the write of what it queued, so frames
         # leave in the order the session built them (heartbeats in the order of their echoes);
         # the store and the listeners get the events outside it, so a slow listener (a
@@ -324,10 +298,10 @@ class Link:
 
     def _session_event(self, ev: SessionEvent) -> None:
         store = self.store
-        if isinstance(ev, StateChanged):
+        if isinstance(ev, hs.StateChanged):
             store.set_link_state(ev.state.value)
             self._tell("on_state", ev.state, ev.reason)
-        elif isinstance(ev, HandshakeDone):
+        elif isinstance(ev, hs.HandshakeDone):
             info = ev.info
             for text in ev.warnings:
                 store.note(Severity.WARNING, "SCHEMA", text)
@@ -337,22 +311,22 @@ class Link:
             if ev.requested:
                 self._handshake_result = info
                 self._handshake_signal.set()
-        elif isinstance(ev, HandshakeFailed):
+        elif isinstance(ev, hs.HandshakeFailed):
             if ev.requested:
                 self._handshake_result = ev.error
                 self._handshake_signal.set()
             else:
                 store.note(Severity.ERROR, "HANDSHAKE", str(ev.error))
-        elif isinstance(ev, Rebooted):
+        elif isinstance(ev, hs.Rebooted):
             store.note(Severity.WARNING, "REBOOT",
                        f"device rebooted (clock {ev.previous_ms} ms -> {ev.time_ms} ms): "
                        "handshaking again")
-        elif isinstance(ev, LinkLost):
+        elif isinstance(ev, hs.LinkLost):
             store.note(Severity.WARNING, "LINK",
                        f"link lost: nothing valid for {self.lost_after_s * 1e3:.0f} ms")
-        elif isinstance(ev, LinkRestored):
+        elif isinstance(ev, hs.LinkRestored):
             store.note(Severity.INFO, "LINK", f"link restored after {ev.gap_s:.1f} s")
-        elif (isinstance(ev, CommandEvent) and ev.kind == "error"
+        elif (isinstance(ev, hs.CommandEvent) and ev.kind == "error"
               and ev.handle.error is not None):
             store.note(Severity.WARNING, "COMMAND", str(ev.handle.error))
 
