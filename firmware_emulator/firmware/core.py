@@ -28,29 +28,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from protocol import (
-    PROTOCOL_MAJOR,
-    PROTOCOL_MINOR,
-    Ack,
-    Capability,
-    DeviceInfo,
-    Event,
-    EventCode,
-    Frame,
-    Heartbeat,
-    Message,
-    MoveKind,
-    MoveResult,
-    MoveState,
-    ResultCode,
-    Severity,
-    StatusFlags,
-    StreamDecoder,
-    Telemetry,
-    UnknownMessageError,
-    VersionError,
-    encode_frame,
-)
+import protocol as p
 from protocol.enums import FrameFlags
 from protocol.messages import Hello, SimTruth
 from protocol.timing import U32_MASK
@@ -82,21 +60,21 @@ BOARD_NAME = "LPC2294-emu"
 SERVO_PERIOD_US = 10_000
 TICKS_PER_PERIOD = 100
 DEFAULT_CAPABILITIES = int(
-    Capability.GYRO | Capability.ENCODERS | Capability.POLYGON_CLOSURE | Capability.SIM_TRUTH
-    | Capability.FAULT_INJECTION
+    p.Capability.GYRO | p.Capability.ENCODERS | p.Capability.POLYGON_CLOSURE
+    | p.Capability.SIM_TRUTH | p.Capability.FAULT_INJECTION
 )
 """LOCKSTEP is not among them: the runtime adds it only when the lockstep rule is in force (an
 accelerated clock with lockstep on), fixed for the life of the device (SPEC section 7)."""
 _RETRANSMIT = int(FrameFlags.RETRANSMIT)
 REST_PERIODS = 5
 """Encoders unchanged this many periods (plus zero commands and speeds): the wheels are at rest."""
-_BULK_IDS = frozenset({Telemetry.MSG_ID, SimTruth.MSG_ID})
-_F_GYRO = int(StatusFlags.GYRO_ENABLED)
-_F_CALIBRATED = int(StatusFlags.CALIBRATED)
-_F_FAILSAFE = int(StatusFlags.FAILSAFE)
-_F_ESTOP = int(StatusFlags.ESTOP)
-_F_DEAD_ZONE = int(StatusFlags.IN_DEAD_ZONE)
-_F_MOVING = int(StatusFlags.MOVING)
+_BULK_IDS = frozenset({p.Telemetry.MSG_ID, SimTruth.MSG_ID})
+_F_GYRO = int(p.StatusFlags.GYRO_ENABLED)
+_F_CALIBRATED = int(p.StatusFlags.CALIBRATED)
+_F_FAILSAFE = int(p.StatusFlags.FAILSAFE)
+_F_ESTOP = int(p.StatusFlags.ESTOP)
+_F_DEAD_ZONE = int(p.StatusFlags.IN_DEAD_ZONE)
+_F_MOVING = int(p.StatusFlags.MOVING)
 _U32 = U32_MASK
 _EVENT_TEXT = 40
 
@@ -138,8 +116,8 @@ class Firmware(CommandHandlers, Reporting):
 
     def __init__(self, params: ParamStore, motor: MotorPort, *, transport: str = "wire",
                  tx_buffer_bytes: int = 1024, serial_number: int = 0,
-                 capabilities: int = DEFAULT_CAPABILITIES, protocol_minor: int = PROTOCOL_MINOR,
-                 on_epoch: Callable[[MoveKind], None] | None = None,
+                 capabilities: int = DEFAULT_CAPABILITIES, protocol_minor: int = p.PROTOCOL_MINOR,
+                 on_epoch: Callable[[p.MoveKind], None] | None = None,
                  on_pose_reset: Callable[[], None] | None = None,
                  truth: Callable[[int], SimTruth | None] | None = None) -> None:
         if transport not in ("wire", "messages"):
@@ -192,15 +170,15 @@ class Firmware(CommandHandlers, Reporting):
         self.failsafe_events = 0
         self.last_rx_ms = 0
         # link
-        self.decoder = StreamDecoder()
+        self.decoder = p.StreamDecoder()
         self.link = LinkCounters()
         self.dedup = DuplicateTable()
         self.host_time_ms = 0  # latest HEARTBEAT.time_ms from the host (our echo)
         self.host_echo_time_ms: int | None = None  # latest HEARTBEAT.echo_time_ms (lockstep)
         self._rx_chunks: list[bytes] = []
-        self._rx_messages: list[Message] = []
+        self._rx_messages: list[p.Message] = []
         self.tx = TxQueue(tx_buffer_bytes)
-        self._outbox: list[Message] = []
+        self._outbox: list[p.Message] = []
         self._seq = 0
         # reporting
         self.telemetry_k = telemetry_divisor(params["telemetry_rate"])
@@ -210,17 +188,17 @@ class Firmware(CommandHandlers, Reporting):
         self._event_period: dict[int, int] = {}
         self._reported_overflows = 0
         self._reported_overruns = 0
-        self._event(EventCode.BOOT, Severity.INFO, 0, "boot")
+        self._event(p.EventCode.BOOT, p.Severity.INFO, 0, "boot")
 
     # ---- configuration ---------------------------------------------------------------------
 
     def _make_geometry(self) -> Geometry:
-        p = self.params
-        return Geometry(p["wheel_diameter"], p["wheelbase"], p["encoder_cpr"])
+        prm = self.params
+        return Geometry(prm["wheel_diameter"], prm["wheelbase"], prm["encoder_cpr"])
 
     def configure_pid(self) -> None:
-        p = self.params
-        self.pid.configure(p["kp"], p["ti"], p["td"], p["dead_zone"], p["max_du"])
+        prm = self.params
+        self.pid.configure(prm["kp"], prm["ti"], prm["td"], prm["dead_zone"], prm["max_du"])
 
     def apply_param(self, name: str) -> None:
         """Make a changed parameter take effect."""
@@ -245,7 +223,7 @@ class Firmware(CommandHandlers, Reporting):
         if data:
             self._rx_chunks.append(bytes(data))
 
-    def rx_message(self, msg: Message) -> None:
+    def rx_message(self, msg: p.Message) -> None:
         """An already decoded host message (in-process use); handled at the next period."""
         self._rx_messages.append(msg)
 
@@ -308,14 +286,14 @@ class Firmware(CommandHandlers, Reporting):
             self._rx_chunks.clear()
             old = not self._v11
             for item in self.decoder.feed(data):
-                if isinstance(item, Frame):
+                if isinstance(item, p.Frame):
                     msg = seen_at(item.msg, self.protocol_minor) if old else item.msg
                     self._host_frame(msg, item.seq, item.flags)
-                elif isinstance(item, UnknownMessageError):
+                elif isinstance(item, p.UnknownMessageError):
                     if self._v11 and item.seq is not None:
                         # sent (by a newer minor version), not lost: no sequence gap
                         self.link.host_seq(item.seq)
-                elif isinstance(item, VersionError) and item.msg_id == Hello.MSG_ID:
+                elif isinstance(item, p.VersionError) and item.msg_id == Hello.MSG_ID:
                     self._foreign_hello(item)
                 # other FrameErrors are counted by the decoder's stats
         if self._rx_messages:
@@ -324,14 +302,14 @@ class Firmware(CommandHandlers, Reporting):
             for msg in msgs:
                 self._host_frame(msg, None, 0)
 
-    def _host_frame(self, msg: Message, seq: int | None, flags: int) -> None:
+    def _host_frame(self, msg: p.Message, seq: int | None, flags: int) -> None:
         """A valid frame from the host (SPEC section 4 steps 1-8 passed)."""
         is_hello = isinstance(msg, Hello)
         self.link.host_frame(seq, new_session=is_hello)
         self.last_rx_ms = self.time_ms
         if is_hello:
             self._on_hello(msg)
-        elif isinstance(msg, Heartbeat):
+        elif isinstance(msg, p.Heartbeat):
             self.host_time_ms = msg.time_ms
             self.host_echo_time_ms = msg.echo_time_ms
             self._clear_failsafe()
@@ -343,20 +321,20 @@ class Firmware(CommandHandlers, Reporting):
         self.dedup.clear()
         self._send_device_info()
         self._clear_failsafe()
-        self._event(EventCode.HANDSHAKE, Severity.INFO, msg.proto_major,
+        self._event(p.EventCode.HANDSHAKE, p.Severity.INFO, msg.proto_major,
                     f"HELLO from {msg.host_name}"[:40])
 
-    def _foreign_hello(self, err: VersionError) -> None:
+    def _foreign_hello(self, err: p.VersionError) -> None:
         """A HELLO in another major version: answer DEVICE_INFO anyway (SPEC section 6); it
         opens no session of ours (no failsafe clearing, no duplicate-memory reset)."""
         self._send_device_info()
 
     def _send_device_info(self) -> None:
         major, minor, patch = FW_VERSION
-        self._send(DeviceInfo(PROTOCOL_MAJOR, self.protocol_minor,
-                              schema_hash_at(self.protocol_minor), self.capabilities,
-                              major, minor, patch, SERVO_PERIOD_US, self.serial_number,
-                              FIRMWARE_NAME, BOARD_NAME))
+        self._send(p.DeviceInfo(p.PROTOCOL_MAJOR, self.protocol_minor,
+                                schema_hash_at(self.protocol_minor), self.capabilities,
+                                major, minor, patch, SERVO_PERIOD_US, self.serial_number,
+                                FIRMWARE_NAME, BOARD_NAME))
 
     # ---- safety ----------------------------------------------------------------------------
 
@@ -364,14 +342,14 @@ class Firmware(CommandHandlers, Reporting):
         self.failsafe = True
         self.failsafe_events += 1
         self._command(0, 0)  # at once, before anything else
-        self._abort_all(ResultCode.ABORTED_FAILSAFE)
-        self._event(EventCode.FAILSAFE_ENTERED, Severity.WARNING, self.failsafe_events,
+        self._abort_all(p.ResultCode.ABORTED_FAILSAFE)
+        self._event(p.EventCode.FAILSAFE_ENTERED, p.Severity.WARNING, self.failsafe_events,
                     "no valid host frame: motors stopped")
 
     def _clear_failsafe(self) -> None:
         if self.failsafe:
             self.failsafe = False
-            self._event(EventCode.FAILSAFE_CLEARED, Severity.INFO, self.failsafe_events,
+            self._event(p.EventCode.FAILSAFE_CLEARED, p.Severity.INFO, self.failsafe_events,
                         "host link back")
 
     def latch_estop(self) -> None:
@@ -379,10 +357,10 @@ class Firmware(CommandHandlers, Reporting):
         self.cmd_left = self.cmd_right = 0  # what the controller's setpoints are now
         if not self.estop:
             self.estop = True
-            self._abort_all(ResultCode.ABORTED_ESTOP)
-            self._event(EventCode.ESTOP_LATCHED, Severity.WARNING, 0, "emergency stop latched")
+            self._abort_all(p.ResultCode.ABORTED_ESTOP)
+            self._event(p.EventCode.ESTOP_LATCHED, p.Severity.WARNING, 0, "emergency stop latched")
 
-    def _abort_all(self, code: ResultCode) -> None:
+    def _abort_all(self, code: p.ResultCode) -> None:
         if self.move is not None:
             self.finish_move(code)
         if self.calibration is not None:
@@ -447,9 +425,9 @@ class Firmware(CommandHandlers, Reporting):
     def begin_calibration(self, job: CalibrationJob) -> None:
         self.calibration = job
         if self._on_epoch is not None:
-            self._on_epoch(MoveKind.CALIBRATION)
+            self._on_epoch(p.MoveKind.CALIBRATION)
 
-    def finish_move(self, code: ResultCode) -> None:
+    def finish_move(self, code: p.ResultCode) -> None:
         """End the move: MOVE_RESULT immediately before its final ACK (SPEC section 8)."""
         move = self.move
         if move is None:
@@ -457,7 +435,7 @@ class Firmware(CommandHandlers, Reporting):
         self.move = None
         mp = self.move_pose
         psi = self.psi_rel
-        result = MoveResult(
+        result = p.MoveResult(
             move.request_id, int(move.kind), int(code),
             (self.time_ms - move.start_ms) & _U32,
             sat32(div_round(self.s_rel, 1000)),
@@ -471,7 +449,7 @@ class Firmware(CommandHandlers, Reporting):
         self._send(result)
         if self._v11:  # re-sent with the final ACK to a retransmission (SPEC section 8)
             self.dedup.attach((move.request_id, move.command_id), result)
-        progress = 100 if code == ResultCode.COMPLETED else \
+        progress = 100 if code == p.ResultCode.COMPLETED else \
             move.progress_permille(psi, self.s_rel) // 10
         self.ack(move.request_id, move.command_id, code, progress)
 
@@ -480,23 +458,23 @@ class Firmware(CommandHandlers, Reporting):
         assert job is not None
         sums = job.sums
         if sums.moved():
-            self._event(EventCode.CALIBRATION_FAILED, Severity.WARNING, sums.std_mdeg_s(),
+            self._event(p.EventCode.CALIBRATION_FAILED, p.Severity.WARNING, sums.std_mdeg_s(),
                         "robot moved during calibration")
-            self.finish_calibration(ResultCode.FAILED)
+            self.finish_calibration(p.ResultCode.FAILED)
             return
         self.gyro.null_q8 = sums.null_q8()
         self.gyro.temp_cal = sums.temp_mean()
         self.reset_pose()
-        self._event(EventCode.CALIBRATED, Severity.INFO, self.gyro.null_counts,
+        self._event(p.EventCode.CALIBRATED, p.Severity.INFO, self.gyro.null_counts,
                     "gyro null measured")
-        self.finish_calibration(ResultCode.COMPLETED)
+        self.finish_calibration(p.ResultCode.COMPLETED)
 
-    def finish_calibration(self, code: ResultCode) -> None:
+    def finish_calibration(self, code: p.ResultCode) -> None:
         job = self.calibration
         if job is None:
             return
         self.calibration = None
-        progress = 100 if code == ResultCode.COMPLETED else job.sums.progress_percent
+        progress = 100 if code == p.ResultCode.COMPLETED else job.sums.progress_percent
         self.ack(job.request_id, job.command_id, code, progress)
 
     def reset_pose(self) -> None:
@@ -515,17 +493,17 @@ class Firmware(CommandHandlers, Reporting):
         return self.move is not None or self.calibration is not None
 
     @property
-    def state(self) -> MoveState:
+    def state(self) -> p.MoveState:
         if self.estop:
-            return MoveState.ESTOP
+            return p.MoveState.ESTOP
         if self.failsafe:
-            return MoveState.FAILSAFE
+            return p.MoveState.FAILSAFE
         if self.calibration is not None:
-            return MoveState.CALIBRATING
+            return p.MoveState.CALIBRATING
         move = self.move
         if move is not None:
-            return MoveState.STOPPING if move.stop_requested else move.state
-        return MoveState.IDLE
+            return p.MoveState.STOPPING if move.stop_requested else move.state
+        return p.MoveState.IDLE
 
     @property
     def flags(self) -> int:
@@ -555,34 +533,34 @@ class Firmware(CommandHandlers, Reporting):
 
     # ---- output ----------------------------------------------------------------------------
 
-    def ack(self, request_id: int, command_id: int, result: ResultCode, progress: int = 0,
-            field: int = 255, detail: int = 0) -> Ack:
+    def ack(self, request_id: int, command_id: int, result: p.ResultCode, progress: int = 0,
+            field: int = 255, detail: int = 0) -> p.Ack:
         """Send an ACK and remember it as the latest answer to that command.
 
         ``time_ms`` (1.1) is this servo period's device time: the period that handled the
         command, so the host can check SPEC section 8's one-period deadline."""
-        msg = Ack(request_id, command_id, int(result), progress, field, detail,
-                  self.time_ms & _U32)
+        msg = p.Ack(request_id, command_id, int(result), progress, field, detail,
+                    self.time_ms & _U32)
         self._send(msg)
         self.dedup.update((request_id, command_id), msg)
         return msg
 
-    def _event(self, code: EventCode, severity: Severity, value: int, text: str) -> bool:
+    def _event(self, code: p.EventCode, severity: p.Severity, value: int, text: str) -> bool:
         # EVENT.text holds 40 bytes: a longer UTF-8 text (a HELLO's host name decoded with
         # replacement characters) is cut at a character boundary, never refused
         fitted = text.encode("utf-8")[:_EVENT_TEXT].decode("utf-8", "ignore")
-        return self._send(Event(self.time_ms & _U32, int(severity), int(code), value, fitted))
+        return self._send(p.Event(self.time_ms & _U32, int(severity), int(code), value, fitted))
 
-    def resend_from_memory(self, msg: Message) -> bool:
+    def resend_from_memory(self, msg: p.Message) -> bool:
         """An answer re-sent from the duplicate memory (SPEC section 8): flag RETRANSMIT, and an
         ACK re-stamped with the device time of this period."""
         if not self._v11:
             return self._send(msg)
-        if isinstance(msg, Ack):
+        if isinstance(msg, p.Ack):
             msg = msg._replace(time_ms=self.time_ms & _U32)
         return self._send(msg, _RETRANSMIT)
 
-    def _send(self, msg: Message, flags: int = 0) -> bool:
+    def _send(self, msg: p.Message, flags: int = 0) -> bool:
         """Queue a message for the host; False if the full TX buffer dropped it."""
         if self.transport == "messages":
             self._outbox.append(msg)
@@ -590,7 +568,7 @@ class Firmware(CommandHandlers, Reporting):
             self._seq = (self._seq + 1) & 0xFF
             return True
         if self._v11:
-            data = encode_frame(msg, self._seq, flags)
+            data = p.encode_frame(msg, self._seq, flags)
         else:
             data = encode_frame_at(msg, self._seq, flags, self.protocol_minor)
         bulk = msg.MSG_ID in _BULK_IDS
@@ -618,7 +596,7 @@ class Firmware(CommandHandlers, Reporting):
         self.link.bytes_tx += len(data)
         return data
 
-    def drain_messages(self) -> list[Message]:
+    def drain_messages(self) -> list[p.Message]:
         """Messages emitted since the last call (in-process transport)."""
         out = self._outbox
         self._outbox = []

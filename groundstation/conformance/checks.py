@@ -14,41 +14,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from itertools import pairwise
 
+import protocol as p
 from groundstation.conformance.dut import DeviceUnderTest, Received
 from groundstation.link.handshake import HELLO_INTERVAL_S
-from protocol import (
-    PARAMS_BY_NAME,
-    SCHEMA_HASH,
-    Ack,
-    Capability,
-    CmdCalibrate,
-    CmdClearEstop,
-    CmdEstop,
-    CmdPolygon,
-    CmdResetPose,
-    CmdSetTelemetryRate,
-    CmdStop,
-    CmdStraight,
-    CmdTurn,
-    DeviceInfo,
-    DeviceStatus,
-    Event,
-    EventCode,
-    FrameFlags,
-    Heartbeat,
-    Hello,
-    Message,
-    MoveProgress,
-    MoveResult,
-    ParamGet,
-    ParamList,
-    ParamSet,
-    ParamValue,
-    ResultCode,
-    StatusFlags,
-    Telemetry,
-    encode_frame,
-)
 from protocol.constants import PROTOCOL_MINOR
 from protocol.framing import encode_raw_frame
 from protocol.messages import clock_ms
@@ -61,7 +29,7 @@ from protocol.timing import (
 )
 from protocol.versions import MINORS, schema_hash_at
 
-R = ResultCode
+R = p.ResultCode
 
 
 class CheckFailed(Exception):
@@ -79,8 +47,8 @@ class Context:
     dut: DeviceUnderTest
     timeout: float  # wall-clock seconds allowed for one reply
     move_timeout: float  # wall-clock seconds allowed for one short move
-    info: DeviceInfo | None = None
-    params: dict[str, ParamValue] = field(default_factory=dict)
+    info: p.DeviceInfo | None = None
+    params: dict[str, p.ParamValue] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -120,7 +88,7 @@ def _name(code: int) -> str:
         return str(code)
 
 
-def _expect(ack: Ack | None, want: ResultCode, what: str) -> Ack:
+def _expect(ack: p.Ack | None, want: p.ResultCode, what: str) -> p.Ack:
     if ack is None:
         raise CheckFailed(f"{what}: no ACK")
     if ack.result != want:
@@ -128,7 +96,7 @@ def _expect(ack: Ack | None, want: ResultCode, what: str) -> Ack:
     return ack
 
 
-def command(ctx: Context, msg_cls: type[Message], **fields: int) -> tuple[int, int, Ack | None]:
+def command(ctx: Context, msg_cls: type[p.Message], **fields: int) -> tuple[int, int, p.Ack | None]:
     """Send a command with a fresh request id; (request_id, history index, first ACK)."""
     rid = ctx.dut.request_id()
     start = ctx.dut.count
@@ -136,7 +104,7 @@ def command(ctx: Context, msg_cls: type[Message], **fields: int) -> tuple[int, i
     return rid, start, ctx.dut.wait_ack(rid, ctx.timeout, start)
 
 
-def final_ack(ctx: Context, rid: int, start: int, timeout: float | None = None) -> Ack | None:
+def final_ack(ctx: Context, rid: int, start: int, timeout: float | None = None) -> p.Ack | None:
     return ctx.dut.wait_ack(rid, ctx.move_timeout if timeout is None else timeout, start,
                             final=True)
 
@@ -150,36 +118,43 @@ def param(ctx: Context, name: str) -> int:
 def settle(ctx: Context) -> None:
     """Bring the device back to rest and out of estop/failsafe between checks."""
     ctx.dut.beating(True)
-    for cls in (CmdClearEstop, CmdStop):
+    for cls in (p.CmdClearEstop, p.CmdStop):
         rid = ctx.dut.request_id()
         start = ctx.dut.count
         ctx.dut.send(cls(request_id=rid))
         ctx.dut.wait_ack(rid, ctx.timeout, start)
-    ctx.dut.wait_msg(Telemetry, ctx.move_timeout,
+    ctx.dut.wait_msg(p.Telemetry, ctx.move_timeout,
                      where=lambda m: m.cmd_left_mm_s == 0 and m.cmd_right_mm_s == 0
                      and m.meas_left_mm_s == 0 and m.meas_right_mm_s == 0)
 
 
-def _status_after(ctx: Context, start: int) -> DeviceStatus:
-    msg = ctx.dut.wait_msg(DeviceStatus, 2.5 * ctx.timeout + 1.5, start)
-    if not isinstance(msg, DeviceStatus):
+def _status_after(ctx: Context, start: int) -> p.DeviceStatus:
+    msg = ctx.dut.wait_msg(p.DeviceStatus, 2.5 * ctx.timeout + 1.5, start)
+    if not isinstance(msg, p.DeviceStatus):
         raise CheckFailed("no DEVICE_STATUS within 1 s of device time")
     return msg
+
+
+def _expect_counted(ctx: Context, counter: str, before: int, n: int) -> None:
+    """The next DEVICE_STATUS's ``counter`` is ``n`` more than ``before``."""
+    after = getattr(_status_after(ctx, ctx.dut.count), counter)
+    if after - before != n:
+        raise CheckFailed(f"{counter} went {before} -> {after}, expected +{n}")
 
 
 # --- the checks ------------------------------------------------------------------------------
 
 
-def _device_info(ctx: Context) -> DeviceInfo:
+def _device_info(ctx: Context) -> p.DeviceInfo:
     """HELLO, again every 250 ms until answered, as a host does (SPEC §6): one lost HELLO must
     not fail a check, and an accelerated device holds at t = 0 until a host frame arrives."""
     start = ctx.dut.count
     deadline = time.monotonic() + ctx.timeout
     info = None
-    while not isinstance(info, DeviceInfo) and (left := deadline - time.monotonic()) > 0:
+    while not isinstance(info, p.DeviceInfo) and (left := deadline - time.monotonic()) > 0:
         ctx.dut.hello()
-        info = ctx.dut.wait_msg(DeviceInfo, min(HELLO_INTERVAL_S, left), start)
-    if not isinstance(info, DeviceInfo):
+        info = ctx.dut.wait_msg(p.DeviceInfo, min(HELLO_INTERVAL_S, left), start)
+    if not isinstance(info, p.DeviceInfo):
         raise CheckFailed(f"no DEVICE_INFO answered HELLO within {ctx.timeout:g} s")
     return info
 
@@ -229,7 +204,7 @@ def hold_at_start(ctx: Context) -> str:
     info = ctx.info = _device_info(ctx)
     seen = (f"{frames} frames, the device clock +{worst[0]} ms in {listened:.1f} s of ours"
             if frames else f"nothing sent in {listened:.1f} s")
-    if not info.capabilities & Capability.LOCKSTEP:
+    if not info.capabilities & p.Capability.LOCKSTEP:
         return f"no LOCKSTEP: not accelerated, so not held (a board at 1x passes); {seen}"
     _need_1_1(ctx, "the hold at t = 0")
     if fast is not None:
@@ -247,10 +222,10 @@ def handshake(ctx: Context) -> str:
     info = ctx.info = _device_info(ctx)
     if info.proto_major != 1:
         raise CheckFailed(f"device reports protocol major {info.proto_major}")
-    if info.schema_hash != SCHEMA_HASH and not (
+    if info.schema_hash != p.SCHEMA_HASH and not (
             info.proto_minor in MINORS and info.proto_minor < PROTOCOL_MINOR
             and info.schema_hash == schema_hash_at(info.proto_minor)):
-        raise CheckFailed(f"schema hash 0x{info.schema_hash:08X} != 0x{SCHEMA_HASH:08X}, and "
+        raise CheckFailed(f"schema hash 0x{info.schema_hash:08X} != 0x{p.SCHEMA_HASH:08X}, and "
                           f"not the hash of protocol 1.{info.proto_minor}'s table either")
     ctx.dut.beating(True)
     return (f"{info.firmware_name} {info.fw_major}.{info.fw_minor}.{info.fw_patch} on "
@@ -261,8 +236,8 @@ def handshake(ctx: Context) -> str:
 def handshake_any_version(ctx: Context) -> str:
     """A HELLO announcing another version is still answered (so mismatches can be reported)."""
     start = ctx.dut.count
-    ctx.dut.send(Hello(9, 3, 0x12345678, "conformance-v9"))
-    if not isinstance(ctx.dut.wait_msg(DeviceInfo, ctx.timeout, start), DeviceInfo):
+    ctx.dut.send(p.Hello(9, 3, 0x12345678, "conformance-v9"))
+    if not isinstance(ctx.dut.wait_msg(p.DeviceInfo, ctx.timeout, start), p.DeviceInfo):
         raise CheckFailed("HELLO announcing version 9 got no DEVICE_INFO")
     ctx.dut.hello()
     return "answered"
@@ -272,10 +247,10 @@ def handshake_any_version(ctx: Context) -> str:
 def heartbeat(ctx: Context) -> str:
     """The device sends HEARTBEAT every 100 ms of its time and echoes our clock."""
     start = ctx.dut.count
-    beats: list[Heartbeat] = []
+    beats: list[p.Heartbeat] = []
     for _ in range(8):
-        hb = ctx.dut.wait_msg(Heartbeat, ctx.timeout, start)
-        if not isinstance(hb, Heartbeat):
+        hb = ctx.dut.wait_msg(p.Heartbeat, ctx.timeout, start)
+        if not isinstance(hb, p.Heartbeat):
             raise CheckFailed(f"only {len(beats)} heartbeats")
         beats.append(hb)
         start = next(r.index for r in ctx.dut.since(start) if r.msg is hb) + 1
@@ -303,11 +278,11 @@ def param_list(ctx: Context) -> str:
     """PARAM_LIST sends every parameter once, then ACK COMPLETED."""
     rid = ctx.dut.request_id()
     start = ctx.dut.count
-    ctx.dut.send(ParamList(rid))
+    ctx.dut.send(p.ParamList(rid))
     ack = _expect(ctx.dut.wait_ack(rid, 3 * ctx.timeout + 1, start, final=True), R.COMPLETED,
                   "PARAM_LIST")
     values = [r.msg for r in ctx.dut.since(start)
-              if isinstance(r.msg, ParamValue) and r.msg.request_id == rid]
+              if isinstance(r.msg, p.ParamValue) and r.msg.request_id == rid]
     if not values:
         raise CheckFailed("no PARAM_VALUE before the ACK")
     count = values[0].count
@@ -315,7 +290,7 @@ def param_list(ctx: Context) -> str:
     if len(ids) != count:
         raise CheckFailed(f"{len(ids)} distinct parameters for count {count}")
     ctx.params = {v.name: v for v in values}
-    missing = sorted(set(PARAMS_BY_NAME) - set(ctx.params))
+    missing = sorted(set(p.PARAMS_BY_NAME) - set(ctx.params))
     if missing:
         raise CheckFailed(f"missing parameters: {', '.join(missing)}")
     for v in values:
@@ -331,25 +306,25 @@ def param_get_set(ctx: Context) -> str:
     dz = ctx.params.get("dead_zone")
     if dz is None:
         raise CheckSkipped("no dead_zone parameter")
-    rid, start, ack = command(ctx, ParamGet, param_id=dz.param_id)
+    rid, start, ack = command(ctx, p.ParamGet, param_id=dz.param_id)
     _expect(ack, R.COMPLETED, "PARAM_GET")
-    if not any(isinstance(r.msg, ParamValue) and r.msg.request_id == rid
+    if not any(isinstance(r.msg, p.ParamValue) and r.msg.request_id == rid
                for r in ctx.dut.since(start)):
         raise CheckFailed("PARAM_GET: no PARAM_VALUE")
-    rid, start, ack = command(ctx, ParamSet, param_id=dz.param_id, value=dz.value)
+    rid, start, ack = command(ctx, p.ParamSet, param_id=dz.param_id, value=dz.value)
     _expect(ack, R.COMPLETED, "PARAM_SET in range")
-    _, _, ack = command(ctx, ParamSet, param_id=dz.param_id, value=dz.max + 1)
+    _, _, ack = command(ctx, p.ParamSet, param_id=dz.param_id, value=dz.max + 1)
     ack = _expect(ack, R.INVALID_ARGUMENT, "PARAM_SET above max")
     if ack.field != 2 or ack.detail != dz.max:
         raise CheckFailed(f"PARAM_SET above max: field {ack.field} detail {ack.detail}, "
                           f"expected field 2 detail {dz.max}")
     ro = next((v for v in ctx.params.values() if v.read_only), None)
     if ro is not None:
-        _, _, ack = command(ctx, ParamSet, param_id=ro.param_id, value=ro.value)
+        _, _, ack = command(ctx, p.ParamSet, param_id=ro.param_id, value=ro.value)
         _expect(ack, R.READ_ONLY, f"PARAM_SET {ro.name}")
     unused = next(i for i in range(250, 0, -1) if i not in {v.param_id for v in
                                                              ctx.params.values()})
-    _, _, ack = command(ctx, ParamGet, param_id=unused)
+    _, _, ack = command(ctx, p.ParamGet, param_id=unused)
     _expect(ack, R.UNKNOWN_PARAM, f"PARAM_GET {unused}")
     return "get, set, range, read-only and unknown id"
 
@@ -365,21 +340,21 @@ def derived_gains(kp: int, ti: int, td: int) -> dict[str, int]:
     """pid_a, pid_b, pid_c as §13 derives them from raw kp, ti, td (T = 10 ms)."""
     period_ms = 10
     q16 = kp << 16
-    p = _round(q16, 1000)
+    prop = _round(q16, 1000)
     i = _round(q16 * period_ms, 1000 * ti) if ti else 0
     d = _round(q16 * td, 1000 * period_ms)
 
     def raw(gain: int) -> int:
         return max(-(1 << 31), min((1 << 31) - 1, _round(gain * 1000, 1 << 16)))
 
-    return {"pid_a": raw(p + i + d), "pid_b": raw(p + 2 * d), "pid_c": raw(d)}
+    return {"pid_a": raw(prop + i + d), "pid_b": raw(prop + 2 * d), "pid_c": raw(d)}
 
 
 def _param_value(ctx: Context, name: str) -> int:
-    rid, start, ack = command(ctx, ParamGet, param_id=ctx.params[name].param_id)
+    rid, start, ack = command(ctx, p.ParamGet, param_id=ctx.params[name].param_id)
     _expect(ack, R.COMPLETED, f"PARAM_GET {name}")
     value = next((r.msg for r in ctx.dut.since(start)
-                  if isinstance(r.msg, ParamValue) and r.msg.request_id == rid), None)
+                  if isinstance(r.msg, p.ParamValue) and r.msg.request_id == rid), None)
     if value is None:
         raise CheckFailed(f"PARAM_GET {name}: no PARAM_VALUE")
     return value.value
@@ -403,19 +378,19 @@ def derived_params(ctx: Context) -> str:
     compare({n: ctx.params[n].value for n in names}, "listed")
     kp = ctx.params["kp"]
     new = kp.value + 1000 if kp.value + 1000 <= kp.max else kp.value - 1000
-    _, _, ack = command(ctx, ParamSet, param_id=kp.param_id, value=new)
+    _, _, ack = command(ctx, p.ParamSet, param_id=kp.param_id, value=new)
     _expect(ack, R.COMPLETED, f"PARAM_SET kp {new}")
     try:
         compare({n: _param_value(ctx, n) for n in names}, f"after kp = {new}")
     finally:
-        command(ctx, ParamSet, param_id=kp.param_id, value=kp.value)
+        command(ctx, p.ParamSet, param_id=kp.param_id, value=kp.value)
     return "as listed, and after a change of kp"
 
 
 @check("short-commands", "§8")
 def short_commands(ctx: Context) -> str:
     """Stop while idle, pose reset and telemetry rate complete at once."""
-    for cls, fields in ((CmdStop, {}), (CmdResetPose, {}), (CmdSetTelemetryRate,
+    for cls, fields in ((p.CmdStop, {}), (p.CmdResetPose, {}), (p.CmdSetTelemetryRate,
                                                           {"rate_hz": 100})):
         _, _, ack = command(ctx, cls, **fields)
         _expect(ack, R.COMPLETED, cls.DEF.name)
@@ -426,11 +401,11 @@ def short_commands(ctx: Context) -> str:
 def not_calibrated(ctx: Context) -> str:
     """Before any calibration, a gyro move is refused NOT_CALIBRATED."""
     st = _status_after(ctx, ctx.dut.count)
-    if st.flags & StatusFlags.CALIBRATED:
+    if st.flags & p.StatusFlags.CALIBRATED:
         raise CheckSkipped("the device was already calibrated before the suite ran")
-    if not st.flags & StatusFlags.GYRO_ENABLED:
+    if not st.flags & p.StatusFlags.GYRO_ENABLED:
         raise CheckSkipped("gyro_enabled is 0 on this device")
-    _, _, ack = command(ctx, CmdStraight, distance_mm=100, speed_mm_s=100)
+    _, _, ack = command(ctx, p.CmdStraight, distance_mm=100, speed_mm_s=100)
     _expect(ack, R.NOT_CALIBRATED, "gyro move before calibration")
     return "refused"
 
@@ -439,9 +414,9 @@ def not_calibrated(ctx: Context) -> str:
 def unsupported(ctx: Context) -> str:
     """A device without a capability refuses the command that needs it with UNSUPPORTED."""
     caps = ctx.info.capabilities if ctx.info is not None else 0
-    if caps & Capability.POLYGON_CLOSURE:
+    if caps & p.Capability.POLYGON_CLOSURE:
         raise CheckSkipped("the device has every capability a v1 command needs")
-    _, _, ack = command(ctx, CmdPolygon, sides=3, side_mm=100, speed_mm_s=100, closure=1,
+    _, _, ack = command(ctx, p.CmdPolygon, sides=3, side_mm=100, speed_mm_s=100, closure=1,
                         clockwise=0)
     _expect(ack, R.UNSUPPORTED, "polygon closure without POLYGON_CLOSURE")
     return "refused"
@@ -450,22 +425,22 @@ def unsupported(ctx: Context) -> str:
 @check("calibrate", "§9")
 def calibrate(ctx: Context) -> str:
     """CMD_CALIBRATE at rest: ACCEPTED, then COMPLETED, and the CALIBRATED flag is set."""
-    rid, start, ack = command(ctx, CmdCalibrate, duration_ms=500)
+    rid, start, ack = command(ctx, p.CmdCalibrate, duration_ms=500)
     _expect(ack, R.ACCEPTED, "CMD_CALIBRATE")
     _expect(final_ack(ctx, rid, start), R.COMPLETED, "CMD_CALIBRATE final")
     st = _status_after(ctx, ctx.dut.count)
-    if not st.flags & StatusFlags.CALIBRATED:
+    if not st.flags & p.StatusFlags.CALIBRATED:
         raise CheckFailed("CALIBRATED flag not set after calibration")
     return f"null {st.gyro_null_counts} counts"
 
 
-def _run_move(ctx: Context, msg_cls: type[Message], **fields: int) -> tuple[Ack, MoveResult,
+def _run_move(ctx: Context, msg_cls: type[p.Message], **fields: int) -> tuple[p.Ack, p.MoveResult,
                                                                               list]:
     rid, start, ack = command(ctx, msg_cls, **fields)
     _expect(ack, R.ACCEPTED, msg_cls.DEF.name)
     fin = _expect(final_ack(ctx, rid, start), R.COMPLETED, f"{msg_cls.DEF.name} final")
     seen = ctx.dut.since(start)
-    results = [r.msg for r in seen if isinstance(r.msg, MoveResult) and r.msg.request_id == rid]
+    results = [r.msg for r in seen if isinstance(r.msg, p.MoveResult) and r.msg.request_id == rid]
     if len(results) != 1:
         raise CheckFailed(f"{len(results)} MOVE_RESULT for one move")
     order = [r.index for r in seen if r.msg is results[0] or r.msg is fin]
@@ -477,15 +452,15 @@ def _run_move(ctx: Context, msg_cls: type[Message], **fields: int) -> tuple[Ack,
 @check("straight", "§8, §9", moves=True)
 def straight(ctx: Context) -> str:
     """A short straight move: ACCEPTED, progress, MOVE_RESULT, COMPLETED, about the distance."""
-    _, result, seen = _run_move(ctx, CmdStraight, distance_mm=400, speed_mm_s=200)
-    if not any(isinstance(r.msg, MoveProgress) for r in seen):
+    _, result, seen = _run_move(ctx, p.CmdStraight, distance_mm=400, speed_mm_s=200)
+    if not any(isinstance(r.msg, p.MoveProgress) for r in seen):
         raise CheckFailed("no MOVE_PROGRESS during the move")
-    progress = [r.msg for r in seen if isinstance(r.msg, Ack) and r.msg.result == R.IN_PROGRESS]
+    progress = [r.msg for r in seen if isinstance(r.msg, p.Ack) and r.msg.result == R.IN_PROGRESS]
     if not progress:
         raise CheckFailed("no ACK IN_PROGRESS during a move of over a second")
     if any(not 0 <= a.progress <= 100 for a in progress):
         raise CheckFailed("IN_PROGRESS progress outside 0..100 %")
-    if not any(isinstance(r.msg, Telemetry) and r.msg.cmd_left_mm_s > 0 for r in seen):
+    if not any(isinstance(r.msg, p.Telemetry) and r.msg.cmd_left_mm_s > 0 for r in seen):
         raise CheckFailed("no TELEMETRY showing the wheels commanded")
     if abs(result.distance_mm - 400) > 20:
         raise CheckFailed(f"travelled {result.distance_mm} mm of 400")
@@ -495,7 +470,7 @@ def straight(ctx: Context) -> str:
 @check("turn", "§9", moves=True)
 def turn(ctx: Context) -> str:
     """A fixed-angle turn completes within the turn tolerance."""
-    _, result, _ = _run_move(ctx, CmdTurn, angle_mdeg=45_000, speed_mm_s=200)
+    _, result, _ = _run_move(ctx, p.CmdTurn, angle_mdeg=45_000, speed_mm_s=200)
     tol = ctx.params["turn_tolerance"].value if "turn_tolerance" in ctx.params else 1000
     if abs(result.heading_error_mdeg) > tol + 100:
         raise CheckFailed(f"heading error {result.heading_error_mdeg} mdeg > tolerance {tol}")
@@ -505,7 +480,7 @@ def turn(ctx: Context) -> str:
 @check("polygon", "§9", moves=True)
 def polygon(ctx: Context) -> str:
     """A small triangle with closure completes all six segments."""
-    _, result, _ = _run_move(ctx, CmdPolygon, sides=3, side_mm=150, speed_mm_s=250, closure=1,
+    _, result, _ = _run_move(ctx, p.CmdPolygon, sides=3, side_mm=150, speed_mm_s=250, closure=1,
                              clockwise=0)
     if result.segments_done != 6:
         raise CheckFailed(f"{result.segments_done} segments done of 6")
@@ -515,13 +490,13 @@ def polygon(ctx: Context) -> str:
 @check("busy-and-stop", "§8", moves=True)
 def busy_and_stop(ctx: Context) -> str:
     """A second move while moving is REJECTED_BUSY; CMD_STOP ends the move ABORTED_STOP."""
-    rid, start, ack = command(ctx, CmdStraight, distance_mm=2_000, speed_mm_s=200)
+    rid, start, ack = command(ctx, p.CmdStraight, distance_mm=2_000, speed_mm_s=200)
     _expect(ack, R.ACCEPTED, "first move")
-    _, _, ack2 = command(ctx, CmdStraight, distance_mm=100, speed_mm_s=100)
+    _, _, ack2 = command(ctx, p.CmdStraight, distance_mm=100, speed_mm_s=100)
     _expect(ack2, R.REJECTED_BUSY, "second move")
-    _, _, ack3 = command(ctx, CmdCalibrate, duration_ms=200)
+    _, _, ack3 = command(ctx, p.CmdCalibrate, duration_ms=200)
     _expect(ack3, R.REJECTED_BUSY, "calibration while moving")
-    _, _, stop = command(ctx, CmdStop)
+    _, _, stop = command(ctx, p.CmdStop)
     _expect(stop, R.COMPLETED, "CMD_STOP")
     _expect(final_ack(ctx, rid, start), R.ABORTED_STOP, "stopped move")
     return "REJECTED_BUSY, ABORTED_STOP"
@@ -530,18 +505,18 @@ def busy_and_stop(ctx: Context) -> str:
 @check("estop", "§8", moves=True)
 def estop(ctx: Context) -> str:
     """CMD_ESTOP cuts the wheels, latches, refuses moves until CMD_CLEAR_ESTOP."""
-    rid, start, ack = command(ctx, CmdStraight, distance_mm=2_000, speed_mm_s=200)
+    rid, start, ack = command(ctx, p.CmdStraight, distance_mm=2_000, speed_mm_s=200)
     _expect(ack, R.ACCEPTED, "move")
-    _, e_start, e = command(ctx, CmdEstop)
+    _, e_start, e = command(ctx, p.CmdEstop)
     _expect(e, R.COMPLETED, "CMD_ESTOP")
     _expect(final_ack(ctx, rid, start), R.ABORTED_ESTOP, "move under estop")
-    cut = ctx.dut.wait_msg(Telemetry, ctx.timeout, e_start,
+    cut = ctx.dut.wait_msg(p.Telemetry, ctx.timeout, e_start,
                            lambda m: m.cmd_left_mm_s == 0 and m.cmd_right_mm_s == 0)
     if cut is None:
         raise CheckFailed("wheel commands not zero after the emergency stop")
-    _, _, denied = command(ctx, CmdStraight, distance_mm=100, speed_mm_s=100)
+    _, _, denied = command(ctx, p.CmdStraight, distance_mm=100, speed_mm_s=100)
     _expect(denied, R.DENIED_ESTOP, "move while latched")
-    _, _, clear = command(ctx, CmdClearEstop)
+    _, _, clear = command(ctx, p.CmdClearEstop)
     _expect(clear, R.COMPLETED, "CMD_CLEAR_ESTOP")
     return "cut, latched, DENIED_ESTOP, cleared"
 
@@ -549,8 +524,8 @@ def estop(ctx: Context) -> str:
 @check("invalid-arguments", "§8")
 def invalid_arguments(ctx: Context) -> str:
     """Every out-of-range field is refused INVALID_ARGUMENT naming the field."""
-    cases: list[tuple[type[Message], dict[str, int], int]] = []
-    for cls in (CmdStraight, CmdTurn, CmdPolygon, CmdCalibrate, CmdSetTelemetryRate):
+    cases: list[tuple[type[p.Message], dict[str, int], int]] = []
+    for cls in (p.CmdStraight, p.CmdTurn, p.CmdPolygon, p.CmdCalibrate, p.CmdSetTelemetryRate):
         good = {"CMD_STRAIGHT": {"distance_mm": 100, "speed_mm_s": 100},
                 "CMD_TURN": {"angle_mdeg": 1000, "speed_mm_s": 100},
                 "CMD_POLYGON": {"sides": 3, "side_mm": 100, "speed_mm_s": 100, "closure": 0,
@@ -564,8 +539,8 @@ def invalid_arguments(ctx: Context) -> str:
                 if tlo <= bad <= thi:
                     cases.append((cls, {**good, f.name: bad}, index))
     if "max_speed" in ctx.params:
-        cases.append((CmdStraight, {"distance_mm": 100,
-                                    "speed_mm_s": ctx.params["max_speed"].value + 1}, 2))
+        cases.append((p.CmdStraight, {"distance_mm": 100,
+                                      "speed_mm_s": ctx.params["max_speed"].value + 1}, 2))
     for cls, fields, index in cases:
         _, _, ack = command(ctx, cls, **fields)
         ack = _expect(ack, R.INVALID_ARGUMENT, f"{cls.DEF.name} {fields}")
@@ -580,31 +555,29 @@ def duplicates(ctx: Context) -> str:
     before = _status_after(ctx, ctx.dut.count).duplicates
     rid = ctx.dut.request_id()
     start = ctx.dut.count
-    msg = CmdStraight(request_id=rid, distance_mm=150, speed_mm_s=250)
+    msg = p.CmdStraight(request_id=rid, distance_mm=150, speed_mm_s=250)
     ctx.dut.send(msg)
-    ctx.dut.send(msg, flags=FrameFlags.RETRANSMIT)
-    ctx.dut.send(msg, flags=FrameFlags.RETRANSMIT)
+    ctx.dut.send(msg, flags=p.FrameFlags.RETRANSMIT)
+    ctx.dut.send(msg, flags=p.FrameFlags.RETRANSMIT)
     _expect(final_ack(ctx, rid, start), R.COMPLETED, "duplicated move")
     results = [r.msg for r in ctx.dut.since(start)
-               if isinstance(r.msg, MoveResult) and r.msg.request_id == rid]
+               if isinstance(r.msg, p.MoveResult) and r.msg.request_id == rid]
     if len(results) != 1:
         raise CheckFailed(f"{len(results)} MOVE_RESULTs: the command ran more than once")
     if abs(results[0].distance_mm - 150) > 20:
         raise CheckFailed(f"travelled {results[0].distance_mm} mm for one 150 mm move")
     # Repeating it after completion re-sends the final ACK and does not move again.
     again = ctx.dut.count
-    ctx.dut.send(msg, flags=FrameFlags.RETRANSMIT)
+    ctx.dut.send(msg, flags=p.FrameFlags.RETRANSMIT)
     ack = ctx.dut.wait_ack(rid, ctx.timeout, again)
     _expect(ack, R.COMPLETED, "repeat after completion")
-    after = _status_after(ctx, ctx.dut.count).duplicates
-    if after - before != 3:
-        raise CheckFailed(f"duplicates counter went {before} -> {after}, expected +3")
+    _expect_counted(ctx, "duplicates", before, 3)
     return "3 repeats answered, executed once"
 
 
 def _still_answers(ctx: Context, what: str) -> None:
-    p = next(iter(ctx.params.values()), None)
-    _, _, ack = command(ctx, ParamGet, param_id=p.param_id if p else 1)
+    pdef = next(iter(ctx.params.values()), None)
+    _, _, ack = command(ctx, p.ParamGet, param_id=pdef.param_id if pdef else 1)
     if ack is None:
         raise CheckFailed(f"no answer after {what}")
 
@@ -616,9 +589,7 @@ def unknown_ids(ctx: Context) -> str:
     for msg_id in (0x7E, 0x7F, 0xFE):
         ctx.dut.send_raw(encode_raw_frame(1, msg_id, 0, 0, b"\x01\x02\x03"))
     _still_answers(ctx, "unknown ids")
-    after = _status_after(ctx, ctx.dut.count).unknown_ids
-    if after - before != 3:
-        raise CheckFailed(f"unknown_ids went {before} -> {after}, expected +3")
+    _expect_counted(ctx, "unknown_ids", before, 3)
     return "3 counted"
 
 
@@ -626,7 +597,7 @@ def unknown_ids(ctx: Context) -> str:
 def corruption(ctx: Context) -> str:
     """Bad CRCs, bad COBS and garbage between frames are counted; the device keeps answering."""
     st = _status_after(ctx, ctx.dut.count)
-    ctx.dut.send_raw(encode_raw_frame(1, Heartbeat.MSG_ID, 0, 0, bytes(10), crc_xor=0x0101))
+    ctx.dut.send_raw(encode_raw_frame(1, p.Heartbeat.MSG_ID, 0, 0, bytes(10), crc_xor=0x0101))
     ctx.dut.send_raw(b"\x05\x11\x22\x00")  # COBS promising more bytes than follow
     ctx.dut.send_raw(bytes(range(1, 200)) + b"\x00")  # garbage: a COBS run past its end
     _still_answers(ctx, "corrupt frames")
@@ -640,21 +611,19 @@ def corruption(ctx: Context) -> str:
 @check("frame-size", "§3, §4")
 def frame_size(ctx: Context) -> str:
     """A maximum-size frame (extra trailing bytes) is accepted; an oversized run is skipped."""
-    p = next(iter(ctx.params.values()), None)
-    if p is None:
+    pdef = next(iter(ctx.params.values()), None)
+    if pdef is None:
         raise CheckSkipped("no parameters known")
     rid = ctx.dut.request_id()
-    payload = struct.pack("<HB", rid, p.param_id) + b"\xa5" * (247 - 3)
+    payload = struct.pack("<HB", rid, pdef.param_id) + b"\xa5" * (247 - 3)
     start = ctx.dut.count
-    ctx.dut.send_raw(encode_raw_frame(1, ParamGet.MSG_ID, 0, 0, payload))
+    ctx.dut.send_raw(encode_raw_frame(1, p.ParamGet.MSG_ID, 0, 0, payload))
     ack = ctx.dut.wait_ack(rid, ctx.timeout, start)
     _expect(ack, R.COMPLETED, "247-byte PARAM_GET")
     before = _status_after(ctx, ctx.dut.count).length_errors
     ctx.dut.send_raw(b"\x42" * 400 + b"\x00")
     _still_answers(ctx, "an oversized run")
-    after = _status_after(ctx, ctx.dut.count).length_errors
-    if after - before != 1:
-        raise CheckFailed(f"length_errors +{after - before} for one oversized run")
+    _expect_counted(ctx, "length_errors", before, 1)
     return "256-byte frame accepted, oversized run counted once"
 
 
@@ -663,7 +632,7 @@ def sequence_wrap(ctx: Context) -> str:
     """Our sequence numbers wrap without gaps counted; the device's wrap too."""
     before = _status_after(ctx, ctx.dut.count).seq_gaps
     for _ in range(300):
-        ctx.dut.send(Heartbeat(0, ctx.dut.device_time_ms, 0, 0))
+        ctx.dut.send(p.Heartbeat(0, ctx.dut.device_time_ms, 0, 0))
     after = _status_after(ctx, ctx.dut.count).seq_gaps
     if after != before:
         raise CheckFailed(f"device counted {after - before} gaps over a clean wrap")
@@ -678,34 +647,34 @@ def sequence_wrap(ctx: Context) -> str:
 def failsafe(ctx: Context) -> str:
     """Silence stops a move within failsafe_timeout (device time); a heartbeat recovers."""
     timeout_ms = param(ctx, "failsafe_timeout")
-    rid, start, ack = command(ctx, CmdStraight, distance_mm=5_000, speed_mm_s=200)
+    rid, start, ack = command(ctx, p.CmdStraight, distance_mm=5_000, speed_mm_s=200)
     _expect(ack, R.ACCEPTED, "move")
-    ctx.dut.wait_msg(Telemetry, ctx.timeout, start, lambda m: m.cmd_left_mm_s > 0)
+    ctx.dut.wait_msg(p.Telemetry, ctx.timeout, start, lambda m: m.cmd_left_mm_s > 0)
     ctx.dut.beating(False)
     silent_from = ctx.dut.device_time_ms
     fin = final_ack(ctx, rid, start, timeout=ctx.move_timeout)
     _expect(fin, R.ABORTED_FAILSAFE, "move during silence")
-    ev = ctx.dut.wait_msg(Event, ctx.timeout, start,
-                          lambda m: m.code == EventCode.FAILSAFE_ENTERED)
-    if not isinstance(ev, Event):
+    ev = ctx.dut.wait_msg(p.Event, ctx.timeout, start,
+                          lambda m: m.code == p.EventCode.FAILSAFE_ENTERED)
+    if not isinstance(ev, p.Event):
         raise CheckFailed("no EVENT FAILSAFE_ENTERED")
     delay = ev.time_ms - silent_from
     if not timeout_ms - 50 <= delay <= timeout_ms + 150:
         raise CheckFailed(f"failsafe after {delay} ms of silence, timeout is {timeout_ms} ms")
-    stopped = ctx.dut.wait_msg(Telemetry, ctx.timeout, start,
+    stopped = ctx.dut.wait_msg(p.Telemetry, ctx.timeout, start,
                                lambda m: m.cmd_left_mm_s == 0 and m.cmd_right_mm_s == 0)
     if stopped is None:
         raise CheckFailed("wheels still commanded in failsafe")
     # Still silent: a device in lockstep is held by our stale echo from the moment this
     # command shows us alive again, and its ACK leaves once it counts us gone once more.
     rid, start = ctx.dut.request_id(), ctx.dut.count
-    ctx.dut.send(CmdStraight(request_id=rid, distance_mm=100, speed_mm_s=100))
+    ctx.dut.send(p.CmdStraight(request_id=rid, distance_mm=100, speed_mm_s=100))
     denied = ctx.dut.wait_ack(rid, ctx.timeout + LOCKSTEP_HOST_GONE_MS / 1e3, start)
     _expect(denied, R.DENIED_FAILSAFE, "move before any heartbeat")
     cleared_from = ctx.dut.count
     ctx.dut.beating(True)
-    if ctx.dut.wait_msg(Event, ctx.timeout + 1, cleared_from,
-                        lambda m: m.code == EventCode.FAILSAFE_CLEARED) is None:
+    if ctx.dut.wait_msg(p.Event, ctx.timeout + 1, cleared_from,
+                        lambda m: m.code == p.EventCode.FAILSAFE_CLEARED) is None:
         raise CheckFailed("heartbeats did not clear failsafe")
     return f"entered after {delay} ms (timeout {timeout_ms} ms), cleared by heartbeat"
 
@@ -714,7 +683,7 @@ def _telemetry_period(ctx: Context, n: int = 12) -> float | None:
     start = ctx.dut.count
     times: list[int] = []
     while len(times) < n:
-        t = ctx.dut.wait_msg(Telemetry, ctx.timeout, start)
+        t = ctx.dut.wait_msg(p.Telemetry, ctx.timeout, start)
         if t is None:
             return None
         times.append(t.time_ms)
@@ -728,23 +697,23 @@ def telemetry_rate(ctx: Context) -> str:
     original = ctx.params["telemetry_rate"].value if "telemetry_rate" in ctx.params else 100
     seen = []
     for rate in (50, 10):
-        _, _, ack = command(ctx, CmdSetTelemetryRate, rate_hz=rate)
+        _, _, ack = command(ctx, p.CmdSetTelemetryRate, rate_hz=rate)
         _expect(ack, R.COMPLETED, f"rate {rate}")
-        ctx.dut.wait_msg(Telemetry, ctx.timeout)  # one frame already queued at the old rate
+        ctx.dut.wait_msg(p.Telemetry, ctx.timeout)  # one frame already queued at the old rate
         period = _telemetry_period(ctx)
         if period is None or abs(period - 1000 / rate) > 2:
             raise CheckFailed(f"rate {rate} Hz: period {period} ms")
         seen.append(f"{rate} Hz -> {period:.0f} ms")
-    _, _, ack = command(ctx, CmdSetTelemetryRate, rate_hz=0)
+    _, _, ack = command(ctx, p.CmdSetTelemetryRate, rate_hz=0)
     _expect(ack, R.COMPLETED, "rate 0")
     mark = ctx.dut.count
     hb = None
     for _ in range(6):  # 500 ms of device time by its heartbeats
-        hb = ctx.dut.wait_msg(Heartbeat, ctx.timeout, mark if hb is None else None)
-    late = [r for r in ctx.dut.since(mark) if isinstance(r.msg, Telemetry)]
+        hb = ctx.dut.wait_msg(p.Heartbeat, ctx.timeout, mark if hb is None else None)
+    late = [r for r in ctx.dut.since(mark) if isinstance(r.msg, p.Telemetry)]
     if len(late) > 1:
         raise CheckFailed(f"{len(late)} TELEMETRY frames at rate 0")
-    _, _, ack = command(ctx, CmdSetTelemetryRate, rate_hz=max(original, 1))
+    _, _, ack = command(ctx, p.CmdSetTelemetryRate, rate_hz=max(original, 1))
     _expect(ack, R.COMPLETED, "restore rate")
     return ", ".join(seen) + ", 0 Hz -> none"
 
@@ -755,7 +724,7 @@ def version_mismatch(ctx: Context) -> str:
     before = _status_after(ctx, ctx.dut.count).version_errors
     rid = ctx.dut.request_id()
     start = ctx.dut.count
-    ctx.dut.send_raw(encode_frame(CmdStop(rid), 0, version=2))
+    ctx.dut.send_raw(p.encode_frame(p.CmdStop(rid), 0, version=2))
     if ctx.dut.wait_ack(rid, ctx.timeout / 2, start) is not None:
         raise CheckFailed("the device executed a version-2 frame")
     _still_answers(ctx, "a version-2 frame")
@@ -783,10 +752,10 @@ def unknown_id_sequence(ctx: Context) -> str:
     _need_1_1(ctx, "an unknown id's sequence number counting as seen")
     before = _status_after(ctx, ctx.dut.count)
     with ctx.dut.write_lock:  # no heartbeat between: the sequence numbers are ours to set
-        ctx.dut.send(Heartbeat(0, ctx.dut.device_time_ms, 0, 0))
+        ctx.dut.send(p.Heartbeat(0, ctx.dut.device_time_ms, 0, 0))
         for msg_id in (0x7E, 0x7F):
             ctx.dut.send_raw(encode_raw_frame(1, msg_id, ctx.dut.next_seq(), 0, b"\x01\x02"))
-        ctx.dut.send(Heartbeat(0, ctx.dut.device_time_ms, 0, 0))
+        ctx.dut.send(p.Heartbeat(0, ctx.dut.device_time_ms, 0, 0))
     _still_answers(ctx, "unknown ids")
     after = _status_after(ctx, ctx.dut.count)
     if after.unknown_ids - before.unknown_ids != 2:
@@ -803,17 +772,17 @@ def lockstep_advertised(ctx: Context) -> str:
     within its window once we go silent (before the 1 s after which it counts us as gone)."""
     _need_1_1(ctx, "advertising LOCKSTEP only when in force")
     caps = ctx.info.capabilities if ctx.info is not None else 0
-    first = ctx.dut.wait_msg(Telemetry, ctx.timeout)
-    if not isinstance(first, Telemetry):
+    first = ctx.dut.wait_msg(p.Telemetry, ctx.timeout)
+    if not isinstance(first, p.Telemetry):
         raise CheckFailed("no TELEMETRY")
     t0 = time.monotonic()
-    last = ctx.dut.wait_msg(Telemetry, ctx.timeout + 2, where=lambda m: (
+    last = ctx.dut.wait_msg(p.Telemetry, ctx.timeout + 2, where=lambda m: (
         time.monotonic() - t0 >= 1.0 or u32_diff(m.time_ms, first.time_ms) >= 5000))
-    if not isinstance(last, Telemetry):
+    if not isinstance(last, p.Telemetry):
         raise CheckFailed("TELEMETRY stopped")
     rate = u32_diff(last.time_ms, first.time_ms) / 1e3 / (time.monotonic() - t0)
     clock = f"clock {rate:.2f}x real time"
-    if not caps & Capability.LOCKSTEP:
+    if not caps & p.Capability.LOCKSTEP:
         return f"{clock}, LOCKSTEP off"
     # Silent for SILENT_S of wall time: a device in lockstep runs at most its window past our
     # last echo and waits there; one that only advertises it runs on at its own pace (at 1x,
@@ -855,8 +824,8 @@ def _wait_stalled(ctx: Context, quiet_s: float = 0.05, limit_s: float = 0.5) -> 
 def ack_deadline(ctx: Context) -> str:
     """ACK.time_ms shows each command handled within one servo period of its arrival."""
     _need_1_1(ctx, "ACK.time_ms")
-    lockstep = bool(ctx.info is not None and ctx.info.capabilities & Capability.LOCKSTEP)
-    p = next(iter(ctx.params.values()), None)
+    lockstep = bool(ctx.info is not None and ctx.info.capabilities & p.Capability.LOCKSTEP)
+    pdef = next(iter(ctx.params.values()), None)
     delays: list[int] = []
     for _ in range(7):
         if lockstep:
@@ -866,9 +835,9 @@ def ack_deadline(ctx: Context) -> str:
             ctx.dut.beating(False)
             _wait_stalled(ctx)
         else:
-            ctx.dut.wait_msg(Telemetry, ctx.timeout)  # send just after a fresh device time
+            ctx.dut.wait_msg(p.Telemetry, ctx.timeout)  # send just after a fresh device time
         seen = ctx.dut.device_time_ms
-        rid, start, ack = command(ctx, ParamGet, param_id=p.param_id if p else 1)
+        rid, start, ack = command(ctx, p.ParamGet, param_id=pdef.param_id if pdef else 1)
         ctx.dut.beating(True)
         if ack is None:
             ack = ctx.dut.wait_ack(rid, ctx.timeout, start)
@@ -893,16 +862,16 @@ def param_list_accepted(ctx: Context) -> str:
     """PARAM_LIST is ACCEPTED at once, then its values paced without a TX overflow."""
     _need_1_1(ctx, "PARAM_LIST as a long command")
     before = _status_after(ctx, ctx.dut.count)
-    rid, start, ack = command(ctx, ParamList)
+    rid, start, ack = command(ctx, p.ParamList)
     first = _expect(ack, R.ACCEPTED, "PARAM_LIST's first ACK")
     _expect(ctx.dut.wait_ack(rid, 3 * ctx.timeout + 2, start, final=True), R.COMPLETED,
             "PARAM_LIST")
     seen = ctx.dut.since(start)
-    order = [r.msg for r in seen if (isinstance(r.msg, (Ack, ParamValue))
+    order = [r.msg for r in seen if (isinstance(r.msg, (p.Ack, p.ParamValue))
                                      and r.msg.request_id == rid)]
     if order[0] is not first:
         raise CheckFailed("a PARAM_VALUE came before ACCEPTED")
-    values = [m for m in order if isinstance(m, ParamValue)]
+    values = [m for m in order if isinstance(m, p.ParamValue)]
     after = _status_after(ctx, ctx.dut.count)
     if after.tx_overflows != before.tx_overflows:
         raise CheckFailed(f"tx_overflows +{after.tx_overflows - before.tx_overflows} while "
@@ -916,34 +885,34 @@ def result_recovery(ctx: Context) -> str:
     _need_1_1(ctx, "re-sending MOVE_RESULT")
     rid = ctx.dut.request_id()
     start = ctx.dut.count
-    msg = CmdStraight(request_id=rid, distance_mm=120, speed_mm_s=250)
+    msg = p.CmdStraight(request_id=rid, distance_mm=120, speed_mm_s=250)
     ctx.dut.send(msg)
     _expect(final_ack(ctx, rid, start), R.COMPLETED, "move")
     results = [r.msg for r in ctx.dut.since(start)
-               if isinstance(r.msg, MoveResult) and r.msg.request_id == rid]
+               if isinstance(r.msg, p.MoveResult) and r.msg.request_id == rid]
     if len(results) != 1:
         raise CheckFailed(f"{len(results)} MOVE_RESULTs for one move")
     again = ctx.dut.count
-    ctx.dut.send(msg, flags=FrameFlags.RETRANSMIT)
+    ctx.dut.send(msg, flags=p.FrameFlags.RETRANSMIT)
     ack = _expect(ctx.dut.wait_ack(rid, ctx.timeout, again), R.COMPLETED, "retransmission")
     answer = [r for r in ctx.dut.since(again)
-              if isinstance(r.msg, (MoveResult, Ack)) and r.msg.request_id == rid]
+              if isinstance(r.msg, (p.MoveResult, p.Ack)) and r.msg.request_id == rid]
     kinds = [type(r.msg).__name__ for r in answer[:2]]
     if kinds != ["MoveResult", "Ack"]:
         raise CheckFailed(f"the retransmission got {kinds}, expected MOVE_RESULT then ACK")
     if answer[0].msg != results[0]:
         raise CheckFailed("the MOVE_RESULT re-sent differs from the original")
-    if not all(r.item.flags & FrameFlags.RETRANSMIT for r in answer[:2]):
+    if not all(r.item.flags & p.FrameFlags.RETRANSMIT for r in answer[:2]):
         raise CheckFailed("the answer from memory lacks flag RETRANSMIT")
     del ack
     return "MOVE_RESULT and final ACK re-sent, flagged RETRANSMIT"
 
 
-def _memory_answer(ctx: Context, rid: int, start: int, what: str) -> Ack:
+def _memory_answer(ctx: Context, rid: int, start: int, what: str) -> p.Ack:
     """The ACK flagged RETRANSMIT that answers a retransmission of ``rid`` (sent at ``start``)."""
-    r = ctx.dut.wait_for(lambda r: isinstance(r.msg, Ack) and r.msg.request_id == rid
-                         and bool(r.item.flags & FrameFlags.RETRANSMIT), ctx.timeout, start)
-    if r is None or not isinstance(r.msg, Ack):
+    r = ctx.dut.wait_for(lambda r: isinstance(r.msg, p.Ack) and r.msg.request_id == rid
+                         and bool(r.item.flags & p.FrameFlags.RETRANSMIT), ctx.timeout, start)
+    if r is None or not isinstance(r.msg, p.Ack):
         raise CheckFailed(f"{what}: no ACK flagged RETRANSMIT answered it from memory")
     return r.msg
 
@@ -955,29 +924,29 @@ def running_retransmission(ctx: Context) -> str:
     _need_1_1(ctx, "the answer to a retransmitted running move")
     rid = ctx.dut.request_id()
     start = ctx.dut.count
-    msg = CmdStraight(request_id=rid, distance_mm=2_000, speed_mm_s=200)
+    msg = p.CmdStraight(request_id=rid, distance_mm=2_000, speed_mm_s=200)
     ctx.dut.send(msg)
     _expect(ctx.dut.wait_ack(rid, ctx.timeout, start), R.ACCEPTED, "move")
     again = ctx.dut.count
-    ctx.dut.send(msg, flags=FrameFlags.RETRANSMIT)
+    ctx.dut.send(msg, flags=p.FrameFlags.RETRANSMIT)
     first = _memory_answer(ctx, rid, again, "a retransmission just after ACCEPTED")
     if first.result not in (R.ACCEPTED, R.IN_PROGRESS):
         raise CheckFailed(f"a retransmission of a running move got {_name(first.result)}, "
                           "expected its latest ACK (ACCEPTED or IN_PROGRESS)")
-    live = ctx.dut.wait_msg(Ack, ctx.timeout + 1.5, again, lambda m: (
-        isinstance(m, Ack) and m.request_id == rid and m.result == R.IN_PROGRESS))
-    if not isinstance(live, Ack):
+    live = ctx.dut.wait_msg(p.Ack, ctx.timeout + 1.5, again, lambda m: (
+        isinstance(m, p.Ack) and m.request_id == rid and m.result == R.IN_PROGRESS))
+    if not isinstance(live, p.Ack):
         raise CheckFailed("no IN_PROGRESS within a second of device time (§8)")
     again = ctx.dut.count
-    ctx.dut.send(msg, flags=FrameFlags.RETRANSMIT)
+    ctx.dut.send(msg, flags=p.FrameFlags.RETRANSMIT)
     later = _memory_answer(ctx, rid, again, "a retransmission after IN_PROGRESS")
     if later.result != R.IN_PROGRESS or later.progress < live.progress:
         raise CheckFailed(f"after IN_PROGRESS {live.progress} %, a retransmission got "
                           f"{_name(later.result)} {later.progress} %: expected the latest "
                           "IN_PROGRESS")
-    busy = [r for r in ctx.dut.since(start) if isinstance(r.msg, Ack)
+    busy = [r for r in ctx.dut.since(start) if isinstance(r.msg, p.Ack)
             and r.msg.request_id == rid and r.msg.result == R.REJECTED_BUSY]
-    _, _, stop = command(ctx, CmdStop)
+    _, _, stop = command(ctx, p.CmdStop)
     _expect(stop, R.COMPLETED, "CMD_STOP")
     _expect(final_ack(ctx, rid, start), R.ABORTED_STOP, "the move, stopped")
     if busy:
@@ -990,11 +959,11 @@ def running_retransmission(ctx: Context) -> str:
 def zero_ids(ctx: Context) -> str:
     """request_id 0 and param_id 0 are refused INVALID_ARGUMENT naming the field (detail 1)."""
     start = ctx.dut.count
-    ctx.dut.send(CmdStop(request_id=0))
+    ctx.dut.send(p.CmdStop(request_id=0))
     ack = _expect(ctx.dut.wait_ack(0, ctx.timeout, start), R.INVALID_ARGUMENT, "request_id 0")
     if (ack.field, ack.detail) != (0, 1):
         raise CheckFailed(f"request_id 0: field {ack.field} detail {ack.detail}, expected 0, 1")
-    _, _, ack = command(ctx, ParamGet, param_id=0)
+    _, _, ack = command(ctx, p.ParamGet, param_id=0)
     ack = _expect(ack, R.INVALID_ARGUMENT, "PARAM_GET param_id 0")
     if (ack.field, ack.detail) != (1, 1):
         raise CheckFailed(f"param_id 0: field {ack.field} detail {ack.detail}, expected 1, 1")
@@ -1006,9 +975,9 @@ def foreign_hello(ctx: Context) -> str:
     """A HELLO framed in major version 2 is answered DEVICE_INFO and counted a version error."""
     before = _status_after(ctx, ctx.dut.count).version_errors
     start = ctx.dut.count
-    ctx.dut.send_raw(encode_frame(Hello(2, 0, 0, "conformance-v2"), 0, version=2))
-    info = ctx.dut.wait_msg(DeviceInfo, ctx.timeout, start)
-    if not isinstance(info, DeviceInfo):
+    ctx.dut.send_raw(p.encode_frame(p.Hello(2, 0, 0, "conformance-v2"), 0, version=2))
+    info = ctx.dut.wait_msg(p.DeviceInfo, ctx.timeout, start)
+    if not isinstance(info, p.DeviceInfo):
         raise CheckFailed("a version-2 HELLO got no DEVICE_INFO (§6 step 2)")
     after = _status_after(ctx, ctx.dut.count).version_errors
     if after - before != 1:

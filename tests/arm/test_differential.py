@@ -21,74 +21,52 @@ import pytest
 from arm_differential import arm_messages, assert_same_as_native, first_difference, run_arm
 from differential import run as run_device
 
+import protocol as p
 from firmware_emulator.arm import DEFAULT_ELF
 from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.hardware import PlantParams, TemperatureParams
-from protocol import (
-    PARAMS_BY_NAME,
-    PROTOCOL_MAJOR,
-    SCHEMA_HASH,
-    Ack,
-    CmdCalibrate,
-    CmdClearEstop,
-    CmdEstop,
-    CmdPolygon,
-    CmdResetPose,
-    CmdSetTelemetryRate,
-    CmdStop,
-    CmdStraight,
-    CmdTurn,
-    DeviceInfo,
-    Hello,
-    MoveResult,
-    ParamGet,
-    ParamSet,
-    ResultCode,
-    SimTruth,
-    Telemetry,
-)
 from protocol.framing import encode_raw_frame
 
-HELLO = Hello(PROTOCOL_MAJOR, 0, SCHEMA_HASH, "arm-diff")
-BOOT = [(0, HELLO), (2, CmdCalibrate(1, 500))]
-R = ResultCode
+HELLO = p.Hello(p.PROTOCOL_MAJOR, 0, p.SCHEMA_HASH, "arm-diff")
+BOOT = [(0, HELLO), (2, p.CmdCalibrate(1, 500))]
+R = p.ResultCode
 
 pytestmark = pytest.mark.skipif(not DEFAULT_ELF.exists(),
                                 reason="no ARM image: `make firmware` builds it")
 
 
 def _results(trace: object, rid: int) -> list[int]:
-    return [m.result for m in arm_messages(trace) if isinstance(m, Ack) and m.request_id == rid]
+    return [m.result for m in arm_messages(trace) if isinstance(m, p.Ack) and m.request_id == rid]
 
 
-def _move_result(trace: object, rid: int) -> MoveResult:
-    found = [m for m in arm_messages(trace) if isinstance(m, MoveResult) and m.request_id == rid]
+def _move_result(trace: object, rid: int) -> p.MoveResult:
+    found = [m for m in arm_messages(trace) if isinstance(m, p.MoveResult) and m.request_id == rid]
     assert len(found) == 1, found
     return found[0]
 
 
 def test_device_info_names_the_board_and_build() -> None:
     _, arm = assert_same_as_native([(0, HELLO)], 5, config=EmulatorConfig(seed=1))
-    info = [m for m in arm_messages(arm) if isinstance(m, DeviceInfo)]
+    info = [m for m in arm_messages(arm) if isinstance(m, p.DeviceInfo)]
     assert len(info) == 1
     assert info[0].board == "LPC2294"
     assert info[0].serial_number == arm.device.image.build_id
 
 
 def test_calibration_params_and_bad_frames() -> None:
-    rate = PARAMS_BY_NAME["telemetry_rate"].param_id
-    kp = PARAMS_BY_NAME["kp"].param_id
-    script = [*BOOT, (58, ParamSet(5, rate, 50)), (60, ParamGet(6, kp)),
+    rate = p.PARAMS_BY_NAME["telemetry_rate"].param_id
+    kp = p.PARAMS_BY_NAME["kp"].param_id
+    script = [*BOOT, (58, p.ParamSet(5, rate, 50)), (60, p.ParamGet(6, kp)),
               (62, b"\x07garbage\x00"), (64, encode_raw_frame(1, 0x7E, 3, 0, b"\x01\x02")),
-              (66, CmdSetTelemetryRate(7, 10)), (68, ParamSet(8, kp, -5))]
+              (66, p.CmdSetTelemetryRate(7, 10)), (68, p.ParamSet(8, kp, -5))]
     _, arm = assert_same_as_native(script, 90, config=EmulatorConfig(seed=4))
-    acks = {m.request_id: m.result for m in arm_messages(arm) if isinstance(m, Ack)}
-    assert acks[1] == ResultCode.COMPLETED  # the calibration finished
-    assert acks[5] == ResultCode.COMPLETED and acks[8] != ResultCode.COMPLETED
+    acks = {m.request_id: m.result for m in arm_messages(arm) if isinstance(m, p.Ack)}
+    assert acks[1] == p.ResultCode.COMPLETED  # the calibration finished
+    assert acks[5] == p.ResultCode.COMPLETED and acks[8] != p.ResultCode.COMPLETED
 
 
 def test_straight_and_its_first_wheel_command_in_the_periods_first_tick() -> None:
-    _, arm = assert_same_as_native([*BOOT, (60, CmdStraight(2, 300, 400))], 120,
+    _, arm = assert_same_as_native([*BOOT, (60, p.CmdStraight(2, 300, 400))], 120,
                                    config=EmulatorConfig(seed=1))
     first = next(e for period in arm.motor for e in period)
     assert first[:2] == ("command", 6000)  # period 60's first tick, as the model's
@@ -98,10 +76,10 @@ def test_straight_and_its_first_wheel_command_in_the_periods_first_tick() -> Non
 
 
 def test_turn_estop_clear_straight_stop_and_pose_reset() -> None:
-    script = [*BOOT, (60, CmdTurn(2, 90_000, 300)), (100, CmdEstop(3)),
-              (105, CmdStraight(4, 100, 100)), (110, CmdClearEstop(5)),
-              (115, CmdSetTelemetryRate(6, 100)), (120, CmdStraight(7, 2000, 400)),
-              (150, CmdStop(8)), (190, CmdResetPose(9))]
+    script = [*BOOT, (60, p.CmdTurn(2, 90_000, 300)), (100, p.CmdEstop(3)),
+              (105, p.CmdStraight(4, 100, 100)), (110, p.CmdClearEstop(5)),
+              (115, p.CmdSetTelemetryRate(6, 100)), (120, p.CmdStraight(7, 2000, 400)),
+              (150, p.CmdStop(8)), (190, p.CmdResetPose(9))]
     native, _ = assert_same_as_native(script, 220, config=EmulatorConfig(seed=8))
     assert _move_result(native, 2).result == R.ABORTED_ESTOP
     assert _results(native, 4) == [R.DENIED_ESTOP]
@@ -111,7 +89,7 @@ def test_turn_estop_clear_straight_stop_and_pose_reset() -> None:
 
 @pytest.mark.slow
 def test_polygon_and_failsafe_during_a_move() -> None:
-    script = [*BOOT, (60, CmdPolygon(2, 3, 300, 400, 1, 1)), (900, CmdStraight(3, 300, 400))]
+    script = [*BOOT, (60, p.CmdPolygon(2, 3, 300, 400, 1, 1)), (900, p.CmdStraight(3, 300, 400))]
     native, _ = assert_same_as_native(script, 1100, config=EmulatorConfig(seed=9),
                                       silent=range(600, 700))  # no heartbeat: failsafe
     polygon = _move_result(native, 2)
@@ -123,14 +101,14 @@ def test_polygon_and_failsafe_during_a_move() -> None:
 def test_the_papers_10_m_straight_at_0_48_m_s_deviates_as_on_native() -> None:
     """The paper's headline run (10 m at 0.48 m/s, calibrated 1 s): the same move result and
     the same ground truth at the end, so the same deviation from the line, as native."""
-    script = [(0, HELLO), (2, CmdCalibrate(1, 1000)), (110, CmdStraight(2, 10_000, 480))]
+    script = [(0, HELLO), (2, p.CmdCalibrate(1, 1000)), (110, p.CmdStraight(2, 10_000, 480))]
     native, arm = assert_same_as_native(script, 2350, config=EmulatorConfig(seed=1))
     done = _move_result(native, 2)
     assert done.result == R.COMPLETED and abs(done.distance_mm - 10_000) < 20
     assert _move_result(arm, 2) == done
 
-    def truth_after(trace: object) -> SimTruth:  # the ground truth once the move is over
-        return next(m for m in arm_messages(trace) if isinstance(m, SimTruth)
+    def truth_after(trace: object) -> p.SimTruth:  # the ground truth once the move is over
+        return next(m for m in arm_messages(trace) if isinstance(m, p.SimTruth)
                     and m.time_ms > done.duration_ms + 1200)
 
     end = truth_after(native)
@@ -148,7 +126,7 @@ def test_a_difference_is_named_with_its_period_frame_and_field() -> None:
 
 
 def _norm(m: object) -> object:
-    return m._replace(board="", serial_number=0) if isinstance(m, DeviceInfo) else m
+    return m._replace(board="", serial_number=0) if isinstance(m, p.DeviceInfo) else m
 
 
 def test_temperature_compensation_reads_the_temp_pin_as_native() -> None:
@@ -164,7 +142,7 @@ def test_temperature_compensation_reads_the_temp_pin_as_native() -> None:
     plain = run_device("native", BOOT, 200, config=replace(cfg, params={}))
 
     def last_yaw(trace: object) -> int:
-        return [m for m in arm_messages(trace) if isinstance(m, Telemetry)][-1].yaw_mdeg
+        return [m for m in arm_messages(trace) if isinstance(m, p.Telemetry)][-1].yaw_mdeg
 
     assert abs(last_yaw(arm) - last_yaw(plain)) > 10  # the compensation acted
 
@@ -175,7 +153,7 @@ def test_rest_between_activities_ends_where_natives_does() -> None:
     the end of the last one: the board reports the core's state after each period (sim port)
     so that the chip's device ends the rest where native's does, here at the end of the first
     calibration, not at boot."""
-    script = [*BOOT, (1040, CmdCalibrate(2, 500))]
+    script = [*BOOT, (1040, p.CmdCalibrate(2, 500))]
     cfg = EmulatorConfig(seed=2)
     native = run_device("native", script, 1060, config=cfg)  # the second one still runs
     arm = run_arm(script, 1060, config=cfg, drain=0)  # both plants stop at the same tick

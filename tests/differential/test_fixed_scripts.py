@@ -12,55 +12,29 @@ from dataclasses import replace
 
 from differential import Overruns, assert_same, messages
 
+import protocol as p
 from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.hardware import PlantParams
 from firmware_emulator.hardware.gyro import GyroParams
-from protocol import (
-    PROTOCOL_MAJOR,
-    SCHEMA_HASH,
-    Ack,
-    CmdCalibrate,
-    CmdClearEstop,
-    CmdEstop,
-    CmdPolygon,
-    CmdResetPose,
-    CmdSetTelemetryRate,
-    CmdStop,
-    CmdStraight,
-    CmdTurn,
-    DeviceInfo,
-    DeviceStatus,
-    Event,
-    EventCode,
-    Hello,
-    MoveResult,
-    ParamGet,
-    ParamList,
-    ParamSet,
-    ParamValue,
-    ResultCode,
-    Telemetry,
-    encode_frame,
-)
 from protocol.framing import encode_raw_frame
 
-R = ResultCode
-HELLO = Hello(PROTOCOL_MAJOR, 0, SCHEMA_HASH, "diff-test")
-BOOT = [(0, HELLO), (2, CmdCalibrate(1, 500))]  # calibrated by period ~55
+R = p.ResultCode
+HELLO = p.Hello(p.PROTOCOL_MAJOR, 0, p.SCHEMA_HASH, "diff-test")
+BOOT = [(0, HELLO), (2, p.CmdCalibrate(1, 500))]  # calibrated by period ~55
 
 
 def _results(trace_msgs: list[object], rid: int) -> list[int]:
-    return [m.result for m in trace_msgs if isinstance(m, Ack) and m.request_id == rid]
+    return [m.result for m in trace_msgs if isinstance(m, p.Ack) and m.request_id == rid]
 
 
-def _move_result(trace_msgs: list[object], rid: int) -> MoveResult:
-    found = [m for m in trace_msgs if isinstance(m, MoveResult) and m.request_id == rid]
+def _move_result(trace_msgs: list[object], rid: int) -> p.MoveResult:
+    found = [m for m in trace_msgs if isinstance(m, p.MoveResult) and m.request_id == rid]
     assert len(found) == 1, found
     return found[0]
 
 
 def test_straight() -> None:
-    t = assert_same([*BOOT, (60, CmdStraight(2, 800, 400))], 500, config=EmulatorConfig(seed=1))
+    t = assert_same([*BOOT, (60, p.CmdStraight(2, 800, 400))], 500, config=EmulatorConfig(seed=1))
     msgs = messages(t)
     assert _results(msgs, 1)[-1] == R.COMPLETED
     assert _move_result(msgs, 2).result == R.COMPLETED
@@ -68,12 +42,12 @@ def test_straight() -> None:
 
 def test_backwards_straight_without_gyro() -> None:
     cfg = EmulatorConfig(seed=2, params={"gyro_enabled": 0})
-    t = assert_same([(0, HELLO), (5, CmdStraight(2, -500, 300))], 400, config=cfg)
+    t = assert_same([(0, HELLO), (5, p.CmdStraight(2, -500, 300))], 400, config=cfg)
     assert _move_result(messages(t), 2).result == R.COMPLETED
 
 
 def test_turn_both_ways() -> None:
-    t = assert_same([*BOOT, (60, CmdTurn(2, 90_000, 300)), (400, CmdTurn(3, -45_000, 200))],
+    t = assert_same([*BOOT, (60, p.CmdTurn(2, 90_000, 300)), (400, p.CmdTurn(3, -45_000, 200))],
                     750, config=EmulatorConfig(seed=3))
     msgs = messages(t)
     assert _move_result(msgs, 2).result == R.COMPLETED
@@ -81,14 +55,14 @@ def test_turn_both_ways() -> None:
 
 
 def test_polygon_with_closure_clockwise() -> None:
-    t = assert_same([*BOOT, (60, CmdPolygon(2, 3, 300, 400, 1, 1))], 1400,
+    t = assert_same([*BOOT, (60, p.CmdPolygon(2, 3, 300, 400, 1, 1))], 1400,
                     config=EmulatorConfig(seed=4))
     res = _move_result(messages(t), 2)
     assert res.result == R.COMPLETED and res.segments_done == 6
 
 
 def test_polygon_without_closure() -> None:
-    t = assert_same([*BOOT, (60, CmdPolygon(2, 4, 200, 400, 0, 0))], 1560,
+    t = assert_same([*BOOT, (60, p.CmdPolygon(2, 4, 200, 400, 0, 0))], 1560,
                     config=EmulatorConfig(seed=5))
     res = _move_result(messages(t), 2)
     assert res.result == R.COMPLETED and res.segments_done == 8
@@ -98,17 +72,17 @@ def test_calibration_good_and_moved() -> None:
     t = assert_same(BOOT, 120, config=EmulatorConfig(seed=6))
     assert _results(messages(t), 1) == [R.ACCEPTED, R.COMPLETED]
     shaky = replace(PlantParams(), gyro=GyroParams(noise_density_dps_rt_hz=2.0))
-    t = assert_same([(0, HELLO), (2, CmdCalibrate(1, 300)), (50, CmdStraight(2, 100, 100))],
+    t = assert_same([(0, HELLO), (2, p.CmdCalibrate(1, 300)), (50, p.CmdStraight(2, 100, 100))],
                     120, config=EmulatorConfig(seed=6, plant=shaky))
     msgs = messages(t)
     assert _results(msgs, 1)[-1] == R.FAILED
-    assert any(isinstance(m, Event) and m.code == EventCode.CALIBRATION_FAILED for m in msgs)
+    assert any(isinstance(m, p.Event) and m.code == p.EventCode.CALIBRATION_FAILED for m in msgs)
     assert _results(msgs, 2) == [R.NOT_CALIBRATED]
 
 
 def test_stop_during_a_move_and_during_a_calibration() -> None:
-    script = [*BOOT, (60, CmdStraight(2, 3000, 500)), (150, CmdStop(3)),
-              (400, CmdCalibrate(4, 2000)), (450, CmdStop(5))]
+    script = [*BOOT, (60, p.CmdStraight(2, 3000, 500)), (150, p.CmdStop(3)),
+              (400, p.CmdCalibrate(4, 2000)), (450, p.CmdStop(5))]
     t = assert_same(script, 520, config=EmulatorConfig(seed=7))
     msgs = messages(t)
     assert _move_result(msgs, 2).result == R.ABORTED_STOP
@@ -116,9 +90,9 @@ def test_stop_during_a_move_and_during_a_calibration() -> None:
 
 
 def test_estop_and_clear() -> None:
-    script = [*BOOT, (60, CmdTurn(2, 180_000, 400)), (120, CmdEstop(3)),
-              (130, CmdStraight(4, 100, 100)), (140, CmdClearEstop(5)), (150, CmdEstop(6)),
-              (160, CmdClearEstop(7)), (260, CmdStraight(8, 200, 200))]
+    script = [*BOOT, (60, p.CmdTurn(2, 180_000, 400)), (120, p.CmdEstop(3)),
+              (130, p.CmdStraight(4, 100, 100)), (140, p.CmdClearEstop(5)), (150, p.CmdEstop(6)),
+              (160, p.CmdClearEstop(7)), (260, p.CmdStraight(8, 200, 200))]
     t = assert_same(script, 500, config=EmulatorConfig(seed=8))
     msgs = messages(t)
     assert _move_result(msgs, 2).result == R.ABORTED_ESTOP
@@ -127,37 +101,37 @@ def test_estop_and_clear() -> None:
 
 
 def test_failsafe_during_a_move_and_recovery() -> None:
-    script = [*BOOT, (60, CmdStraight(2, 5000, 500)), (160, CmdTurn(3, 1000, 100)),
-              (250, CmdStraight(4, 100, 100))]
+    script = [*BOOT, (60, p.CmdStraight(2, 5000, 500)), (160, p.CmdTurn(3, 1000, 100)),
+              (250, p.CmdStraight(4, 100, 100))]
     t = assert_same(script, 500, config=EmulatorConfig(seed=9), silent=range(100, 200))
     msgs = messages(t)
     assert _move_result(msgs, 2).result == R.ABORTED_FAILSAFE
     assert _results(msgs, 3) == [R.DENIED_FAILSAFE]
-    assert any(isinstance(m, Event) and m.code == EventCode.FAILSAFE_CLEARED for m in msgs)
+    assert any(isinstance(m, p.Event) and m.code == p.EventCode.FAILSAFE_CLEARED for m in msgs)
     assert _move_result(msgs, 4).result == R.COMPLETED
 
 
 def test_boot_failsafe_without_any_host_frame() -> None:
-    assert_same([(30, CmdStraight(1, 100, 100))], 120, heartbeat_every=0)
+    assert_same([(30, p.CmdStraight(1, 100, 100))], 120, heartbeat_every=0)
 
 
 def test_parameter_changes_live_and_at_rest() -> None:
     pid = {"kp": 1, "ti": 2, "td": 3, "pid_a": 4, "dead_zone": 7, "gyro_enabled": 8,
            "wheelbase": 14, "wheel_diameter": 15, "encoder_cpr": 16, "max_du": 17}
     script = [
-        *BOOT, (56, ParamList(10)), (60, CmdTurn(2, 120_000, 300)),
-        (80, ParamSet(11, pid["kp"], 22_000)), (90, ParamSet(12, pid["ti"], 0)),
-        (100, ParamSet(13, pid["td"], 35)), (105, ParamSet(14, pid["dead_zone"], 70)),
-        (110, ParamSet(15, pid["wheelbase"], 4100)),  # busy: not live-tunable
-        (115, ParamSet(16, pid["max_du"], 120)), (120, ParamSet(9, pid["ti"], 1500)),
-        (600, ParamSet(17, pid["wheelbase"], 3990)), (602, ParamSet(18, pid["wheel_diameter"],
-                                                                    15010)),
-        (604, ParamSet(19, pid["encoder_cpr"], 2000)), (606, ParamSet(20, pid["pid_a"], 5)),
-        (608, ParamSet(21, 99, 5)), (610, ParamSet(22, pid["kp"], -1)),
-        (612, ParamSet(23, pid["kp"], 2_000_000)), (614, ParamGet(24, pid["pid_a"])),
-        (616, ParamGet(25, 77)), (618, ParamSet(26, pid["kp"], 22_000)),  # unchanged: no event
-        (650, CmdStraight(3, 600, 300)), (660, ParamSet(27, pid["gyro_enabled"], 0)),
-        (1000, ParamSet(28, pid["gyro_enabled"], 0)), (1010, CmdTurn(4, -60_000, 300)),
+        *BOOT, (56, p.ParamList(10)), (60, p.CmdTurn(2, 120_000, 300)),
+        (80, p.ParamSet(11, pid["kp"], 22_000)), (90, p.ParamSet(12, pid["ti"], 0)),
+        (100, p.ParamSet(13, pid["td"], 35)), (105, p.ParamSet(14, pid["dead_zone"], 70)),
+        (110, p.ParamSet(15, pid["wheelbase"], 4100)),  # busy: not live-tunable
+        (115, p.ParamSet(16, pid["max_du"], 120)), (120, p.ParamSet(9, pid["ti"], 1500)),
+        (600, p.ParamSet(17, pid["wheelbase"], 3990)), (602, p.ParamSet(18, pid["wheel_diameter"],
+                                                                        15010)),
+        (604, p.ParamSet(19, pid["encoder_cpr"], 2000)), (606, p.ParamSet(20, pid["pid_a"], 5)),
+        (608, p.ParamSet(21, 99, 5)), (610, p.ParamSet(22, pid["kp"], -1)),
+        (612, p.ParamSet(23, pid["kp"], 2_000_000)), (614, p.ParamGet(24, pid["pid_a"])),
+        (616, p.ParamGet(25, 77)), (618, p.ParamSet(26, pid["kp"], 22_000)),  # unchanged: no event
+        (650, p.CmdStraight(3, 600, 300)), (660, p.ParamSet(27, pid["gyro_enabled"], 0)),
+        (1000, p.ParamSet(28, pid["gyro_enabled"], 0)), (1010, p.CmdTurn(4, -60_000, 300)),
     ]
     t = assert_same(script, 1500, config=EmulatorConfig(seed=10))
     msgs = messages(t)
@@ -169,11 +143,11 @@ def test_parameter_changes_live_and_at_rest() -> None:
     assert _results(msgs, 27) == [R.REJECTED_BUSY] and _results(msgs, 28) == [R.COMPLETED]
     for rid in (2, 3, 4):  # each move ran to its end (the retuned loop may not settle)
         assert _move_result(msgs, rid).result in (R.COMPLETED, R.FAILED)
-    assert sum(isinstance(m, ParamValue) for m in msgs) > 18
+    assert sum(isinstance(m, p.ParamValue) for m in msgs) > 18
 
 
 def test_bad_duplicate_and_foreign_frames() -> None:
-    good = encode_frame(CmdStraight(2, 300, 200), 40)
+    good = p.encode_frame(p.CmdStraight(2, 300, 200), 40)
     script = [
         *BOOT,
         (60, good), (61, good),  # a retransmission: answered from memory, counted
@@ -187,68 +161,68 @@ def test_bad_duplicate_and_foreign_frames() -> None:
         (69, encode_raw_frame(1, 0x13, 50, 0, b"\x07")),  # short payload: zero-filled
         (70, encode_raw_frame(1, 0x13, 51, 0, b"\x08\x00" + bytes(30))),  # longer: cut
         (71, encode_raw_frame(1, 0x40, 52, 0, bytes(42))),  # a device->host message: ignored
-        (72, encode_frame(CmdTurn(0, 100, 100), 53)),  # request_id 0: invalid
-        (73, encode_frame(CmdTurn(9, 5_000_000, 100), 54)),  # angle out of range
-        (74, encode_frame(CmdPolygon(10, 3, 200, 3000, 1, 0), 55)),  # speed > max_speed
-        (75, encode_frame(CmdCalibrate(11, 99), 56)),  # duration out of range
+        (72, p.encode_frame(p.CmdTurn(0, 100, 100), 53)),  # request_id 0: invalid
+        (73, p.encode_frame(p.CmdTurn(9, 5_000_000, 100), 54)),  # angle out of range
+        (74, p.encode_frame(p.CmdPolygon(10, 3, 200, 3000, 1, 0), 55)),  # speed > max_speed
+        (75, p.encode_frame(p.CmdCalibrate(11, 99), 56)),  # duration out of range
         (76, Overruns(5)), (300, Overruns(1)),
     ]
     t = assert_same(script, 420, config=EmulatorConfig(seed=11))
     msgs = messages(t)
     assert _results(msgs, 2).count(R.ACCEPTED) == 2  # the duplicate re-sent the latest ACK
-    assert sum(isinstance(m, DeviceInfo) for m in msgs) == 2
-    st = [m for m in msgs if isinstance(m, DeviceStatus)][-1]
+    assert sum(isinstance(m, p.DeviceInfo) for m in msgs) == 2
+    st = [m for m in msgs if isinstance(m, p.DeviceStatus)][-1]
     assert st.duplicates == 1 and st.crc_errors >= 1 and st.version_errors == 2
     assert st.unknown_ids == 1 and st.length_errors >= 2 and st.uart_overruns == 6
     assert st.seq_gaps > 0
 
 
 def test_telemetry_rate_changes_and_reset_pose() -> None:
-    script = [*BOOT, (56, CmdSetTelemetryRate(2, 30)), (80, CmdSetTelemetryRate(3, 0)),
-              (100, CmdSetTelemetryRate(4, 7)), (130, CmdResetPose(5)),
-              (140, CmdStraight(6, 300, 300)), (150, CmdResetPose(7)),
-              (300, CmdSetTelemetryRate(8, 100))]
+    script = [*BOOT, (56, p.CmdSetTelemetryRate(2, 30)), (80, p.CmdSetTelemetryRate(3, 0)),
+              (100, p.CmdSetTelemetryRate(4, 7)), (130, p.CmdResetPose(5)),
+              (140, p.CmdStraight(6, 300, 300)), (150, p.CmdResetPose(7)),
+              (300, p.CmdSetTelemetryRate(8, 100))]
     t = assert_same(script, 400, config=EmulatorConfig(seed=12))
     msgs = messages(t)
     assert _results(msgs, 7) == [R.REJECTED_BUSY]
-    assert sum(isinstance(m, Telemetry) for m in msgs) > 100
+    assert sum(isinstance(m, p.Telemetry) for m in msgs) > 100
 
 
 def test_tx_overflow_with_a_small_buffer_and_a_slow_line() -> None:
-    script = [*BOOT, (60, ParamList(2)), (61, ParamList(3)), (62, CmdTurn(4, 30_000, 200))]
+    script = [*BOOT, (60, p.ParamList(2)), (61, p.ParamList(3)), (62, p.CmdTurn(4, 30_000, 200))]
     cfg = EmulatorConfig(seed=13, tx_buffer_bytes=300)
     t = assert_same(script, 300, config=cfg, drain=40)
-    st = [m for m in messages(t) if isinstance(m, DeviceStatus)][-1]
+    st = [m for m in messages(t) if isinstance(m, p.DeviceStatus)][-1]
     assert st.tx_overflows > 0
 
 
 def test_a_device_without_gyro_or_closure_and_a_saturated_gyro() -> None:
     cfg = EmulatorConfig(seed=14, capabilities=0x02, serial_number=0xDEADBEEF,
                          params={"gyro_enabled": 0})
-    script = [(0, HELLO), (3, CmdCalibrate(1, 500)), (5, CmdPolygon(2, 3, 200, 300, 1, 0)),
-              (7, CmdTurn(3, 20_000, 200))]
+    script = [(0, HELLO), (3, p.CmdCalibrate(1, 500)), (5, p.CmdPolygon(2, 3, 200, 300, 1, 0)),
+              (7, p.CmdTurn(3, 20_000, 200))]
     msgs = messages(assert_same(script, 200, config=cfg))
     assert _results(msgs, 1) == [R.UNSUPPORTED] == _results(msgs, 2)
-    assert [m.serial_number for m in msgs if isinstance(m, DeviceInfo)] == [0xDEADBEEF]
+    assert [m.serial_number for m in msgs if isinstance(m, p.DeviceInfo)] == [0xDEADBEEF]
     fast = EmulatorConfig(seed=15, params={"max_speed": 2000, "max_accel": 5000})
-    script = [*BOOT, (60, CmdTurn(2, 720_000, 2000))]
+    script = [*BOOT, (60, p.CmdTurn(2, 720_000, 2000))]
     msgs = messages(assert_same(script, 400, config=fast))
-    assert any(isinstance(m, Event) and m.code == EventCode.GYRO_SATURATED for m in msgs)
+    assert any(isinstance(m, p.Event) and m.code == p.EventCode.GYRO_SATURATED for m in msgs)
 
 
 def test_protocol_1_1_answers_from_memory_and_a_1_0_device() -> None:
-    straight = encode_frame(CmdStraight(2, 200, 300), 40)
+    straight = p.encode_frame(p.CmdStraight(2, 200, 300), 40)
     unknown = encode_raw_frame(1, 0x7E, 41, 0, b"\x01\x02")  # a newer minor version's message
-    script = [*BOOT, (56, ParamList(3)), (60, straight), (62, unknown),
-              (64, encode_frame(CmdStop(4), 42)), (70, encode_frame(CmdStop(4), 43)),
+    script = [*BOOT, (56, p.ParamList(3)), (60, straight), (62, unknown),
+              (64, p.encode_frame(p.CmdStop(4), 42)), (70, p.encode_frame(p.CmdStop(4), 43)),
               (300, straight),  # the move ended: MOVE_RESULT again, then the final ACK
-              (302, encode_frame(ParamList(3), 44))]
+              (302, p.encode_frame(p.ParamList(3), 44))]
     for minor in (1, 0):
         cfg = EmulatorConfig(seed=16, protocol_minor=minor)
         msgs = messages(assert_same(script, 340, config=cfg))
-        results = [m for m in msgs if isinstance(m, MoveResult)]
+        results = [m for m in msgs if isinstance(m, p.MoveResult)]
         assert len(results) == (2 if minor else 1), results
-        assert [m.proto_minor for m in msgs if isinstance(m, DeviceInfo)] == [minor]
+        assert [m.proto_minor for m in msgs if isinstance(m, p.DeviceInfo)] == [minor]
 
 
 def test_gyro_scale_temperature_compensation_and_turn_lead() -> None:
@@ -256,10 +230,10 @@ def test_gyro_scale_temperature_compensation_and_turn_lead() -> None:
     Q20 multiply, the TEMP-pin compensation and the feed-forward lead match bit for bit."""
     cfg = EmulatorConfig(seed=7, params={"gyro_scale": 1_043_210, "gyro_tc": 12_345,
                                          "turn_lead": 40})
-    script = [*BOOT, (60, CmdTurn(2, 180_000, 300)),
-              (500, ParamSet(3, 19, 987_654)), (505, ParamSet(4, 20, -54_321)),
-              (510, ParamSet(5, 21, 90)), (520, CmdTurn(6, -90_000, 300)),
-              (800, CmdStraight(7, 600, 400))]
+    script = [*BOOT, (60, p.CmdTurn(2, 180_000, 300)),
+              (500, p.ParamSet(3, 19, 987_654)), (505, p.ParamSet(4, 20, -54_321)),
+              (510, p.ParamSet(5, 21, 90)), (520, p.CmdTurn(6, -90_000, 300)),
+              (800, p.CmdStraight(7, 600, 400))]
     t = assert_same(script, 1100, config=cfg)
     msgs = messages(t)
     assert _move_result(msgs, 2).result == R.COMPLETED

@@ -12,61 +12,44 @@ from differential import Overruns, assert_same, first_difference, run
 from hypothesis import HealthCheck, given, seed, settings
 from hypothesis import strategies as st
 
+import protocol as p
 from firmware_emulator.config import EmulatorConfig
-from protocol import (
-    PARAMS,
-    PROTOCOL_MAJOR,
-    SCHEMA_HASH,
-    CmdCalibrate,
-    CmdClearEstop,
-    CmdEstop,
-    CmdPolygon,
-    CmdResetPose,
-    CmdSetTelemetryRate,
-    CmdStop,
-    CmdStraight,
-    CmdTurn,
-    Hello,
-    ParamGet,
-    ParamList,
-    ParamSet,
-)
 from protocol.framing import encode_raw_frame
 
-HELLO = Hello(PROTOCOL_MAJOR, 0, SCHEMA_HASH, "hypothesis")
+HELLO = p.Hello(p.PROTOCOL_MAJOR, 0, p.SCHEMA_HASH, "hypothesis")
 PERIODS = 360
 
 rid = st.integers(0, 12)  # small: duplicates and request_id 0 happen
 speed = st.integers(0, 900)
-param_ids = st.sampled_from([p.param_id for p in PARAMS] + [0, 99])
+param_ids = st.sampled_from([pdef.param_id for pdef in p.PARAMS] + [0, 99])
 
 
 def _param_value(pid: int) -> st.SearchStrategy[int]:
-    p = next((p for p in PARAMS if p.param_id == pid), None)
-    if p is None:
+    pdef = next((pdef for pdef in p.PARAMS if pdef.param_id == pid), None)
+    if pdef is None:
         return st.integers(-5, 5)
-    lo, hi = max(p.min, -(1 << 31)), min(p.max, (1 << 31) - 1)
+    lo, hi = max(pdef.min, -(1 << 31)), min(pdef.max, (1 << 31) - 1)
     span = max(1, (hi - lo) // 8)
     return st.integers(max(-(1 << 31), lo - 2), min((1 << 31) - 1, lo + span)) | st.just(
-        p.default)
+        pdef.default)
 
 
-params = param_ids.flatmap(lambda pid: st.builds(ParamSet, rid, st.just(pid),
+params = param_ids.flatmap(lambda pid: st.builds(p.ParamSet, rid, st.just(pid),
                                                  _param_value(pid)))
 commands = st.one_of(
-    st.builds(CmdStraight, rid, st.integers(-1500, 1500), speed),
-    st.builds(CmdTurn, rid, st.integers(-200_000, 200_000), speed),
-    st.builds(CmdPolygon, rid, st.integers(2, 5), st.integers(90, 300), speed,
+    st.builds(p.CmdStraight, rid, st.integers(-1500, 1500), speed),
+    st.builds(p.CmdTurn, rid, st.integers(-200_000, 200_000), speed),
+    st.builds(p.CmdPolygon, rid, st.integers(2, 5), st.integers(90, 300), speed,
               st.integers(0, 2), st.integers(0, 1)),
-    st.builds(CmdStop, rid), st.builds(CmdEstop, rid), st.builds(CmdClearEstop, rid),
-    st.builds(CmdCalibrate, rid, st.integers(90, 700)),
-    st.builds(CmdSetTelemetryRate, rid, st.integers(0, 120)),
-    st.builds(CmdResetPose, rid), st.builds(ParamList, rid),
-    st.builds(ParamGet, rid, param_ids), params, st.just(HELLO),
+    st.builds(p.CmdStop, rid), st.builds(p.CmdEstop, rid), st.builds(p.CmdClearEstop, rid),
+    st.builds(p.CmdCalibrate, rid, st.integers(90, 700)),
+    st.builds(p.CmdSetTelemetryRate, rid, st.integers(0, 120)),
+    st.builds(p.CmdResetPose, rid), st.builds(p.ParamList, rid),
+    st.builds(p.ParamGet, rid, param_ids), params, st.just(HELLO),
 )
 junk = st.one_of(
     st.binary(min_size=1, max_size=60),
-    st.builds(lambda v, i, p: encode_raw_frame(v, i, 7, 0, p), st.integers(0, 3),
+    st.builds(lambda v, i, payload: encode_raw_frame(v, i, 7, 0, payload), st.integers(0, 3),
               st.integers(0, 0x60), st.binary(max_size=30)),
     st.builds(Overruns, st.integers(1, 40)),
 )
@@ -82,12 +65,12 @@ scripts = st.lists(st.tuples(st.integers(1, PERIODS - 1), actions), max_size=25)
        silent=st.sampled_from([None, range(120, 220)]))
 def test_random_scripts_agree(script: list, plant_seed: int, start: int | None,
                               silent: range | None) -> None:
-    boot = [(0, HELLO)] + ([(start, CmdCalibrate(200, 400))] if start is not None else [])
+    boot = [(0, HELLO)] + ([(start, p.CmdCalibrate(200, 400))] if start is not None else [])
     assert_same(boot + script, PERIODS, config=EmulatorConfig(seed=plant_seed), silent=silent)
 
 
 def test_the_harness_finds_and_names_a_difference() -> None:
-    script = [(0, HELLO), (2, CmdCalibrate(1, 300))]
+    script = [(0, HELLO), (2, p.CmdCalibrate(1, 300))]
     a = run("model", script, 80, config=EmulatorConfig(seed=1))
     b = run("model", script, 80, config=EmulatorConfig(seed=2))  # another gyro unit
     diff = first_difference(a, b)
@@ -102,6 +85,6 @@ def test_the_harness_finds_and_names_a_difference() -> None:
     lambda t: t.encode("utf-8")[:16]))
 def test_hello_host_names_of_any_bytes_agree(name: bytes) -> None:
     # the HANDSHAKE event's text: UTF-8 decoded with replacement characters, cut at 40 bytes
-    payload = bytes([PROTOCOL_MAJOR, 0]) + SCHEMA_HASH.to_bytes(4, "little") + name.ljust(
+    payload = bytes([p.PROTOCOL_MAJOR, 0]) + p.SCHEMA_HASH.to_bytes(4, "little") + name.ljust(
         16, b"\x00")
-    assert_same([(0, encode_raw_frame(PROTOCOL_MAJOR, 0x01, 0, 0, payload))], 3)
+    assert_same([(0, encode_raw_frame(p.PROTOCOL_MAJOR, 0x01, 0, 0, payload))], 3)

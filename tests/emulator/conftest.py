@@ -16,32 +16,10 @@ from typing import Any
 import pytest
 import serial
 
+import protocol as p
 from firmware_emulator.runtime import EmulatorServer
 from groundstation.link.handshake import hello as handshake_hello
 from groundstation.link.session import HostSession
-from protocol import (
-    PROTOCOL_MAJOR,
-    PROTOCOL_MINOR,
-    SCHEMA_HASH,
-    Ack,
-    Capability,
-    DeviceInfo,
-    DeviceStatus,
-    Event,
-    EventCode,
-    Frame,
-    FrameEncoder,
-    FrameError,
-    Heartbeat,
-    Hello,
-    Message,
-    MoveState,
-    ResultCode,
-    Severity,
-    StatusFlags,
-    StreamDecoder,
-    Telemetry,
-)
 
 # --- a fake firmware ---------------------------------------------------------------------------
 
@@ -61,14 +39,14 @@ class FakeDevice:
         self.tick = 0
         self.host_echo_time_ms: int | None = None
         self._rx = bytearray()
-        self._dec = StreamDecoder()
-        self._enc = FrameEncoder()
+        self._dec = p.StreamDecoder()
+        self._enc = p.FrameEncoder()
         self._tx = bytearray()
         self.frames_rx = self.frames_tx = self.bytes_rx = self.bytes_tx = 0
         self.uart_overruns = self.tx_overflows = self.failsafe_events = 0
         self.failsafe = True  # at boot until the first HELLO / HEARTBEAT
         self._last_valid_ms = 0
-        self.received: list[Message] = []
+        self.received: list[p.Message] = []
         self._status_due = True
 
     @property
@@ -92,7 +70,7 @@ class FakeDevice:
         self.bytes_tx += len(out)
         return out
 
-    def _send(self, msg: Message) -> None:
+    def _send(self, msg: p.Message) -> None:
         data = self._enc.encode(msg)
         if len(self._tx) + len(data) > self.config.tx_capacity:
             self.tx_overflows += 1
@@ -102,15 +80,15 @@ class FakeDevice:
 
     @property
     def state(self) -> int:
-        return MoveState.FAILSAFE if self.failsafe else MoveState.IDLE
+        return p.MoveState.FAILSAFE if self.failsafe else p.MoveState.IDLE
 
     @property
     def flags(self) -> int:
-        return StatusFlags.FAILSAFE if self.failsafe else 0
+        return p.StatusFlags.FAILSAFE if self.failsafe else 0
 
-    def _event(self, code: EventCode, text: str) -> None:
+    def _event(self, code: p.EventCode, text: str) -> None:
         self._send(
-            Event(time_ms=self.time_ms, severity=Severity.INFO, code=code, value=0, text=text)
+            p.Event(time_ms=self.time_ms, severity=p.Severity.INFO, code=code, value=0, text=text)
         )
         self._status_due = True
 
@@ -120,24 +98,24 @@ class FakeDevice:
             items = self._dec.feed(bytes(self._rx))
             self._rx.clear()
             for item in items:
-                if isinstance(item, Frame):
+                if isinstance(item, p.Frame):
                     self._handle(item.msg, now)
         if not self.failsafe and now - self._last_valid_ms >= self.config.failsafe_timeout_ms:
             self.failsafe = True
             self.failsafe_events += 1
-            self._event(EventCode.FAILSAFE_ENTERED, "failsafe")
+            self._event(p.EventCode.FAILSAFE_ENTERED, "failsafe")
         rate = self.config.telemetry_rate_hz
         if rate and (now // 10) % max(1, round(100 / rate)) == 0:
-            self._send(Telemetry(time_ms=now, state=self.state, flags=self.flags))
+            self._send(p.Telemetry(time_ms=now, state=self.state, flags=self.flags))
         if now % 100 == 0:
-            self._send(Heartbeat(time_ms=now, echo_time_ms=0, state=self.state, flags=self.flags))
+            self._send(p.Heartbeat(time_ms=now, echo_time_ms=0, state=self.state, flags=self.flags))
         if now % 1000 == 0 or self._status_due:
             self._status_due = False
             self._send(self.status())
         self.tick += 100
 
-    def status(self) -> DeviceStatus:
-        return DeviceStatus(
+    def status(self) -> p.DeviceStatus:
+        return p.DeviceStatus(
             time_ms=self.time_ms,
             state=self.state,
             flags=self.flags,
@@ -153,23 +131,23 @@ class FakeDevice:
             failsafe_events=self.failsafe_events,
         )
 
-    def _handle(self, msg: Message, now: int) -> None:
+    def _handle(self, msg: p.Message, now: int) -> None:
         self.frames_rx += 1
         self.received.append(msg)
         self._last_valid_ms = now
-        if isinstance(msg, Hello | Heartbeat):
-            if isinstance(msg, Heartbeat):
+        if isinstance(msg, p.Hello | p.Heartbeat):
+            if isinstance(msg, p.Heartbeat):
                 self.host_echo_time_ms = msg.echo_time_ms
             if self.failsafe:
                 self.failsafe = False
-                self._event(EventCode.FAILSAFE_CLEARED, "failsafe cleared")
-        if isinstance(msg, Hello):
+                self._event(p.EventCode.FAILSAFE_CLEARED, "failsafe cleared")
+        if isinstance(msg, p.Hello):
             self._send(
-                DeviceInfo(
-                    proto_major=PROTOCOL_MAJOR,
-                    proto_minor=PROTOCOL_MINOR,
-                    schema_hash=SCHEMA_HASH,
-                    capabilities=int(Capability.LOCKSTEP | Capability.FAULT_INJECTION),
+                p.DeviceInfo(
+                    proto_major=p.PROTOCOL_MAJOR,
+                    proto_minor=p.PROTOCOL_MINOR,
+                    schema_hash=p.SCHEMA_HASH,
+                    capabilities=int(p.Capability.LOCKSTEP | p.Capability.FAULT_INJECTION),
                     fw_major=0,
                     fw_minor=0,
                     fw_patch=1,
@@ -180,13 +158,13 @@ class FakeDevice:
             )
         elif msg.DEF.command:
             self._send(
-                Ack(
-                    request_id=msg.request_id,
-                    command_id=msg.MSG_ID,
-                    result=ResultCode.COMPLETED,
-                    progress=100,
-                    field=255,
-                    detail=0,
+                p.Ack(
+                      request_id=msg.request_id,
+                      command_id=msg.MSG_ID,
+                      result=p.ResultCode.COMPLETED,
+                      progress=100,
+                      field=255,
+                      detail=0,
                 )
             )
 
@@ -216,7 +194,7 @@ class Host:
         self.enc = self.session.encoder
         self.dec = self.session.decoder
         self.name = name
-        self.frames: list[Frame] = []
+        self.frames: list[p.Frame] = []
         self.errors: list[Exception] = []
         self.cond = threading.Condition()
         self.wlock = threading.RLock()
@@ -249,7 +227,7 @@ class Host:
             self.session.send_raw(data)
             self._flush()
 
-    def send(self, msg: Message, flags: int = 0) -> bytes:
+    def send(self, msg: p.Message, flags: int = 0) -> bytes:
         with self.wlock:
             data = self.session.send(msg, flags)
             self._flush()
@@ -261,7 +239,7 @@ class Host:
             self.session.heartbeat.send_now()
             self._flush()
 
-    def handshake(self, timeout: float = 5.0) -> DeviceInfo:
+    def handshake(self, timeout: float = 5.0) -> p.DeviceInfo:
         """SPEC section 6: 0x00, HELLO, repeated every 250 ms until DEVICE_INFO."""
         mark = self.mark()
         self.write(b"\x00")
@@ -269,7 +247,7 @@ class Host:
         hello = handshake_hello(self.name)
         while time.monotonic() < deadline:
             self.send(hello)
-            f = self.wait_msg(DeviceInfo, since=mark, timeout=0.25)
+            f = self.wait_msg(p.DeviceInfo, since=mark, timeout=0.25)
             if f is not None:
                 self.heartbeat()
                 return f.msg
@@ -301,9 +279,9 @@ class Host:
                 self.bytes_read += len(data)
                 with self.cond:
                     for item in events:
-                        if isinstance(item, Frame):
+                        if isinstance(item, p.Frame):
                             self.frames.append(item)
-                        elif isinstance(item, FrameError):
+                        elif isinstance(item, p.FrameError):
                             self.errors.append(item)
                     self.cond.notify_all()
 
@@ -312,8 +290,8 @@ class Host:
             return len(self.frames)
 
     def wait_for(
-        self, pred: Callable[[Frame], bool], *, since: int = 0, timeout: float = 5.0
-    ) -> Frame | None:
+        self, pred: Callable[[p.Frame], bool], *, since: int = 0, timeout: float = 5.0
+    ) -> p.Frame | None:
         deadline = time.monotonic() + timeout
         i = since
         with self.cond:
@@ -335,19 +313,19 @@ class Host:
         *,
         since: int = 0,
         timeout: float = 5.0,
-    ) -> Frame | None:
+    ) -> p.Frame | None:
         return self.wait_for(
             lambda f: isinstance(f.msg, cls) and (pred is None or pred(f.msg)),
             since=since,
             timeout=timeout,
         )
 
-    def command(self, msg: Message, *, timeout: float = 10.0, flags: int = 0) -> Ack:
+    def command(self, msg: p.Message, *, timeout: float = 10.0, flags: int = 0) -> p.Ack:
         """Send a command and wait for its final ACK (SPEC section 8)."""
         mark = self.mark()
         self.send(msg, flags)
-        f = self.wait_msg(Ack, lambda a: a.request_id == msg.request_id
-                          and a.command_id == msg.MSG_ID and ResultCode(a.result).final,
+        f = self.wait_msg(p.Ack, lambda a: a.request_id == msg.request_id
+                          and a.command_id == msg.MSG_ID and p.ResultCode(a.result).final,
                           since=mark, timeout=timeout)
         assert f is not None, f"no final ACK for {msg!r}"
         return f.msg

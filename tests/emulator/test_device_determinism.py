@@ -3,49 +3,36 @@ command (a rest shorter than the 10 s rest quantum)."""
 
 from __future__ import annotations
 
+import protocol as p
 from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.device import Device
 from firmware_emulator.simulate import InProcessHost
-from protocol import (
-    SCHEMA_HASH,
-    Ack,
-    CmdCalibrate,
-    CmdStraight,
-    CmdTurn,
-    FrameEncoder,
-    Heartbeat,
-    Hello,
-    Message,
-    MoveResult,
-    ResultCode,
-    StreamDecoder,
-)
 from protocol.framing import Frame
 
 
 def _run(seed: int, *, idle_before_cal: int = 0, idle_before_move: int = 0,
-         transport: str = "messages") -> tuple[MoveResult, MoveResult, tuple[float, ...]]:
+         transport: str = "messages") -> tuple[p.MoveResult, p.MoveResult, tuple[float, ...]]:
     """Calibrate, straight 1 m, turn 90 deg; returns both results and the true pose change."""
     dev = Device(EmulatorConfig(seed=seed, transport=transport))
     host = InProcessHost(dev)
-    host.send(Hello(1, 0, SCHEMA_HASH, "pytest"))
+    host.send(p.Hello(1, 0, p.SCHEMA_HASH, "pytest"))
     host.run(1 + idle_before_cal)
-    results: list[MoveResult] = []
+    results: list[p.MoveResult] = []
 
     def until_final(rid: int) -> None:
         for _ in range(5000):
             for m in host.step():
-                if isinstance(m, MoveResult):
+                if isinstance(m, p.MoveResult):
                     results.append(m)
-                if isinstance(m, Ack) and m.request_id == rid and ResultCode(m.result).final:
+                if isinstance(m, p.Ack) and m.request_id == rid and p.ResultCode(m.result).final:
                     return
         raise AssertionError("never finished")
 
-    until_final(host.command(CmdCalibrate, duration_ms=500))
+    until_final(host.command(p.CmdCalibrate, duration_ms=500))
     host.run(idle_before_move)
     x0, y0, th0 = dev.plant.robot.pose
-    until_final(host.command(CmdStraight, distance_mm=1000, speed_mm_s=400))
-    until_final(host.command(CmdTurn, angle_mdeg=90_000, speed_mm_s=300))
+    until_final(host.command(p.CmdStraight, distance_mm=1000, speed_mm_s=400))
+    until_final(host.command(p.CmdTurn, angle_mdeg=90_000, speed_mm_s=300))
     x, y, th = dev.plant.robot.pose
     return results[0], results[1], (x - x0, y - y0, th - th0)
 
@@ -81,32 +68,32 @@ def test_the_wire_transport_gives_the_same_physics() -> None:
 def test_bytes_through_the_uart_give_the_same_result_as_submitted_messages() -> None:
     """The same session driven with encoded frames (heartbeats included)."""
     dev = Device(EmulatorConfig(seed=41))
-    enc, dec = FrameEncoder(), StreamDecoder()
-    got: list[Message] = []
+    enc, dec = p.FrameEncoder(), p.StreamDecoder()
+    got: list[p.Message] = []
 
-    def period(msg: Message | None = None) -> None:
+    def period(msg: p.Message | None = None) -> None:
         if msg is not None:
             dev.receive(enc.encode(msg))
         if dev.tick // 100 % 10 == 0:
-            dev.receive(enc.encode(Heartbeat(dev.time_ms, dev.time_ms, 0, 0)))
+            dev.receive(enc.encode(p.Heartbeat(dev.time_ms, dev.time_ms, 0, 0)))
         dev.advance()
         got.extend(f.msg for f in dec.feed(dev.take_tx(1 << 16)) if isinstance(f, Frame))
 
-    period(Hello(1, 0, SCHEMA_HASH, "pytest"))
-    period(CmdCalibrate(request_id=1, duration_ms=500))
+    period(p.Hello(1, 0, p.SCHEMA_HASH, "pytest"))
+    period(p.CmdCalibrate(request_id=1, duration_ms=500))
     for _ in range(60):
         period()
-    period(CmdStraight(request_id=2, distance_mm=1000, speed_mm_s=400))
+    period(p.CmdStraight(request_id=2, distance_mm=1000, speed_mm_s=400))
     for _ in range(600):
         period()
-    wire = next(m for m in got if isinstance(m, MoveResult))
+    wire = next(m for m in got if isinstance(m, p.MoveResult))
 
     dev2 = Device(EmulatorConfig(seed=41, transport="messages"))
     host = InProcessHost(dev2)
-    host.send(Hello(1, 0, SCHEMA_HASH, "pytest"))
+    host.send(p.Hello(1, 0, p.SCHEMA_HASH, "pytest"))
     host.step()
-    host.send(CmdCalibrate(request_id=1, duration_ms=500))
+    host.send(p.CmdCalibrate(request_id=1, duration_ms=500))
     host.run(61)
-    host.send(CmdStraight(request_id=2, distance_mm=1000, speed_mm_s=400))
+    host.send(p.CmdStraight(request_id=2, distance_mm=1000, speed_mm_s=400))
     msgs = host.run(600)
-    assert next(m for m in msgs if isinstance(m, MoveResult)) == wire
+    assert next(m for m in msgs if isinstance(m, p.MoveResult)) == wire

@@ -2,30 +2,14 @@
 
 from __future__ import annotations
 
+import protocol as p
 from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.device import Device
 from firmware_emulator.firmware.reporting import PARAM_PACE_BYTES
-from protocol import (
-    PARAMS,
-    Ack,
-    CmdStraight,
-    DeviceInfo,
-    DeviceStatus,
-    Frame,
-    FrameEncoder,
-    FrameFlags,
-    Heartbeat,
-    Hello,
-    MoveResult,
-    ParamList,
-    ParamValue,
-    ResultCode,
-    StreamDecoder,
-)
 from protocol.framing import encode_raw_frame
 from protocol.versions import schema_hash_at
 
-R = ResultCode
+R = p.ResultCode
 LINE_BYTES_PER_PERIOD = 115  # 115200 baud 8N1: 11.52 bytes per ms
 
 
@@ -34,50 +18,50 @@ class WireHost:
 
     def __init__(self, minor: int = 1, **cfg: object) -> None:
         self.dev = Device(EmulatorConfig(seed=5, **cfg))
-        self.enc = FrameEncoder()
-        self.dec = StreamDecoder()
-        self.frames: list[Frame] = []
+        self.enc = p.FrameEncoder()
+        self.dec = p.StreamDecoder()
+        self.frames: list[p.Frame] = []
         self.minor = minor
 
     def send(self, msg: object, flags: int = 0) -> None:
         self.dev.receive(self.enc.encode(msg, flags))
 
-    def step(self, n: int = 1, drain: int | None = LINE_BYTES_PER_PERIOD) -> list[Frame]:
-        got: list[Frame] = []
+    def step(self, n: int = 1, drain: int | None = LINE_BYTES_PER_PERIOD) -> list[p.Frame]:
+        got: list[p.Frame] = []
         for _ in range(n):
             self.dev.advance()
             data = self.dev.take_tx(drain if drain is not None else 1 << 20)
-            got += [f for f in self.dec.feed(data) if isinstance(f, Frame)]
+            got += [f for f in self.dec.feed(data) if isinstance(f, p.Frame)]
             if self.dev.time_ms % 100 == 0:
-                self.send(Heartbeat(self.dev.time_ms, self.dev.time_ms, 0, 0))
+                self.send(p.Heartbeat(self.dev.time_ms, self.dev.time_ms, 0, 0))
         self.frames += got
         return got
 
-    def hello(self) -> DeviceInfo:
-        self.send(Hello(1, self.minor, schema_hash_at(self.minor), "pytest"))
+    def hello(self) -> p.DeviceInfo:
+        self.send(p.Hello(1, self.minor, schema_hash_at(self.minor), "pytest"))
         got = self.step(3, drain=None)
-        return next(f.msg for f in got if isinstance(f.msg, DeviceInfo))
+        return next(f.msg for f in got if isinstance(f.msg, p.DeviceInfo))
 
-    def status(self) -> DeviceStatus:
+    def status(self) -> p.DeviceStatus:
         for _ in range(200):
             for f in self.step():
-                if isinstance(f.msg, DeviceStatus):
+                if isinstance(f.msg, p.DeviceStatus):
                     return f.msg
         raise AssertionError("no DEVICE_STATUS")
 
 
-def _acks(frames: list[Frame], rid: int) -> list[Frame]:
-    return [f for f in frames if isinstance(f.msg, Ack) and f.msg.request_id == rid]
+def _acks(frames: list[p.Frame], rid: int) -> list[p.Frame]:
+    return [f for f in frames if isinstance(f.msg, p.Ack) and f.msg.request_id == rid]
 
 
 def test_a_frame_of_an_unknown_id_is_counted_but_its_sequence_number_is_seen() -> None:
     host = WireHost()
     host.hello()
     before = host.status()
-    host.send(Heartbeat(1, 1, 0, 0))
+    host.send(p.Heartbeat(1, 1, 0, 0))
     host.dev.receive(encode_raw_frame(1, 0x7E, host.enc.seq, 0, b"\x01\x02\x03"))
     host.enc.seq = (host.enc.seq + 1) & 0xFF  # the newer host numbered that frame too
-    host.send(Heartbeat(2, 2, 0, 0))
+    host.send(p.Heartbeat(2, 2, 0, 0))
     host.step()
     after = host.status()
     assert after.unknown_ids == before.unknown_ids + 1
@@ -89,7 +73,7 @@ def test_the_ack_carries_the_device_time_of_the_period_that_handled_it() -> None
     host.hello()
     host.step(7)
     arrived = host.dev.time_ms  # the command's bytes reach the UART now
-    host.send(CmdStraight(request_id=9, distance_mm=100, speed_mm_s=200))
+    host.send(p.CmdStraight(request_id=9, distance_mm=100, speed_mm_s=200))
     got = _acks(host.step(), 9)
     assert got and got[0].msg.result == R.NOT_CALIBRATED
     assert arrived <= got[0].msg.time_ms <= arrived + 10
@@ -98,7 +82,7 @@ def test_the_ack_carries_the_device_time_of_the_period_that_handled_it() -> None
 def test_a_retransmitted_finished_move_gets_its_result_again_flagged_retransmit() -> None:
     host = WireHost(params={"gyro_enabled": 0}, firmware="model")
     host.hello()
-    cmd = CmdStraight(request_id=3, distance_mm=150, speed_mm_s=300)
+    cmd = p.CmdStraight(request_id=3, distance_mm=150, speed_mm_s=300)
     host.send(cmd)
     first = host.step()
     assert [f.msg.result for f in _acks(first, 3)] == [R.ACCEPTED]
@@ -106,14 +90,14 @@ def test_a_retransmitted_finished_move_gets_its_result_again_flagged_retransmit(
     for _ in range(400):
         if any(f.msg.result == R.COMPLETED for f in _acks(host.step(), 3)):
             break
-    (result,) = [f.msg for f in host.frames if isinstance(f.msg, MoveResult)]
+    (result,) = [f.msg for f in host.frames if isinstance(f.msg, p.MoveResult)]
     host.step(20)
-    host.send(cmd, int(FrameFlags.RETRANSMIT))
+    host.send(cmd, int(p.FrameFlags.RETRANSMIT))
     again = [f for f in host.step(2) if getattr(f.msg, "request_id", None) == 3]
-    assert [type(f.msg) for f in again] == [MoveResult, Ack]
+    assert [type(f.msg) for f in again] == [p.MoveResult, p.Ack]
     assert again[0].msg == result  # the same result, recovered
     assert again[1].msg.result == R.COMPLETED
-    assert all(f.flags & FrameFlags.RETRANSMIT for f in again)  # answers from memory
+    assert all(f.flags & p.FrameFlags.RETRANSMIT for f in again)  # answers from memory
     assert again[1].msg.time_ms == host.dev.time_ms - 20  # re-stamped: the answering period
     assert host.dev.firmware.move is None  # not driven again
 
@@ -123,7 +107,7 @@ def test_param_list_is_accepted_at_once_then_paced_to_the_line_without_overflow(
     host.hello()
     host.step(20)
     overflows = host.dev.firmware.link.tx_overflows
-    host.send(ParamList(request_id=11))
+    host.send(p.ParamList(request_id=11))
     first = host.step()
     assert [f.msg.result for f in _acks(first, 11)] == [R.ACCEPTED]
     pending = []
@@ -132,9 +116,9 @@ def test_param_list_is_accepted_at_once_then_paced_to_the_line_without_overflow(
         pending.append(host.dev.tx_pending)
         if any(f.msg.result == R.COMPLETED for f in _acks(host.frames, 11)):
             break
-    values = [f.msg for f in host.frames if isinstance(f.msg, ParamValue)
+    values = [f.msg for f in host.frames if isinstance(f.msg, p.ParamValue)
               and f.msg.request_id == 11]
-    assert [v.index for v in values] == list(range(len(PARAMS)))
+    assert [v.index for v in values] == list(range(len(p.PARAMS)))
     assert host.dev.firmware.link.tx_overflows == overflows  # nothing dropped (issue 13.13)
     assert max(pending) <= PARAM_PACE_BYTES + 2 * 60 + 120  # paced: the buffer never fills
 
@@ -143,7 +127,7 @@ def test_a_device_set_to_protocol_1_0_speaks_1_0() -> None:
     host = WireHost(minor=0, protocol_minor=0, params={"gyro_enabled": 0})
     info = host.hello()
     assert (info.proto_minor, info.schema_hash) == (0, 0xC9AF5884)
-    host.send(ParamList(request_id=4))
+    host.send(p.ParamList(request_id=4))
     for _ in range(100):  # until the whole list is out (it grows with the table)
         host.step()
         if _acks(host.frames, 4):

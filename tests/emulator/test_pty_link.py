@@ -13,17 +13,8 @@ import stat
 
 import pytest
 
+import protocol as p
 from firmware_emulator.runtime import EmulatorServer, FaultConfig, FaultDirection
-from protocol import (
-    PROTOCOL_MAJOR,
-    SCHEMA_HASH,
-    Capability,
-    DeviceInfo,
-    DeviceStatus,
-    FrameEncoder,
-    Heartbeat,
-    Hello,
-)
 
 
 def _wire_len(frame: object) -> int:
@@ -37,12 +28,12 @@ def test_handshake_at_any_client_baud(make_server, make_host, client_baud: int) 
     assert path is not None and stat.S_ISCHR(os.stat(path).st_mode)
     host = make_host(path, baud=client_baud)
     info = host.handshake()
-    assert info.proto_major == PROTOCOL_MAJOR
-    assert info.schema_hash == SCHEMA_HASH
+    assert info.proto_major == p.PROTOCOL_MAJOR
+    assert info.schema_hash == p.SCHEMA_HASH
     # 1.1 (issue 14.2): at 1x the lockstep rule is off, so LOCKSTEP is not advertised
-    assert not info.capabilities & Capability.LOCKSTEP
-    assert host.wait_msg(Heartbeat, timeout=2.0) is not None
-    assert not host.msgs(Hello)  # the slave is raw: nothing is echoed back
+    assert not info.capabilities & p.Capability.LOCKSTEP
+    assert host.wait_msg(p.Heartbeat, timeout=2.0) is not None
+    assert not host.msgs(p.Hello)  # the slave is raw: nothing is echoed back
     # At most the frame the port was opened in the middle of is broken.
     assert host.dec.stats.errors <= 1
 
@@ -57,9 +48,9 @@ def test_device_to_host_is_paced_at_the_baud(make_server, make_host) -> None:
     server = make_server(baud=9600, speedup="max", lockstep=False)
     host = make_host(server.address)
     host.handshake()
-    first = host.wait_msg(Heartbeat, lambda m: m.time_ms >= 2000, timeout=10)
+    first = host.wait_msg(p.Heartbeat, lambda m: m.time_ms >= 2000, timeout=10)
     assert first is not None
-    last = host.wait_msg(Heartbeat, lambda m: m.time_ms >= first.msg.time_ms + 10_000,
+    last = host.wait_msg(p.Heartbeat, lambda m: m.time_ms >= first.msg.time_ms + 10_000,
                          timeout=20)
     assert last is not None
     with host.cond:
@@ -69,7 +60,7 @@ def test_device_to_host_is_paced_at_the_baud(make_server, make_host) -> None:
     # The two heartbeats wait for different times in the firmware's TX buffer (up to about a
     # second at this baud), hence 5 %; an unpaced pty would move 7 times as much.
     assert sent / span_s == pytest.approx(960, rel=0.05)
-    status = host.wait_msg(DeviceStatus, lambda m: m.tx_overflows > 0, timeout=10)
+    status = host.wait_msg(p.DeviceStatus, lambda m: m.tx_overflows > 0, timeout=10)
     assert status is not None
 
 
@@ -84,15 +75,15 @@ def test_host_to_device_is_paced_at_the_baud(make_server, make_host) -> None:
                          speedup="max")
     host = make_host(server.address)
     host.handshake()
-    before = host.wait_msg(DeviceStatus, since=host.mark(), timeout=10)
+    before = host.wait_msg(p.DeviceStatus, since=host.mark(), timeout=10)
     assert before is not None
     base = before.msg.bytes_rx
     mark = host.mark()
     host.write(bytes(4000))  # empty frames: counted as received bytes, otherwise ignored
-    done = host.wait_msg(DeviceStatus, lambda m: m.bytes_rx >= base + 4000, since=mark,
+    done = host.wait_msg(p.DeviceStatus, lambda m: m.bytes_rx >= base + 4000, since=mark,
                          timeout=20)
     assert done is not None
-    inside = [m for m in host.msgs(DeviceStatus, mark) if base + 50 < m.bytes_rx < base + 3950]
+    inside = [m for m in host.msgs(p.DeviceStatus, mark) if base + 50 < m.bytes_rx < base + 3950]
     assert len(inside) >= 3
     for a, b in itertools.pairwise(inside):
         # never faster than the line: 960 bytes/s plus what one FIFO holds
@@ -114,13 +105,13 @@ def test_rx_fifo_overruns_are_counted(make_server, make_host, baud: int, isr_us:
     # An accelerated device is held at t = 0 until a valid host frame (SPEC section 7): one
     # HELLO starts its clock (and, with no heartbeats, it runs free once the host counts as
     # gone), then the burst.
-    hello = b"\x00" + FrameEncoder().encode(Hello(1, 1, 0, "pytest"))
+    hello = b"\x00" + p.FrameEncoder().encode(p.Hello(1, 1, 0, "pytest"))
     stats = server.engine.stats
     for i in range(0, len(hello), 8):  # in pieces a slow ISR's FIFO can hold
         host.write(hello[i:i + 8])
         n = min(i + 8, len(hello))
         assert server.wait_for(lambda n=n: stats.rx_delivered >= n, timeout=10)
-    assert host.wait_msg(DeviceInfo, timeout=10) is not None
+    assert host.wait_msg(p.DeviceInfo, timeout=10) is not None
     assert stats.rx_overruns == 0
     burst = 2000
     host.write(bytes(burst))
@@ -132,7 +123,7 @@ def test_rx_fifo_overruns_are_counted(make_server, make_host, baud: int, isr_us:
     lost = stats.rx_overruns
     assert (lost > 0) is overruns
     mark = host.mark()
-    status = host.wait_msg(DeviceStatus, lambda m: m.uart_overruns == lost
+    status = host.wait_msg(p.DeviceStatus, lambda m: m.uart_overruns == lost
                            and m.bytes_rx + lost >= total, since=mark, timeout=10)
     assert status is not None  # the device reports exactly what the UART model lost
     assert status.msg.bytes_rx + status.msg.uart_overruns == total
@@ -143,10 +134,10 @@ def test_fault_counts_over_the_pty(make_server, make_host) -> None:
     server = make_server(speedup="max", faults=faults)
     host = make_host(server.address)
     host.handshake()
-    assert host.wait_msg(Heartbeat, lambda m: m.time_ms >= 8000, timeout=20) is not None
+    assert host.wait_msg(p.Heartbeat, lambda m: m.time_ms >= 8000, timeout=20) is not None
     s = server.link.to_host.stats
-    n, p = s.bytes, 0.01
-    assert abs(s.dropped - n * p) <= 5 * math.sqrt(n * p * (1 - p))
+    n, prob = s.bytes, 0.01
+    assert abs(s.dropped - n * prob) <= 5 * math.sqrt(n * prob * (1 - prob))
     assert s.flipped == s.duplicated == 0
     assert server.link.to_device.stats.dropped == 0  # the other direction is clean
     errors = host.dec.stats.errors + host.dec.stats.seq_gaps
@@ -155,8 +146,8 @@ def test_fault_counts_over_the_pty(make_server, make_host) -> None:
 
 def _run_fixed_stream(make_server, make_host, seed: int) -> tuple:
     """Send one fixed byte stream through to-device faults; what did the firmware see?"""
-    enc = FrameEncoder()
-    stream = b"".join(enc.encode(Heartbeat(time_ms=i, echo_time_ms=0, state=0, flags=0))
+    enc = p.FrameEncoder()
+    stream = b"".join(enc.encode(p.Heartbeat(time_ms=i, echo_time_ms=0, state=0, flags=0))
                       for i in range(300))
     faults = FaultConfig(drop=0.02, flip=0.02, dup=0.02, seed=seed,
                          direction=FaultDirection.TO_DEVICE)
@@ -169,7 +160,7 @@ def _run_fixed_stream(make_server, make_host, seed: int) -> tuple:
                            and not server.engine.rx.pending, 10)
     delivered = server.engine.stats.rx_delivered
     mark = host.mark()
-    st = host.wait_msg(DeviceStatus, lambda m: m.bytes_rx == delivered, since=mark, timeout=10)
+    st = host.wait_msg(p.DeviceStatus, lambda m: m.bytes_rx == delivered, since=mark, timeout=10)
     assert st is not None
     m = st.msg
     link = server.link.to_device.stats

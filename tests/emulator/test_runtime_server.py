@@ -6,22 +6,11 @@ import os
 
 import pytest
 
+import protocol as p
 from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.runtime import EmulatorServer, FaultConfig, RuntimeConfigError
 from firmware_emulator.runtime.errors import ServerStateError
 from firmware_emulator.runtime.server import Blocked
-from protocol import (
-    PROTOCOL_MAJOR,
-    PROTOCOL_MINOR,
-    SCHEMA_HASH,
-    Capability,
-    DeviceInfo,
-    Frame,
-    FrameEncoder,
-    Heartbeat,
-    Hello,
-    StreamDecoder,
-)
 
 
 def test_context_manager_serves_and_cleans_up(fake_device) -> None:
@@ -73,7 +62,7 @@ def _out_frames(srv: EmulatorServer) -> list:
     out.promote(None)
     data = bytes(out.ready)
     out.consume(len(data))
-    return [f for f in StreamDecoder().feed(data) if isinstance(f, Frame)]
+    return [f for f in p.StreamDecoder().feed(data) if isinstance(f, p.Frame)]
 
 
 @pytest.mark.parametrize("firmware", ["model", "native"])
@@ -84,8 +73,8 @@ def test_a_hello_in_pieces_releases_the_hold_at_t0(firmware: str, isr_us: float)
     (A HELLO that trickled in used to creep the clock on, or never got in at all.)"""
     srv = EmulatorServer(EmulatorConfig(seed=0, firmware=firmware), speedup="max",
                          isr_interval_us=isr_us)
-    hello = b"\x00" + FrameEncoder().encode(Hello(PROTOCOL_MAJOR, PROTOCOL_MINOR,
-                                                  SCHEMA_HASH, "pytest"))
+    hello = b"\x00" + p.FrameEncoder().encode(p.Hello(p.PROTOCOL_MAJOR, p.PROTOCOL_MINOR,
+                                                      p.SCHEMA_HASH, "pytest"))
     assert srv.advance() is Blocked.LOCKSTEP and srv.lockstep.holding
     for i in range(0, len(hello), 8):  # pieces a slow ISR's FIFO holds
         assert srv.lockstep.holding
@@ -99,19 +88,19 @@ def test_a_hello_in_pieces_releases_the_hold_at_t0(firmware: str, isr_us: float)
     assert srv.device.time_ms == 10  # one period ran: the first, which parsed the HELLO
     for _ in range(4):  # the line takes 115 bytes a period: let the answer out
         assert srv.advance() is None
-    infos = [f for f in _out_frames(srv) if isinstance(f.msg, DeviceInfo)]
-    assert len(infos) == 1 and infos[0].msg.capabilities & Capability.LOCKSTEP
+    infos = [f for f in _out_frames(srv) if isinstance(f.msg, p.DeviceInfo)]
+    assert len(infos) == 1 and infos[0].msg.capabilities & p.Capability.LOCKSTEP
 
 
 def test_a_held_device_takes_in_a_burst_only_up_to_its_first_valid_frame() -> None:
     """What follows the frame that starts the clock stays on the line, paced from t = 0, so
     the firmware never gets more at one instant than the port happened to read."""
     srv = EmulatorServer(EmulatorConfig(seed=0), speedup="max")
-    enc = FrameEncoder()
-    bad = bytearray(enc.encode(Heartbeat(time_ms=1, echo_time_ms=0, state=0, flags=0)))
+    enc = p.FrameEncoder()
+    bad = bytearray(enc.encode(p.Heartbeat(time_ms=1, echo_time_ms=0, state=0, flags=0)))
     bad[2] ^= 0x10  # a CRC error: not a valid frame, it does not start the clock
-    head = bytes(bad) + enc.encode(Hello(PROTOCOL_MAJOR, PROTOCOL_MINOR, SCHEMA_HASH, "t"))
-    tail = b"".join(enc.encode(Heartbeat(time_ms=i, echo_time_ms=0, state=0, flags=0))
+    head = bytes(bad) + enc.encode(p.Hello(p.PROTOCOL_MAJOR, p.PROTOCOL_MINOR, p.SCHEMA_HASH, "t"))
+    tail = b"".join(enc.encode(p.Heartbeat(time_ms=i, echo_time_ms=0, state=0, flags=0))
                     for i in range(100))
     srv.engine.feed_host(head + tail)
     assert srv.advance() is None
@@ -126,7 +115,8 @@ def test_a_held_device_takes_in_a_burst_only_up_to_its_first_valid_frame() -> No
 def test_a_held_device_loses_what_overruns_its_fifo() -> None:
     """The hold stops the clock, not the UART: a slow ISR still loses a HELLO sent at once."""
     srv = EmulatorServer(EmulatorConfig(seed=0), speedup="max", isr_interval_us=10_000.0)
-    hello = FrameEncoder().encode(Hello(PROTOCOL_MAJOR, PROTOCOL_MINOR, SCHEMA_HASH, "pytest"))
+    hello = p.FrameEncoder().encode(p.Hello(p.PROTOCOL_MAJOR, p.PROTOCOL_MINOR, p.SCHEMA_HASH,
+                                            "pytest"))
     srv.engine.feed_host(hello)
     assert srv.advance() is None
     assert srv.engine.stats.rx_overruns == len(hello) - 16

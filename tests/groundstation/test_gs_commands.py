@@ -8,21 +8,10 @@ import threading
 import pytest
 from gs_fakedevice import FakeDevice, MemoryPort
 
+import protocol as p
 from groundstation.errors import CommandRefused, CommandTimeout, InvalidCommand
 from groundstation.link import CommandState, Link, MemoryTransport
 from groundstation.link.commands import RETRY_HORIZON, CommandManager
-from protocol import (
-    Ack,
-    CmdCalibrate,
-    CmdPolygon,
-    CmdStop,
-    CmdStraight,
-    CmdTurn,
-    FrameFlags,
-    Message,
-    ParamGet,
-    ResultCode,
-)
 
 
 def test_short_command_completes_with_rtt(memory_link: tuple[Link, FakeDevice]) -> None:
@@ -32,7 +21,7 @@ def test_short_command_completes_with_rtt(memory_link: tuple[Link, FakeDevice]) 
     if result.sends == 1:  # a reader thread 50 ms late can mean a retransmission: no sample
         assert result.rtt_ms is not None and result.rtt_ms >= 0
         assert link.stats.command_rtt.summary().count == 1
-    assert dev.executions[(result.request_id, CmdStop.MSG_ID)] == 1
+    assert dev.executions[(result.request_id, p.CmdStop.MSG_ID)] == 1
 
 
 def test_long_command_goes_accepted_in_progress_completed(
@@ -49,9 +38,9 @@ def test_long_command_goes_accepted_in_progress_completed(
 
     handle.add_callback(watch)
     result = handle.wait(10)
-    codes = [ResultCode(a.result) for a in handle.acks]
-    assert codes[0] == ResultCode.ACCEPTED and codes[-1] == ResultCode.COMPLETED
-    assert ResultCode.IN_PROGRESS in codes
+    codes = [p.ResultCode(a.result) for a in handle.acks]
+    assert codes[0] == p.ResultCode.ACCEPTED and codes[-1] == p.ResultCode.COMPLETED
+    assert p.ResultCode.IN_PROGRESS in codes
     assert result.move_result is not None and result.move_result.distance_mm == 1000
     assert handle.move_progress is not None
     assert "running" in seen and seen[-1] == "done"
@@ -62,7 +51,7 @@ def test_refusal_names_the_offending_field(memory_link: tuple[Link, FakeDevice])
     with pytest.raises(CommandRefused) as exc:
         link.straight(1.0, 1.5).wait(5)  # fake device: max_speed 800 mm/s
     err = exc.value
-    assert err.result == ResultCode.INVALID_ARGUMENT
+    assert err.result == p.ResultCode.INVALID_ARGUMENT
     assert err.field == "speed_mm_s" and err.detail == 800
     assert "speed_mm_s" in str(err)
 
@@ -71,10 +60,10 @@ def test_param_refusal_codes(memory_link: tuple[Link, FakeDevice]) -> None:
     link, _ = memory_link
     with pytest.raises(CommandRefused) as exc:
         link.param_set_raw("pid_a", 5).wait(5)
-    assert exc.value.result == ResultCode.READ_ONLY and exc.value.field is None
+    assert exc.value.result == p.ResultCode.READ_ONLY and exc.value.field is None
     with pytest.raises(CommandRefused) as exc:
         link.param_get(200).wait(5)
-    assert exc.value.result == ResultCode.UNKNOWN_PARAM
+    assert exc.value.result == p.ResultCode.UNKNOWN_PARAM
 
 
 def test_out_of_range_field_is_refused_locally_without_sending(
@@ -93,9 +82,9 @@ class _Recorder:
     """A send function that records (msg, flags) and never answers."""
 
     def __init__(self) -> None:
-        self.sent: list[tuple[Message, int]] = []
+        self.sent: list[tuple[p.Message, int]] = []
 
-    def __call__(self, msg: Message, flags: int) -> None:
+    def __call__(self, msg: p.Message, flags: int) -> None:
         self.sent.append((msg, flags))
 
 
@@ -110,7 +99,7 @@ class _Clock:
 def test_no_ack_retransmits_same_id_and_payload_then_times_out() -> None:
     send, clock = _Recorder(), _Clock()
     mgr = CommandManager(send, clock=clock)
-    handle = mgr.submit(CmdStraight(0, 2000, 300))
+    handle = mgr.submit(p.CmdStraight(0, 2000, 300))
     for _ in range(10):
         clock.t += 0.25
         mgr.poll()
@@ -118,7 +107,7 @@ def test_no_ack_retransmits_same_id_and_payload_then_times_out() -> None:
     first, _ = send.sent[0]
     assert all(m == first for m, _ in send.sent)  # same request_id, same payload
     assert send.sent[0][1] == 0
-    assert all(f & FrameFlags.RETRANSMIT for _, f in send.sent[1:])
+    assert all(f & p.FrameFlags.RETRANSMIT for _, f in send.sent[1:])
     assert handle.state == CommandState.ERROR
     with pytest.raises(CommandTimeout) as exc:
         handle.wait(0)
@@ -129,7 +118,7 @@ def test_retries_run_on_device_time_when_it_is_faster() -> None:
     send, clock = _Recorder(), _Clock()
     mgr = CommandManager(send, clock=clock)
     mgr.device_time_ms = 10_000
-    mgr.submit(CmdStop(0))
+    mgr.submit(p.CmdStop(0))
     mgr.device_time_ms = 10_260  # an accelerated device: 260 ms passed, almost no wall time
     clock.t += 0.001
     mgr.poll()
@@ -139,14 +128,15 @@ def test_retries_run_on_device_time_when_it_is_faster() -> None:
 def test_accepted_long_command_is_probed_then_lost() -> None:
     send, clock = _Recorder(), _Clock()
     mgr = CommandManager(send, clock=clock)
-    handle = mgr.submit(CmdStraight(0, 2000, 300))
-    mgr.on_ack(Ack(handle.request_id, CmdStraight.MSG_ID, int(ResultCode.ACCEPTED), 0, 255, 0))
+    handle = mgr.submit(p.CmdStraight(0, 2000, 300))
+    mgr.on_ack(p.Ack(handle.request_id, p.CmdStraight.MSG_ID, int(p.ResultCode.ACCEPTED), 0, 255,
+                     0))
     clock.t += 0.5
     mgr.poll()
     assert len(send.sent) == 1  # accepted: no 250 ms retries
     clock.t += 0.6
     mgr.poll()
-    assert len(send.sent) == 2 and send.sent[1][1] & FrameFlags.RETRANSMIT  # 1 s silence: probe
+    assert len(send.sent) == 2 and send.sent[1][1] & p.FrameFlags.RETRANSMIT  # 1 s silence: probe
     clock.t += 2.0
     mgr.poll()
     assert handle.done()
@@ -157,10 +147,10 @@ def test_accepted_long_command_is_probed_then_lost() -> None:
 def test_never_resends_a_command_the_device_may_have_forgotten() -> None:
     send, clock = _Recorder(), _Clock()
     mgr = CommandManager(send, clock=clock)
-    old = mgr.submit(CmdStop(0))
+    old = mgr.submit(p.CmdStop(0))
     for _ in range(RETRY_HORIZON + 1):
-        h = mgr.submit(ParamGet(0, 1))
-        mgr.on_ack(Ack(h.request_id, ParamGet.MSG_ID, int(ResultCode.COMPLETED), 100, 255, 0))
+        h = mgr.submit(p.ParamGet(0, 1))
+        mgr.on_ack(p.Ack(h.request_id, p.ParamGet.MSG_ID, int(p.ResultCode.COMPLETED), 100, 255, 0))
     sends_before = len(send.sent)
     clock.t += 0.3
     mgr.poll()
@@ -171,8 +161,8 @@ def test_never_resends_a_command_the_device_may_have_forgotten() -> None:
 def test_request_ids_wrap_from_65535_to_1() -> None:
     mgr = CommandManager(_Recorder())
     mgr._next_id = 65535
-    assert mgr.submit(CmdStop(0)).request_id == 65535
-    assert mgr.submit(CmdStop(0)).request_id == 1
+    assert mgr.submit(p.CmdStop(0)).request_id == 65535
+    assert mgr.submit(p.CmdStop(0)).request_id == 1
 
 
 def test_lost_commands_and_acks_are_retried_without_running_twice() -> None:
@@ -226,7 +216,7 @@ def test_convenience_methods_convert_si_units_through_the_message_table(
             link.calibrate(0.75).msg]
     assert all(m.request_id != 0 for m in sent)
     straight, turn, polygon, calibrate = (m._replace(request_id=0) for m in sent)
-    assert straight == CmdStraight(0, -2500, 480)
-    assert turn == CmdTurn(0, -90_000, 320)
-    assert polygon == CmdPolygon(0, 4, 1250, 300, 0, 1)
-    assert calibrate == CmdCalibrate(0, 750)
+    assert straight == p.CmdStraight(0, -2500, 480)
+    assert turn == p.CmdTurn(0, -90_000, 320)
+    assert polygon == p.CmdPolygon(0, 4, 1250, 300, 0, 1)
+    assert calibrate == p.CmdCalibrate(0, 750)

@@ -4,22 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+import protocol as p
 from groundstation.link.stats import LinkStats, RateMeter, RttTracker
 from groundstation.store import Ring, Store
-from protocol import (
-    DecoderStats,
-    Event,
-    EventCode,
-    Frame,
-    ParamValue,
-    SimTruth,
-    StatusFlags,
-    Telemetry,
-)
 
 
-def _frame(msg: object, seq: int = 0) -> Frame:
-    return Frame(msg, seq, 0, b"")
+def _frame(msg: object, seq: int = 0) -> p.Frame:
+    return p.Frame(msg, seq, 0, b"")
 
 
 def test_ring_keeps_the_newest_rows_in_order_and_since_is_incremental() -> None:
@@ -43,12 +34,12 @@ def test_ring_keeps_the_newest_rows_in_order_and_since_is_incremental() -> None:
 
 def test_store_ingests_telemetry_truth_params_and_events() -> None:
     store = Store(telemetry_capacity=100, truth_capacity=100)
-    flags = int(StatusFlags.GYRO_ENABLED | StatusFlags.CALIBRATED)
-    store.ingest(_frame(Telemetry(time_ms=10, x_mm=5, yaw_mdeg=-3, flags=flags, state=2)), 1e9)
-    store.ingest(_frame(SimTruth(time_ms=10, x_um=5000)), 1_000_000_000)
-    store.ingest(_frame(ParamValue(0, 1, 0, 18, 0, -3, 0, 6500, 0, 10**6, "kp", "mm/s/deg")))
-    store.ingest(_frame(Event(time_ms=11, severity=2, code=int(EventCode.FAILSAFE_ENTERED),
-                              text="failsafe")))
+    flags = int(p.StatusFlags.GYRO_ENABLED | p.StatusFlags.CALIBRATED)
+    store.ingest(_frame(p.Telemetry(time_ms=10, x_mm=5, yaw_mdeg=-3, flags=flags, state=2)), 1e9)
+    store.ingest(_frame(p.SimTruth(time_ms=10, x_um=5000)), 1_000_000_000)
+    store.ingest(_frame(p.ParamValue(0, 1, 0, 18, 0, -3, 0, 6500, 0, 10**6, "kp", "mm/s/deg")))
+    store.ingest(_frame(p.Event(time_ms=11, severity=2, code=int(p.EventCode.FAILSAFE_ENTERED),
+                                text="failsafe")))
     rows = store.telemetry.latest()
     assert rows["x_mm"][0] == 5 and rows["yaw_mdeg"][0] == -3 and rows["host_time"][0] == 1.0
     assert store.truth.latest()["x_um"][0] == 5000
@@ -78,7 +69,7 @@ def test_rates_over_a_window_and_loss_percent() -> None:
         meter.sample(i * 0.5, frames=100 * i, nbytes=4000 * i)
     fps, bps = meter.rates()
     assert abs(fps - 200.0) < 1e-9 and abs(bps - 8000.0) < 1e-9
-    rx = DecoderStats(frames=90, seq_gaps=10)
+    rx = p.DecoderStats(frames=90, seq_gaps=10)
     stats = LinkStats(rx)
     assert stats.loss_percent == 10.0
     snap = stats.snapshot()

@@ -12,23 +12,12 @@ from typing import Any
 
 from cobs import cobs
 
+import protocol as p
 from firmware_emulator.device import Device
 from firmware_emulator.firmware.dedup import DuplicateTable
 from firmware_emulator.firmware.link import LinkCounters
 from firmware_emulator.firmware.parameters import ParamStore
 from firmware_emulator.firmware.txqueue import TxQueue
-from protocol import (
-    Capability,
-    CrcError,
-    Frame,
-    FramingError,
-    ParamDef,
-    ParamGet,
-    ParamList,
-    ResultCode,
-    StreamDecoder,
-    decode_frame,
-)
 from protocol.framing import seal
 
 
@@ -37,16 +26,16 @@ class _NeverDuplicate(DuplicateTable):
         return False  # every repeat executes again
 
 
-class _CrcBlindDecoder(StreamDecoder):
+class _CrcBlindDecoder(p.StreamDecoder):
     """Accepts frames whatever their CRC says."""
 
     def feed(self, data: bytes) -> list[Any]:
         out = []
         for item in super().feed(data):
-            if isinstance(item, CrcError):
+            if isinstance(item, p.CrcError):
                 body = cobs.decode(item.raw)[:-2]
                 try:
-                    item = decode_frame(seal(body)[:-1])  # the same frame, its CRC made right
+                    item = p.decode_frame(seal(body)[:-1])  # the same frame, its CRC made right
                     self.stats.crc_errors -= 1
                 except Exception:  # noqa: BLE001 - keep the original error
                     pass
@@ -54,7 +43,7 @@ class _CrcBlindDecoder(StreamDecoder):
         return out
 
 
-class _LosesSync(StreamDecoder):
+class _LosesSync(p.StreamDecoder):
     """Stops decoding for good after the first framing error (start-byte parsers' failure)."""
 
     lost = False
@@ -63,7 +52,7 @@ class _LosesSync(StreamDecoder):
         if self.lost:
             return []
         items = super().feed(data)
-        if any(isinstance(i, FramingError) for i in items):
+        if any(isinstance(i, p.FramingError) for i in items):
             self.lost = True
         return items
 
@@ -124,7 +113,7 @@ def unknown_ids_are_losses(config: Any) -> Device:
 def always_lockstep(config: Any) -> Device:
     """Advertises LOCKSTEP whatever the runtime has in force (1.0's fault at 1x)."""
     dev = _model(config)
-    dev.firmware.capabilities |= int(Capability.LOCKSTEP)
+    dev.firmware.capabilities |= int(p.Capability.LOCKSTEP)
     return dev
 
 
@@ -141,8 +130,8 @@ def late_acks(config: Any) -> Device:
 
     def receive_then_due() -> None:
         receive()
-        due = [m for p, m in waiting if p <= fw.period_index]
-        waiting[:] = [(p, m) for p, m in waiting if p > fw.period_index]
+        due = [m for period, m in waiting if period <= fw.period_index]
+        waiting[:] = [(period, m) for period, m in waiting if period > fw.period_index]
         for msg in due:
             handle(msg)
 
@@ -168,7 +157,7 @@ def unpaced_param_list(config: Any) -> Device:
 
     def no_accepted(request_id: int, command_id: int, result: Any, *args: Any,
                     **kw: Any) -> Any:
-        if command_id == ParamList.MSG_ID and result == ResultCode.ACCEPTED:
+        if command_id == p.ParamList.MSG_ID and result == p.ResultCode.ACCEPTED:
             return None
         return ack(request_id, command_id, result, *args, **kw)
 
@@ -193,8 +182,8 @@ def unknown_param_for_zero(config: Any) -> Device:
     handle = fw.handle_command
 
     def zero_unknown(msg: Any) -> None:
-        if isinstance(msg, ParamGet) and msg.param_id == 0:
-            fw.ack(msg.request_id, msg.MSG_ID, ResultCode.UNKNOWN_PARAM)
+        if isinstance(msg, p.ParamGet) and msg.param_id == 0:
+            fw.ack(msg.request_id, msg.MSG_ID, p.ResultCode.UNKNOWN_PARAM)
             return
         handle(msg)
 
@@ -207,14 +196,14 @@ def ignores_foreign_hello(config: Any) -> Device:
     return _model(config, _foreign_hello=lambda err: None)
 
 
-class _SmallBuffer(StreamDecoder):
+class _SmallBuffer(p.StreamDecoder):
     """A receiver whose buffer holds 200 bytes: a longer frame, legal up to 255 encoded
     bytes (SPEC section 3), is dropped as oversized."""
 
     def feed(self, data: bytes) -> list[Any]:
         out = []
         for item in super().feed(data):
-            if isinstance(item, Frame) and len(item.encoded) > 200:
+            if isinstance(item, p.Frame) and len(item.encoded) > 200:
                 self.stats.length_errors += 1
                 continue
             out.append(item)
@@ -254,7 +243,7 @@ class _BootGains(ParamStore):
 
     boot: dict[str, int]
 
-    def read(self, pdef: ParamDef) -> int:
+    def read(self, pdef: p.ParamDef) -> int:
         if not pdef.read_only:
             return super().read(pdef)
         values, self.values = self.values, self.boot
