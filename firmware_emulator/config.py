@@ -19,6 +19,7 @@ from protocol.versions import MINORS
 
 from .errors import ConfigError
 from .firmware.core import DEFAULT_CAPABILITIES
+from .firmware.parameters import override_def
 from .hardware import PlantParams
 
 TRANSPORTS = ("wire", "messages")
@@ -73,13 +74,7 @@ class EmulatorConfig:
         if not 0 <= self.serial_number <= 0xFFFFFFFF:
             raise ConfigError("serial_number must fit a u32")
         for name, raw in self.params.items():
-            pdef = PARAMS_BY_NAME.get(name)
-            if pdef is None:
-                raise ConfigError(f"unknown parameter {name!r}")
-            if pdef.read_only:
-                raise ConfigError(f"parameter {name!r} is read-only")
-            if not pdef.min <= int(raw) <= pdef.max:
-                raise ConfigError(f"parameter {name}={raw} outside {pdef.min}..{pdef.max}")
+            override_def(name, raw)
         object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
 
 

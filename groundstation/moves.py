@@ -13,7 +13,7 @@ import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from groundstation import analysis
 from groundstation.errors import (
@@ -29,6 +29,11 @@ from groundstation.link import CommandResult, Link
 from groundstation.link.link import LinkState
 from protocol import Capability, ParamValue, ResultCode, StatusFlags, u32_after, u32_signed
 from protocol.procedures import DEFAULT_CALIBRATION_S
+
+if TYPE_CHECKING:  # pragma: no cover
+    import numpy as np
+
+    from protocol import MoveResult
 
 ProgressFn = Callable[[float, str], None]
 
@@ -105,6 +110,17 @@ class MoveSpec:
         return {"kind": "polygon", "sides": self.sides, "side_m": self.side_m,
                 "speed_m_s": self.speed_m_s, "closure": self.closure,
                 "clockwise": self.clockwise}
+
+    def report(self, rows: np.ndarray | None, start: analysis.Pose2D | None,
+               move_result: MoveResult | None) -> dict[str, Any]:
+        """The analysis of a run of this move: its odometry from ``move_result``, its true path
+        from the SIM_TRUTH ``rows`` (from ``start``) when there are any."""
+        if self.kind == "straight":
+            return analysis.straight_report(self.distance_m, rows, start, move_result)
+        if self.kind == "turn":
+            return analysis.turn_report(self.angle_deg, rows, start, move_result)
+        return analysis.polygon_report(self.sides, self.side_m, self.clockwise, rows, start,
+                                       move_result)
 
 
 def has_truth(link: Link) -> bool:
@@ -249,13 +265,7 @@ def _run(link: Link, spec: MoveSpec, gyro: bool, calibrate_s: float,
             link.wait_for(lambda: _truth_after(store, end_ms), 3.0)
         rows, _ = store.truth.since(cursor)
         start = analysis.truth_pose(start_row)
-    mr = handle.move_result
-    if spec.kind == "straight":
-        body = analysis.straight_report(spec.distance_m, rows, start, mr)
-    elif spec.kind == "turn":
-        body = analysis.turn_report(spec.angle_deg, rows, start, mr)
-    else:
-        body = analysis.polygon_report(spec.sides, spec.side_m, spec.clockwise, rows, start, mr)
+    body = spec.report(rows, start, handle.move_result)
     if isinstance(result, CommandLost):  # the outcome is unknown, the rest is still a report
         head = {"result": "LOST", "error": str(result), "request_id": handle.request_id,
                 "sends": handle.sends,

@@ -209,11 +209,16 @@ def _checks(f: WireField) -> list[tuple[str, int]]:
     return out
 
 
+def _header(guard: str, body: list[str]) -> str:
+    """A generated C header: the banner, then ``body`` inside the include guard ``guard``."""
+    return "\n".join([BANNER, f"#ifndef {guard}", f"#define {guard}", "", *body,
+                      f"#endif /* {guard} */"]) + "\n"
+
+
 def messages_h() -> str:
     defs = _defs()
     max_size = max(d.size for d in defs)
-    o = [BANNER, "#ifndef GP_MESSAGES_H", "#define GP_MESSAGES_H", "",
-         "#include <stdbool.h>", "#include <stddef.h>", "#include <stdint.h>", "",
+    o = ["#include <stdbool.h>", "#include <stddef.h>", "#include <stdint.h>", "",
          "/* ---- constants (SPEC sections 3 and 5) ---- */",
          f"#define GP_PROTOCOL_MAJOR {constants.PROTOCOL_MAJOR}u",
          f"#define GP_PROTOCOL_MINOR {constants.PROTOCOL_MINOR}u",
@@ -297,9 +302,8 @@ def messages_h() -> str:
           "/* The descriptor of msg_id, NULL if unknown. */",
           "const gp_msg_desc_t *gp_msg_desc(uint8_t msg_id);",
           "/* Zero every byte of text after its first NUL: decoded text has one form. */",
-          "void gp_text_normalise(char *text, size_t n);", "",
-          "#endif /* GP_MESSAGES_H */"]
-    return "\n".join(o) + "\n"
+          "void gp_text_normalise(char *text, size_t n);", ""]
+    return _header("GP_MESSAGES_H", o)
 
 
 def messages_c() -> str:
@@ -400,7 +404,7 @@ def messages_c() -> str:
 
 
 def params_h() -> str:
-    o = [BANNER, "#ifndef GP_PARAMS_H", "#define GP_PARAMS_H", "", "#include <stdint.h>", "",
+    o = ["#include <stdint.h>", "",
          "/* One device parameter (SPEC section 13). The value in `unit` is raw * 10^scale_exp. */",
          "typedef struct gp_param_def {",
          "    uint8_t id;",
@@ -422,9 +426,8 @@ def params_h() -> str:
     o += ["", "/* The table, in flash, in the order PARAM_LIST sends it. */",
           "extern const gp_param_def_t gp_params[GP_PARAM_COUNT];",
           "/* The definition of parameter id, NULL if there is none. */",
-          "const gp_param_def_t *gp_param_find(uint8_t id);", "",
-          "#endif /* GP_PARAMS_H */"]
-    return "\n".join(o) + "\n"
+          "const gp_param_def_t *gp_param_find(uint8_t id);", ""]
+    return _header("GP_PARAMS_H", o)
 
 
 def params_c() -> str:

@@ -315,15 +315,20 @@ class PyStreamDecoder:
                     frames += 1
                     append(frame)
             self._last_seq = last
-            if frames:
-                stats.frames += frames
-                if gaps:
-                    stats.seq_gaps += gaps
-                if repeats:
-                    stats.seq_repeats += repeats
+            self._count_frames(frames, gaps, repeats)
         else:
             tail = data  # no delimiter yet (one byte at a time, say): nothing to decode
         return self._keep_tail(out, tail)
+
+    def _count_frames(self, frames: int, gaps: int, repeats: int) -> None:
+        """Add one feed's decoded frames, sequence gaps and repeats to the stats."""
+        if frames:
+            stats = self.stats
+            stats.frames += frames
+            if gaps:
+                stats.seq_gaps += gaps
+            if repeats:
+                stats.seq_repeats += repeats
 
     def _keep_tail(self, out: list[Frame | FrameError], tail: bytes) -> list[Frame | FrameError]:
         """Hold the bytes after the last delimiter, or report and drop an oversized run."""
@@ -378,12 +383,7 @@ class CStreamDecoder(PyStreamDecoder):
             data, self._discarding, -1 if last is None else last, self._slow)
         self._discarding = False
         self._last_seq = None if last < 0 else last
-        if frames:
-            stats.frames += frames
-            if gaps:
-                stats.seq_gaps += gaps
-            if repeats:
-                stats.seq_repeats += repeats
+        self._count_frames(frames, gaps, repeats)
         return self._keep_tail(out, tail)
 
 

@@ -34,19 +34,26 @@ def telemetry_rate_in_force(rate_hz: int) -> int:
     return 0 if k == 0 else (2 * SERVO_RATE_HZ + k) // (2 * k)
 
 
+def override_def(name: str, raw: int) -> ParamDef:
+    """The definition of a start value ``name=raw`` given in place of the default; ConfigError
+    when there is no such parameter, it is read-only or the value is out of its range."""
+    pdef = PARAMS_BY_NAME.get(name)
+    if pdef is None:
+        raise ConfigError(f"unknown parameter {name!r}")
+    if pdef.read_only:
+        raise ConfigError(f"parameter {name!r} is read-only")
+    if not pdef.min <= int(raw) <= pdef.max:
+        raise ConfigError(f"parameter {name}={raw} outside {pdef.min}..{pdef.max}")
+    return pdef
+
+
 class ParamStore:
     """Raw parameter values by name; ``set`` applies the table's access rules and ranges."""
 
     def __init__(self, overrides: Mapping[str, int] | None = None) -> None:
         self.values: dict[str, int] = {p.name: p.default for p in PARAMS if not p.read_only}
         for name, raw in (overrides or {}).items():
-            pdef = PARAMS_BY_NAME.get(name)
-            if pdef is None:
-                raise ConfigError(f"unknown parameter {name!r}")
-            if pdef.read_only:
-                raise ConfigError(f"parameter {name!r} is read-only")
-            if not pdef.min <= int(raw) <= pdef.max:
-                raise ConfigError(f"parameter {name}={raw} outside {pdef.min}..{pdef.max}")
+            pdef = override_def(name, raw)
             self.values[name] = self._normalise(pdef, int(raw))
 
     def __getitem__(self, name: str) -> int:

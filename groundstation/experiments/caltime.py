@@ -12,9 +12,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from groundstation.experiments.plan import Job, MoveTask, Options, RunRecord
+from groundstation.experiments.plan import Job, Options, RunRecord, straight_task
 from groundstation.experiments.stats import Spread
-from groundstation.moves import MoveSpec
 
 NAME = "caltime"
 TITLE = "Deviation against the calibration time"
@@ -36,9 +35,8 @@ def times(opts: Options) -> tuple[float, ...]:
 def plan(opts: Options) -> list[Job]:
     d = distance(opts)
     return [Job(NAME, f"cal{t:g}", seed, True,
-                (MoveTask(f"straight {d:g} m at {SPEED_M_S:g} m/s after {t:g} s",
-                          MoveSpec("straight", distance_m=d, speed_m_s=SPEED_M_S),
-                          tags={"calibrate_s": t}),), calibrate_s=t)
+                (straight_task(d, SPEED_M_S, {"calibrate_s": t}, f" after {t:g} s"),),
+                calibrate_s=t)
             for t in times(opts) for seed in opts.seeds]
 
 

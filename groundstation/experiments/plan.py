@@ -33,6 +33,13 @@ def scale_calibration_task(speed_m_s: float) -> MoveTask:
                     tags={"scale_calibration": SCALE_TURNS})
 
 
+def straight_task(distance_m: float, speed_m_s: float, tags: Mapping[str, Any],
+                  note: str = "") -> MoveTask:
+    """A straight run as a job's task, labelled with its length, speed and ``note``."""
+    return MoveTask(f"straight {distance_m:g} m at {speed_m_s:g} m/s{note}",
+                    MoveSpec("straight", distance_m=distance_m, speed_m_s=speed_m_s), tags=tags)
+
+
 @dataclass(frozen=True)
 class Options:
     """The command line's choices: repetitions, reduced sizes, base seed, parallel jobs.

@@ -174,14 +174,7 @@ def _truth_at_rest(report: dict[str, Any], task: MoveTask, rows: np.ndarray) -> 
     s = truth["start"]
     start = analysis.Pose2D(s["x_m"], s["y_m"], s["theta_deg"])
     spec = task.spec
-    if spec.kind == "straight":
-        body = analysis.straight_report(spec.distance_m, rows, start, None)
-    elif spec.kind == "turn":
-        body = analysis.turn_report(spec.angle_deg, rows, start, None)
-    else:
-        body = analysis.polygon_report(spec.sides, spec.side_m, spec.clockwise, rows, start,
-                                       None)
-    truth = body["truth"]
+    truth = spec.report(rows, start, None)["truth"]
     if spec.kind == "straight":
         truth["lateral_deviation"] = _last_mark(truth, spec.distance_m)
     return {**report, "truth": truth}

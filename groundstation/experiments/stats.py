@@ -58,11 +58,9 @@ class Spread:
 
     def fmt_ci(self, digits: int = 1, unit: str = "") -> str:
         """``12.3 mm (95 % CI 9.1-15.5, n = 20)``; without a CI for a single value."""
-        if self.n == 0:
-            return "—"
+        if self.n < 2:
+            return self.fmt(digits, unit) + (" (1 run: no CI)" if self.n else "")
         tail = f" {unit}" if unit else ""
-        if self.n == 1:
-            return f"{self.mean:.{digits}f}{tail} (1 run: no CI)"
         lo, hi = self.ci95
         return (f"{self.mean:.{digits}f}{tail} (95 % CI {lo:.{digits}f} to {hi:.{digits}f}, "
                 f"n = {self.n})")

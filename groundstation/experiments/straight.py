@@ -12,9 +12,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from groundstation.experiments.plan import Job, MoveTask, Options, RunRecord
+from groundstation.experiments.plan import Job, Options, RunRecord, straight_task
 from groundstation.experiments.stats import Spread, welch
-from groundstation.moves import MoveSpec
 
 NAME = "straight"
 TITLE = "Straight runs (Fig. 7 and Fig. 8)"
@@ -32,9 +31,7 @@ def plan(opts: Options) -> list[Job]:
     calibration noise (common random numbers: the speeds are compared at equal luck)."""
     d = distance(opts)
     return [Job(NAME, f"v{v:g}", seed, gyro,
-                (MoveTask(f"straight {d:g} m at {v:g} m/s",
-                          MoveSpec("straight", distance_m=d, speed_m_s=v),
-                          tags={"speed_m_s": v}),))
+                (straight_task(d, v, {"speed_m_s": v}),))
             for v in SPEEDS_M_S for seed in opts.seeds for gyro in (True, False)]
 
 

@@ -13,9 +13,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from groundstation.experiments.plan import Job, MoveTask, Options, RunRecord
+from groundstation.experiments.plan import Job, Options, RunRecord, straight_task
 from groundstation.experiments.stats import Spread
-from groundstation.moves import MoveSpec
 
 NAME = "thermal"
 TITLE = "Temperature compensation on long runs"
@@ -34,9 +33,8 @@ def distance(opts: Options) -> float:
 def plan(opts: Options) -> list[Job]:
     d = distance(opts)
     return [Job(NAME, f"tc{tc}", seed, True,
-                (MoveTask(f"straight {d:g} m at {SPEED_M_S:g} m/s, gyro_tc {tc}",
-                          MoveSpec("straight", distance_m=d, speed_m_s=SPEED_M_S),
-                          tags={"gyro_tc": tc}),), params={"gyro_tc": tc})
+                (straight_task(d, SPEED_M_S, {"gyro_tc": tc}, f", gyro_tc {tc}"),),
+                params={"gyro_tc": tc})
             for tc in (0, TC_UDPS_K) for seed in opts.seeds]
 
 

@@ -56,6 +56,13 @@ class RecordedMessage:
         return json.loads(self.data)
 
 
+def span_s(start_ns: int | None, end_ns: int | None) -> float:
+    """Seconds from ``start_ns`` to ``end_ns`` (log times); 0 when either is unknown."""
+    if start_ns is None or end_ns is None:
+        return 0.0
+    return (end_ns - start_ns) / 1e9
+
+
 @dataclass
 class RecordingInfo:
     """What ``groundstation info`` prints."""
@@ -74,9 +81,7 @@ class RecordingInfo:
 
     @property
     def duration_s(self) -> float:
-        if self.start_ns is None or self.end_ns is None:
-            return 0.0
-        return (self.end_ns - self.start_ns) / 1e9
+        return span_s(self.start_ns, self.end_ns)
 
     def as_dict(self) -> dict[str, Any]:
         return {"path": self.path, "size_bytes": self.size_bytes, "complete": self.complete,

@@ -16,7 +16,7 @@ from mcap.records import Channel, Message, Metadata, Schema
 from mcap.writer import Writer
 
 from groundstation.errors import RecordingError
-from groundstation.recording.reader import StreamScan, check_mcap
+from groundstation.recording.reader import StreamScan, check_mcap, span_s
 
 
 @dataclass(frozen=True)
@@ -33,9 +33,7 @@ class RecoveryReport:
 
     @property
     def duration_s(self) -> float:
-        if self.start_ns is None or self.end_ns is None:
-            return 0.0
-        return (self.end_ns - self.start_ns) / 1e9
+        return span_s(self.start_ns, self.end_ns)
 
     def as_dict(self) -> dict[str, object]:
         return {**self.__dict__, "duration_s": self.duration_s}

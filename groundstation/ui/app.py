@@ -23,13 +23,14 @@ import time
 from collections.abc import Callable, Iterable
 from functools import partial
 from pathlib import Path
-from typing import ClassVar
+from typing import ClassVar, TypeVar
 
 from textual import events, on, work
 from textual.app import App, SystemCommand
 from textual.binding import Binding, BindingType
 from textual.command import CommandPalette
 from textual.css.query import NoMatches
+from textual.message import Message as TextualMessage
 from textual.screen import Screen
 
 from groundstation.errors import CommandRefused, GroundStationError
@@ -93,6 +94,7 @@ REFRESH_HZ = 10.0
 FIRST_PART_WAIT_S = 2.0  # the most the loading thread waits for the first part to show
 MOVES = (CmdStraight, CmdTurn, CmdPolygon)
 GYRO_PARAM = 8  # gyro_enabled (protocol/params.py)
+_T = TypeVar("_T")
 
 
 class GroundStationApp(App[int]):
@@ -357,15 +359,21 @@ class GroundStationApp(App[int]):
     def _connect_worker(self) -> None:
         backend = self.backend
         assert backend is not None
+        self._post_outcome(backend.connect, Connected, ConnectFailed, "unexpected error")
+
+    def _post_outcome(self, job: Callable[[], _T], done: Callable[[_T], TextualMessage],
+                      failed: Callable[[str], TextualMessage], context: str) -> None:
+        """A worker's top level: post ``done(job())``, or ``failed(reason)`` when it raises (an
+        unexpected error's reason starts with ``context``)."""
         try:
-            identity = backend.connect()
+            result = job()
         except GroundStationError as exc:
-            self.post_message(ConnectFailed(str(exc)))
+            self.post_message(failed(str(exc)))
             return
         except Exception as exc:  # a worker's top level: every failure must reach the operator
-            self.post_message(ConnectFailed(f"unexpected error: {exc!r}"))
+            self.post_message(failed(f"{context}: {exc!r}"))
             return
-        self.post_message(Connected(identity))
+        self.post_message(done(result))
 
     @on(Connected)
     def _connected(self, message: Connected) -> None:
@@ -687,15 +695,8 @@ class GroundStationApp(App[int]):
             self.post_message(ReplayLoaded(data, shown))
             shown.wait(FIRST_PART_WAIT_S)
 
-        try:
-            data = load_replay(path, progress, first_part)
-        except GroundStationError as exc:
-            self.post_message(ReplayFailed(str(exc)))
-            return
-        except Exception as exc:  # a worker's top level: every failure must reach the operator
-            self.post_message(ReplayFailed(f"{path}: {exc!r}"))
-            return
-        self.post_message(ReplayLoaded(data))
+        self._post_outcome(lambda: load_replay(path, progress, first_part), ReplayLoaded,
+                           ReplayFailed, str(path))
 
     @on(ReplayLoaded)
     async def _replay_loaded(self, message: ReplayLoaded) -> None:

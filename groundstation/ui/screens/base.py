@@ -5,13 +5,32 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, cast
 
 from textual import events
+from textual.containers import Horizontal, Vertical
 from textual.screen import Screen
+from textual.widget import Widget
 
 from groundstation.ui.backend import LinkSnapshot
+from groundstation.ui.widgets.plots import PathPlot, TimePlots
 from groundstation.ui.widgets.status_bar import StatusBar
 
 if TYPE_CHECKING:  # pragma: no cover
     from groundstation.ui.app import GroundStationApp
+
+
+class PlotsBody(Horizontal):
+    """The live and the replay view's body: the time plots, and beside them the XY path above
+    the ``side`` widgets."""
+
+    DEFAULT_CSS = """
+    PlotsBody { height: 1fr; }
+    PlotsBody #plots { width: 1fr; }
+    PlotsBody #side { width: 40%; min-width: 32; max-width: 56; }
+    PlotsBody #path { height: 1fr; min-height: 5; }
+    """
+
+    def __init__(self, *side: Widget) -> None:
+        super().__init__(TimePlots(id="plots"), Vertical(PathPlot(id="path"), *side, id="side"),
+                         id="body")
 
 
 class GsScreen(Screen[None]):

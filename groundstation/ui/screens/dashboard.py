@@ -8,10 +8,9 @@ from typing import ClassVar
 
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
-from textual.containers import Horizontal, Vertical
 
 from groundstation.ui.backend import LinkSnapshot
-from groundstation.ui.screens.base import GsScreen
+from groundstation.ui.screens.base import GsScreen, PlotsBody
 from groundstation.ui.series import TelemetrySource
 from groundstation.ui.widgets.command_panel import CommandPanel
 from groundstation.ui.widgets.event_log import EventLogView
@@ -25,10 +24,6 @@ PATH_HISTORY_S = 60.0  # without a move sent, the XY plot shows the last minute
 
 class DashboardScreen(GsScreen):
     DEFAULT_CSS = """
-    DashboardScreen #body { height: 1fr; }
-    DashboardScreen #plots { width: 1fr; }
-    DashboardScreen #side { width: 40%; min-width: 32; max-width: 56; }
-    DashboardScreen #path { height: 1fr; min-height: 5; }
     DashboardScreen #short-log { height: 5; border-top: solid $panel-lighten-2; }
     """
     # the dashboard's keys (s c k g x z 1 2 3 [ ]) are app bindings: see GroundStationApp
@@ -48,11 +43,7 @@ class DashboardScreen(GsScreen):
 
     def compose(self) -> ComposeResult:
         yield StatusBar()
-        with Horizontal(id="body"):
-            yield TimePlots(id="plots")
-            with Vertical(id="side"):
-                yield PathPlot(id="path")
-                yield CommandPanel(id="commands")
+        yield PlotsBody(CommandPanel(id="commands"))
         yield EventLogView(self.gs.log_model, id="short-log")
         yield StableFooter()
 

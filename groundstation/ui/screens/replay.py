@@ -4,20 +4,22 @@ speeds from 0.1x to 10x, single steps, a seek bar and a go-to-time dialog."""
 from __future__ import annotations
 
 import re
+from collections.abc import Callable
 from typing import ClassVar
 
 from rich.text import Text
 from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding, BindingType
-from textual.containers import Horizontal, Vertical
+from textual.containers import Vertical
 from textual.screen import ModalScreen
 from textual.widgets import Input, Label, Static
 
+from groundstation.recording.clock import ReplayClock
 from groundstation.ui.backend import LinkSnapshot
 from groundstation.ui.formatting import fmt_duration
 from groundstation.ui.replay_player import ReplayPlayer
-from groundstation.ui.screens.base import GsScreen
+from groundstation.ui.screens.base import GsScreen, PlotsBody
 from groundstation.ui.widgets.event_log import EventLogView
 from groundstation.ui.widgets.plots import PathPlot, TimePlots
 from groundstation.ui.widgets.seek_bar import SeekBar
@@ -76,10 +78,6 @@ class GotoTimeScreen(ModalScreen[float | None]):
 
 class ReplayScreen(GsScreen):
     DEFAULT_CSS = """
-    ReplayScreen #body { height: 1fr; }
-    ReplayScreen #plots { width: 1fr; }
-    ReplayScreen #side { width: 40%; min-width: 32; max-width: 56; }
-    ReplayScreen #path { height: 1fr; min-height: 5; }
     ReplayScreen #replay-log { height: 1fr; min-height: 3; }
     ReplayScreen #replay-info { height: auto; padding: 0 1; background: $surface; }
     ReplayScreen #transport { height: 2; background: $panel; }
@@ -110,12 +108,7 @@ class ReplayScreen(GsScreen):
 
     def compose(self) -> ComposeResult:
         yield StatusBar()
-        with Horizontal(id="body"):
-            yield TimePlots(id="plots")
-            with Vertical(id="side"):
-                yield PathPlot(id="path")
-                yield Static(id="replay-info")
-                yield EventLogView(None, id="replay-log")
+        yield PlotsBody(Static(id="replay-info"), EventLogView(None, id="replay-log"))
         with Vertical(id="transport"):
             yield SeekBar(id="seek")
             yield Static(id="transport-text")
@@ -221,11 +214,15 @@ class ReplayScreen(GsScreen):
         if bar is not None:
             bar.show(self.gs.snapshot, replay=self.replay_clock_text())
 
-    def action_toggle(self) -> None:
+    def _clock_changed(self, change: Callable[[ReplayClock], object]) -> None:
+        """Play, pause or change speed: the transport line shows the clock's new state."""
         if self.player is not None:
-            self.player.clock.toggle()
+            change(self.player.clock)
             self._shown_version = None
             self._changed()
+
+    def action_toggle(self) -> None:
+        self._clock_changed(lambda clock: clock.toggle())
 
     def action_step(self, n: int) -> None:
         if self.player is not None:
@@ -233,16 +230,10 @@ class ReplayScreen(GsScreen):
             self._changed()
 
     def action_faster(self) -> None:
-        if self.player is not None:
-            self.player.clock.faster()
-            self._shown_version = None
-            self._changed()
+        self._clock_changed(lambda clock: clock.faster())
 
     def action_slower(self) -> None:
-        if self.player is not None:
-            self.player.clock.slower()
-            self._shown_version = None
-            self._changed()
+        self._clock_changed(lambda clock: clock.slower())
 
     def action_nudge(self, seconds: float) -> None:
         if self.player is not None:
