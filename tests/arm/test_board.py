@@ -109,18 +109,23 @@ def test_emergency_cut_pin(stub: ArmDevice) -> None:
     assert stub.plant.motor.setpoint_mm_s == (0.0, 0.0)
 
 
+def _answer(dev: ArmDevice, command: bytes, periods: int) -> bytes:
+    """What the stub sends after its echo of a one-letter ``command``, ``periods`` later."""
+    dev.take_tx(1 << 20)
+    dev.receive(command)
+    dev.advance(periods)
+    out = dev.take_tx(1 << 20)
+    return out[out.index(command) + 1:]
+
+
 def test_build_id_board_name_and_boot_block(arm_images: dict[str, Path]) -> None:
     cfg = EmulatorConfig(seed=1, params={"telemetry_rate": 20, "gyro_enabled": 0},
                          capabilities=0x2B)
     dev = ArmDevice(cfg, elf=arm_images["stub"])
     dev.advance(1)
-    dev.take_tx(1 << 20)
-    dev.receive(b"I")
-    dev.advance(2)
-    out = dev.take_tx(1 << 20)
-    i = out.index(b"I")
-    serial, caps, nparams = struct.unpack_from("<III", out, i + 1)
-    name = out[i + 13:i + 21].rstrip(b"\0")
+    answer = _answer(dev, b"I", 2)
+    serial, caps, nparams = struct.unpack_from("<III", answer)
+    name = answer[12:20].rstrip(b"\0")
     assert serial == dev.image.build_id != 0
     assert name == b"LPC2294"
     assert caps == 0x2B and nparams == 2
@@ -130,12 +135,8 @@ def test_build_id_board_name_and_boot_block(arm_images: dict[str, Path]) -> None
 def test_sim_truth_mailbox(stub: ArmDevice) -> None:
     stub.receive(b"M" + struct.pack("<hh", 300, 300))
     stub.advance(100)
-    stub.take_tx(1 << 20)
-    stub.receive(b"T")
-    stub.advance(1)
-    out = stub.take_tx(1 << 20)
-    i = out.index(b"T")
-    x_um, _y_um, _theta, _rate, _bias, left, right = struct.unpack_from("<iiiiihh", out, i + 1)
+    x_um, _y_um, _theta, _rate, _bias, left, right = struct.unpack_from(
+        "<iiiiihh", _answer(stub, b"T", 1))
     t = stub.truth
     assert x_um > 100_000 and abs(x_um - t.odom_x_m * 1e6) < 5_000
     assert 250 < left < 350 and 250 < right < 350

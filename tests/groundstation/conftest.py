@@ -10,9 +10,12 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 
-from gs_fakedevice import FakeDevice, MemoryPort, PtyPort  # noqa: E402
+import emulator_fixture  # noqa: E402
+from gs_fakedevice import FakeDevice, PtyPort, linked  # noqa: E402
 
 from groundstation.link import Link, MemoryTransport, SerialTransport  # noqa: E402
+
+emulator = emulator_fixture.emulator  # a fixture: pytest finds it by this name
 
 
 @pytest.fixture
@@ -26,24 +29,8 @@ def pty_device() -> Iterator[FakeDevice]:
 @pytest.fixture
 def memory_link() -> Iterator[tuple[Link, FakeDevice]]:
     """A handshaken link to a fake device over a lossless in-memory pair."""
-    host, device = MemoryTransport.pair()
-    dev = FakeDevice(MemoryPort(device)).start()
-    link = Link(host)
-    link.open()
-    yield link, dev
-    link.close()
-    dev.stop()
-
-
-@pytest.fixture
-def emulator() -> Iterator[object]:
-    """The real emulator in-process at full speed (``.address`` is its pty)."""
-    from firmware_emulator.server import EmulatorServer
-
-    srv = EmulatorServer(speedup="max")
-    srv.start()
-    yield srv
-    srv.stop()
+    with linked(*MemoryTransport.pair()) as pair:
+        yield pair
 
 
 @pytest.fixture

@@ -16,39 +16,12 @@ import select
 import threading
 import tty
 from collections import Counter, OrderedDict
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 
+import protocol as p
+from groundstation.link import Link
 from groundstation.link.transport import MemoryTransport
-from protocol import (
-    PARAMS,
-    PARAMS_BY_ID,
-    PROTOCOL_MINOR,
-    SCHEMA_HASH,
-    Ack,
-    Capability,
-    CmdCalibrate,
-    CmdPolygon,
-    CmdStraight,
-    CmdTurn,
-    DeviceInfo,
-    Frame,
-    FrameEncoder,
-    Heartbeat,
-    Hello,
-    Message,
-    MoveKind,
-    MoveProgress,
-    MoveResult,
-    ParamGet,
-    ParamList,
-    ParamSet,
-    ParamType,
-    ParamValue,
-    ResultCode,
-    StreamDecoder,
-    Telemetry,
-    encode_frame,
-)
 
 
 class PtyPort:
@@ -101,21 +74,21 @@ class MemoryPort:
         self.transport.close()
 
 
-def device_info(**over: object) -> DeviceInfo:
+def device_info(**over: object) -> p.DeviceInfo:
     values: dict[str, object] = dict(
-        proto_major=1, proto_minor=PROTOCOL_MINOR, schema_hash=SCHEMA_HASH,
-        capabilities=int(Capability.GYRO | Capability.ENCODERS), fw_major=0, fw_minor=9,
+        proto_major=1, proto_minor=p.PROTOCOL_MINOR, schema_hash=p.SCHEMA_HASH,
+        capabilities=int(p.Capability.GYRO | p.Capability.ENCODERS), fw_major=0, fw_minor=9,
         fw_patch=1, servo_period_us=10_000, serial_number=7, firmware_name="fake-fw",
         board="test-board")
     values.update(over)
-    return DeviceInfo(**values)
+    return p.DeviceInfo(**values)
 
 
 @dataclass
 class _Move:
     request_id: int
     command_id: int
-    kind: MoveKind
+    kind: p.MoveKind
     end_ms: int
     start_ms: int
     next_progress_ms: int = 0
@@ -125,7 +98,7 @@ class _Move:
 @dataclass
 class FakeDevice:
     port: PtyPort | MemoryPort
-    info: DeviceInfo = field(default_factory=device_info)
+    info: p.DeviceInfo = field(default_factory=device_info)
     frame_version: int = 1
     move_ms: int = 600  # how long any long command runs, device time
     tick_ms: int = 10
@@ -137,15 +110,15 @@ class FakeDevice:
     wait_for_hello: bool = False  # send nothing before the first HELLO
 
     def __post_init__(self) -> None:
-        self.enc = FrameEncoder()
-        self.dec = StreamDecoder()
+        self.enc = p.FrameEncoder()
+        self.dec = p.StreamDecoder()
         self.time_ms = 0
         self.executions: Counter[tuple[int, int]] = Counter()
         self.duplicates = 0
-        self.received: list[Frame] = []
+        self.received: list[p.Frame] = []
         self.hellos = 0
-        self.memory: OrderedDict[tuple[int, int], Ack] = OrderedDict()
-        self.params = {p.param_id: p.default for p in PARAMS}
+        self.memory: OrderedDict[tuple[int, int], p.Ack] = OrderedDict()
+        self.params = {pdef.param_id: pdef.default for pdef in p.PARAMS}
         self.calibrated = False
         self.move: _Move | None = None
         self.host_echo = 0
@@ -176,7 +149,7 @@ class FakeDevice:
 
     # --- loop ---------------------------------------------------------------------------------
 
-    def send(self, msg: Message) -> None:
+    def send(self, msg: p.Message) -> None:
         data = self.enc.encode(msg)
         if self.wait_for_hello and not self.hellos:
             return
@@ -197,36 +170,36 @@ class FakeDevice:
                 self.time_ms = next_hb = next_tel = 0
                 self.memory.clear()
                 self.move = None
-                self.enc = FrameEncoder()
+                self.enc = p.FrameEncoder()
             data = self.port.read(self.tick_s)
             if data:
                 for item in self.dec.feed(data):
-                    if isinstance(item, Frame):
+                    if isinstance(item, p.Frame):
                         self.received.append(item)
                         self._handle(item)
             self.time_ms += self.tick_ms
             if self.time_ms >= next_hb:
                 next_hb += 100
-                self.send(Heartbeat(self.time_ms, self.host_echo, 0, 0))
+                self.send(p.Heartbeat(self.time_ms, self.host_echo, 0, 0))
             if self.telemetry_every_ms and self.time_ms >= next_tel:
                 next_tel += self.telemetry_every_ms
-                self.send(Telemetry(time_ms=self.time_ms, x_mm=self.time_ms // 10))
+                self.send(p.Telemetry(time_ms=self.time_ms, x_mm=self.time_ms // 10))
             self._run_move()
 
-    def _handle(self, frame: Frame) -> None:
+    def _handle(self, frame: p.Frame) -> None:
         msg = frame.msg
-        if isinstance(msg, Hello):
+        if isinstance(msg, p.Hello):
             self.hellos += 1
             if self.preamble:
                 self.port.write(self.preamble)
                 self.preamble = b""
             self.memory.clear()
             if self.frame_version != 1:
-                self.port.write(encode_frame(self.info, 0, 0, version=self.frame_version))
+                self.port.write(p.encode_frame(self.info, 0, 0, version=self.frame_version))
             else:
                 self.send(self.info)
             return
-        if isinstance(msg, Heartbeat):
+        if isinstance(msg, p.Heartbeat):
             self.host_echo = msg.time_ms
             return
         if not msg.DEF.command:
@@ -243,9 +216,9 @@ class FakeDevice:
         self.executions[key] += 1
         self._execute(msg)
 
-    def _ack(self, msg: Message, result: ResultCode, progress: int = 0,
+    def _ack(self, msg: p.Message, result: p.ResultCode, progress: int = 0,
              field_index: int = 255, detail: int = 0) -> None:
-        ack = Ack(msg.request_id, msg.MSG_ID, int(result), progress, field_index, detail)
+        ack = p.Ack(msg.request_id, msg.MSG_ID, int(result), progress, field_index, detail)
         key = (ack.request_id, ack.command_id)
         self.memory[key] = ack
         self.memory.move_to_end(key)
@@ -253,7 +226,7 @@ class FakeDevice:
             self.memory.popitem(last=False)
         self._send_ack(ack)
 
-    def _send_ack(self, ack: Ack) -> None:
+    def _send_ack(self, ack: p.Ack) -> None:
         self._acks_sent += 1
         if self.drop_ack_every and self._acks_sent % self.drop_ack_every == 0:
             self.lost_acks += 1
@@ -261,54 +234,55 @@ class FakeDevice:
         self.send(ack)
 
     def _param_value(self, request_id: int, pid: int) -> None:
-        p = PARAMS_BY_ID[pid]
-        self.send(ParamValue(request_id, pid, p.param_id - 1, len(PARAMS), int(p.type),
-                             p.scale_exp, int(p.read_only), self.params[pid], p.min, p.max,
-                             p.name, p.unit))
+        pdef = p.PARAMS_BY_ID[pid]
+        self.send(p.ParamValue(request_id, pid, pdef.param_id - 1, len(p.PARAMS), int(pdef.type),
+                               pdef.scale_exp, int(pdef.read_only), self.params[pid], pdef.min,
+                               pdef.max, pdef.name, pdef.unit))
 
-    def _execute(self, msg: Message) -> None:
-        if isinstance(msg, CmdStraight | CmdTurn | CmdPolygon | CmdCalibrate):
+    def _execute(self, msg: p.Message) -> None:
+        if isinstance(msg, p.CmdStraight | p.CmdTurn | p.CmdPolygon | p.CmdCalibrate):
             if self.move is not None:
-                self._ack(msg, ResultCode.REJECTED_BUSY)
+                self._ack(msg, p.ResultCode.REJECTED_BUSY)
                 return
-            if isinstance(msg, CmdStraight) and msg.speed_mm_s > self.params[10]:
-                self._ack(msg, ResultCode.INVALID_ARGUMENT, field_index=2,
+            if isinstance(msg, p.CmdStraight) and msg.speed_mm_s > self.params[10]:
+                self._ack(msg, p.ResultCode.INVALID_ARGUMENT, field_index=2,
                           detail=self.params[10])
                 return
-            kind = {CmdStraight: MoveKind.STRAIGHT, CmdTurn: MoveKind.TURN,
-                    CmdPolygon: MoveKind.POLYGON, CmdCalibrate: MoveKind.CALIBRATION}[type(msg)]
+            kind = {p.CmdStraight: p.MoveKind.STRAIGHT, p.CmdTurn: p.MoveKind.TURN,
+                    p.CmdPolygon: p.MoveKind.POLYGON,
+                    p.CmdCalibrate: p.MoveKind.CALIBRATION}[type(msg)]
             self.move = _Move(msg.request_id, msg.MSG_ID, kind, self.time_ms + self.move_ms,
                               self.time_ms)
             self._move_msg = msg
-            self._ack(msg, ResultCode.ACCEPTED)
+            self._ack(msg, p.ResultCode.ACCEPTED)
             return
-        if isinstance(msg, ParamList):
+        if isinstance(msg, p.ParamList):
             for pid in self.params:
                 self._param_value(msg.request_id, pid)
-            self._ack(msg, ResultCode.COMPLETED, 100)
-        elif isinstance(msg, ParamGet):
+            self._ack(msg, p.ResultCode.COMPLETED, 100)
+        elif isinstance(msg, p.ParamGet):
             if msg.param_id not in self.params:
-                self._ack(msg, ResultCode.UNKNOWN_PARAM)
+                self._ack(msg, p.ResultCode.UNKNOWN_PARAM)
                 return
             self._param_value(msg.request_id, msg.param_id)
-            self._ack(msg, ResultCode.COMPLETED, 100)
-        elif isinstance(msg, ParamSet):
-            p = PARAMS_BY_ID.get(msg.param_id)
-            if p is None:
-                self._ack(msg, ResultCode.UNKNOWN_PARAM)
-            elif p.read_only:
-                self._ack(msg, ResultCode.READ_ONLY)
-            elif not p.min <= msg.value <= p.max:
-                self._ack(msg, ResultCode.INVALID_ARGUMENT, field_index=2,
-                          detail=p.max if msg.value > p.max else p.min)
+            self._ack(msg, p.ResultCode.COMPLETED, 100)
+        elif isinstance(msg, p.ParamSet):
+            pdef = p.PARAMS_BY_ID.get(msg.param_id)
+            if pdef is None:
+                self._ack(msg, p.ResultCode.UNKNOWN_PARAM)
+            elif pdef.read_only:
+                self._ack(msg, p.ResultCode.READ_ONLY)
+            elif not pdef.min <= msg.value <= pdef.max:
+                self._ack(msg, p.ResultCode.INVALID_ARGUMENT, field_index=2,
+                          detail=pdef.max if msg.value > pdef.max else pdef.min)
             else:
-                if p.type == ParamType.BOOL:
+                if pdef.type == p.ParamType.BOOL:
                     pass
                 self.params[msg.param_id] = msg.value
                 self._param_value(msg.request_id, msg.param_id)
-                self._ack(msg, ResultCode.COMPLETED, 100)
+                self._ack(msg, p.ResultCode.COMPLETED, 100)
         else:
-            self._ack(msg, ResultCode.COMPLETED, 100)
+            self._ack(msg, p.ResultCode.COMPLETED, 100)
 
     def _run_move(self) -> None:
         move = self.move
@@ -318,18 +292,29 @@ class FakeDevice:
         now = self.time_ms
         if now >= move.end_ms:
             self.move = None
-            if isinstance(msg, CmdCalibrate):
+            if isinstance(msg, p.CmdCalibrate):
                 self.calibrated = True
             else:
-                self.send(MoveResult(move.request_id, int(move.kind), int(ResultCode.COMPLETED),
-                                     now - move.start_ms, 1000, 0, 0, 1000, 0, 0, 1))
-            self._ack(msg, ResultCode.COMPLETED, 100)
+                self.send(p.MoveResult(move.request_id, int(move.kind), int(p.ResultCode.COMPLETED),
+                                       now - move.start_ms, 1000, 0, 0, 1000, 0, 0, 1))
+            self._ack(msg, p.ResultCode.COMPLETED, 100)
             return
-        if now >= move.next_progress_ms and not isinstance(msg, CmdCalibrate):
+        if now >= move.next_progress_ms and not isinstance(msg, p.CmdCalibrate):
             move.next_progress_ms = now + 100
             permille = 1000 * (now - move.start_ms) // max(1, move.end_ms - move.start_ms)
-            self.send(MoveProgress(move.request_id, int(move.kind), 0, 1, permille, 0, 0))
+            self.send(p.MoveProgress(move.request_id, int(move.kind), 0, 1, permille, 0, 0))
         if now >= move.next_in_progress_ms:
             move.next_in_progress_ms = now + 500
             pct = 100 * (now - move.start_ms) // max(1, move.end_ms - move.start_ms)
-            self._ack(msg, ResultCode.IN_PROGRESS, pct)
+            self._ack(msg, p.ResultCode.IN_PROGRESS, pct)
+
+
+@contextlib.contextmanager
+def linked(host: MemoryTransport, device: MemoryTransport) -> Iterator[tuple[Link, FakeDevice]]:
+    """A fake device on ``device`` and a handshaken link over ``host``, closed after."""
+    dev = FakeDevice(MemoryPort(device)).start()
+    link = Link(host)
+    link.open()
+    yield link, dev
+    link.close()
+    dev.stop()

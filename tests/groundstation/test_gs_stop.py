@@ -10,7 +10,7 @@ import time
 from collections.abc import Iterator
 
 import pytest
-from gs_fakedevice import FakeDevice, MemoryPort
+from gs_fakedevice import linked
 from gs_helpers import ctrl_c_reaches_the_child
 
 from groundstation.link import Link, MemoryTransport
@@ -40,12 +40,8 @@ class _LosesStops(MemoryTransport):
 def lossy_stop_link() -> Iterator[tuple[Link, _LosesStops]]:
     host, device = MemoryTransport.pair()
     host.__class__ = _LosesStops
-    dev = FakeDevice(MemoryPort(device)).start()
-    link = Link(host)
-    link.open()
-    yield link, host
-    link.close()
-    dev.stop()
+    with linked(host, device) as (link, _dev):
+        yield link, host
 
 
 def test_a_stop_lost_with_all_its_retries_is_sent_again(

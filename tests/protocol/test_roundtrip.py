@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
+import frame_paths
 import pytest
-from frame_paths import PATHS, use_path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from protocol_strategies import messages_of
@@ -26,11 +24,7 @@ from protocol import (
 )
 from protocol.schema import Message
 
-
-@pytest.fixture(autouse=True, scope="module", params=PATHS)
-def _frame_path(request: pytest.FixtureRequest) -> Iterator[None]:
-    """Every test here runs on the C frame path and on the pure-Python fallback."""
-    yield from use_path(request.param, globals())
+_frame_path = frame_paths.each_path  # (autouse) every test here runs on both frame paths
 
 
 @pytest.mark.parametrize("cls", ALL_MESSAGES, ids=lambda c: c.DEF.name)

@@ -3,10 +3,8 @@
 from __future__ import annotations
 
 import random
-from collections.abc import Iterator
 
-import pytest
-from frame_paths import PATHS, use_path
+import frame_paths
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -28,11 +26,7 @@ from protocol import (
 )
 from protocol.samples import realistic
 
-
-@pytest.fixture(autouse=True, scope="module", params=PATHS)
-def _frame_path(request: pytest.FixtureRequest) -> Iterator[None]:
-    """Every test here runs on the C frame path and on the pure-Python fallback."""
-    yield from use_path(request.param, globals())
+_frame_path = frame_paths.each_path  # (autouse) every test here runs on both frame paths
 
 
 def _outcomes(items: list) -> list:

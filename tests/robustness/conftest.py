@@ -1,14 +1,16 @@
-"""Fixtures for the robustness tests: one short real recording, made once."""
+"""Fixtures for the robustness tests: one short real recording, made once, and the emulator."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
+import emulator_fixture
 import pytest
 
 from groundstation.link import EmbeddedEmulator, EmbeddedTransport, Link
 from groundstation.recording import Recorder
+
+emulator = emulator_fixture.emulator  # a fixture: pytest finds it by this name
 
 
 @pytest.fixture(scope="session")
@@ -25,14 +27,3 @@ def short_recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
         link.close()
         rec.close()
     return path
-
-
-@pytest.fixture
-def emulator() -> Iterator[object]:
-    """The real emulator in-process at full speed on a pty (``.address`` is its path)."""
-    from firmware_emulator.server import EmulatorServer
-
-    srv = EmulatorServer(speedup="max")
-    srv.start()
-    yield srv
-    srv.stop()

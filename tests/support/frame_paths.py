@@ -36,3 +36,10 @@ def use_path(path: str, namespace: dict[str, Any]) -> Iterator[None]:
                 mp.setitem(namespace, name, value)
         mp.setattr(framing, "_cframe", None)  # encode_frame's C call
         yield
+
+
+@pytest.fixture(autouse=True, scope="module", params=PATHS)
+def each_path(request: pytest.FixtureRequest) -> Iterator[None]:
+    """Run every test of the module that holds this fixture on the C frame path and on the
+    pure-Python fallback (the module's own FrameEncoder and StreamDecoder are rebound)."""
+    yield from use_path(request.param, vars(request.module))

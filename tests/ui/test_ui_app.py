@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import AsyncIterator
 from dataclasses import replace
 
 import pytest
+from textual.pilot import Pilot
 from textual.widgets import DataTable, Input
 from ui_support import log_texts, screen_text, wait_until
 
@@ -27,14 +30,22 @@ async def ready(pilot, app: GroundStationApp) -> None:
     await pilot.pause()
 
 
+@contextlib.asynccontextmanager
+async def running(app: GroundStationApp,
+                  size: tuple[int, int] = (100, 30)) -> AsyncIterator[Pilot]:
+    """``app`` running at ``size``, connected and with the device's parameters read."""
+    async with app.run_test(size=size) as pilot:
+        await ready(pilot, app)
+        yield pilot
+
+
 def panel(app: GroundStationApp) -> CommandPanel:
     return app.views["dashboard"].query_one(CommandPanel)
 
 
 async def test_connects_and_shows_the_device_at_a_glance(make_fake_app) -> None:
     app = make_fake_app()
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app):
         text = screen_text(app)
         assert "LINK OK" in text and "gyrobot-emu 1.0.0" in text and "proto 1.0" in text
         assert "SPACE: E-STOP" in text
@@ -47,8 +58,7 @@ async def test_connects_and_shows_the_device_at_a_glance(make_fake_app) -> None:
 async def test_emergency_stop_works_from_every_screen(make_fake_app, key: str) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
         await pilot.press(key)
         await pilot.press("space")
         await wait_until(pilot, lambda: any(isinstance(m, CmdEstop) for m in backend.sent),
@@ -61,8 +71,7 @@ async def test_emergency_stop_beats_a_focused_field_a_dialog_and_the_palette(
         make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
         await pilot.press("tab")  # into the distance field
         assert isinstance(app.focused, Input)
         before = app.focused.value
@@ -83,8 +92,7 @@ async def test_emergency_stop_beats_a_focused_field_a_dialog_and_the_palette(
 async def test_a_bad_form_value_is_refused_with_its_reason(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
         await pilot.press("tab", *"150", "enter")  # distance 150 m: outside ±100 m
         assert backend.sent == []
         assert "outside -100 … 100 m" in panel(app).outcome_text
@@ -99,8 +107,7 @@ async def test_a_bad_form_value_is_refused_with_its_reason(make_fake_app) -> Non
 async def test_a_valid_form_sends_and_shows_the_result(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
         await pilot.press("tab", *"2.5", "enter")
         await wait_until(pilot, lambda: "COMPLETED" in panel(app).outcome_text, what="result")
         assert backend.sent == [CmdStraight(request_id=1, distance_mm=2500, speed_mm_s=300)]
@@ -113,8 +120,7 @@ async def test_a_refusal_from_the_device_names_code_and_field(make_fake_app) -> 
     backend.outcomes[CmdStraight] = lambda m: CommandOutcome(
         "CMD_STRAIGHT", False, "CMD_STRAIGHT refused: DENIED_ESTOP", ResultCode.DENIED_ESTOP, 7)
     app = make_fake_app(backend)
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
         await pilot.press("enter")  # the form's defaults
         await wait_until(pilot, lambda: "DENIED_ESTOP" in panel(app).outcome_text,
                          what="refusal shown")
@@ -125,8 +131,7 @@ async def test_a_refusal_from_the_device_names_code_and_field(make_fake_app) -> 
 async def test_keys_send_the_other_commands(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
         await pilot.press("s", "c", "x", "z")
         await wait_until(pilot, lambda: len(backend.sent) == 4, what="four commands")
         names = sorted(m.DEF.name for m in backend.sent)
@@ -139,8 +144,7 @@ async def test_keys_send_the_other_commands(make_fake_app) -> None:
 async def test_parameters_screen_checks_ranges_and_shows_refusals(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
         await pilot.press("f4")
         screen = app.screen
         assert isinstance(screen, ParamsScreen)
@@ -168,8 +172,7 @@ async def test_parameters_screen_checks_ranges_and_shows_refusals(make_fake_app)
 @pytest.mark.slow
 async def test_recording_key_shows_the_file(make_fake_app) -> None:
     app = make_fake_app()
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
         await pilot.press("ctrl+r")
         await wait_until(pilot, lambda: "● REC 123.5 kB" in screen_text(app), what="REC")
         await pilot.press("ctrl+r")
@@ -181,8 +184,7 @@ async def test_recording_key_shows_the_file(make_fake_app) -> None:
 @pytest.mark.slow
 async def test_plots_are_not_rebuilt_when_nothing_changed(make_fake_app) -> None:
     app = make_fake_app()
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
         await wait_until(pilot, lambda: app.ticks > 3, what="ticks")
         plots = list(app.screen.query(BraillePlot))
         before = [p.renders for p in plots]
@@ -195,8 +197,7 @@ async def test_plots_are_not_rebuilt_when_nothing_changed(make_fake_app) -> None
 async def test_link_health_and_a_failed_connect_are_shown(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
         backend.health = Health.LOST
         await wait_until(pilot, lambda: "LINK LOST" in screen_text(app), what="LINK LOST")
     failing = FakeBackend(connect_error=NoAnswer("/dev/ttyUSB0", 4, 0, 0))
@@ -213,8 +214,7 @@ async def test_link_health_and_a_failed_connect_are_shown(make_fake_app) -> None
 async def test_backend_errors_do_not_crash_the_ui(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
 
         def broken() -> object:
             raise OSError("port vanished")
@@ -236,8 +236,7 @@ async def test_backend_errors_do_not_crash_the_ui(make_fake_app) -> None:
 @pytest.mark.slow
 async def test_help_and_palette_cover_every_action(make_fake_app) -> None:
     app = make_fake_app()
-    async with app.run_test(size=(100, 30)) as pilot:
-        await ready(pilot, app)
+    async with running(app) as pilot:
         titles = {c.title for c in app.get_system_commands(app.screen)}
         for wanted in ("EMERGENCY STOP", "Stop", "Calibrate gyro", "Gyro on/off",
                        "Clear emergency stop", "Zero pose", "Start/stop recording",
@@ -254,8 +253,7 @@ async def test_help_and_palette_cover_every_action(make_fake_app) -> None:
 @pytest.mark.slow
 async def test_the_layout_fits_80x24(make_fake_app) -> None:
     app = make_fake_app()
-    async with app.run_test(size=(80, 24)) as pilot:
-        await ready(pilot, app)
+    async with running(app, (80, 24)) as pilot:
         text = screen_text(app)
         for visible in ("LINK OK", "E-STOP", "Yaw [deg]", "Wheels", "Path", "Distance",
                         "Send", "Calib"):
@@ -276,8 +274,7 @@ def test_fake_outcome_factory_contract() -> None:
 async def test_the_footer_is_not_rebuilt_by_a_screen_switch(make_fake_app) -> None:
     # each rebuild creates and styles a widget per key: that was most of a screen switch
     app = make_fake_app()
-    async with app.run_test(size=(160, 48)) as pilot:
-        await ready(pilot, app)
+    async with running(app, (160, 48)) as pilot:
         footer = app.views["dashboard"].query_one(StableFooter)
         keys = list(footer.query(FOOTER_KEY))
         assert keys and any(k.description == "Stop" for k in keys)

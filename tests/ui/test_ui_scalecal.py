@@ -123,34 +123,24 @@ async def test_cancelling_after_the_turns_writes_nothing(emulator_backend, tmp_p
 
 
 @pytest.mark.slow
-async def test_the_emergency_stop_ends_the_turns_and_nothing_is_written(emulator_backend,
-                                                                        tmp_path) -> None:
+@pytest.mark.parametrize(("turns", "key", "code"), [("4", "space", "ABORTED_ESTOP"),
+                                                    ("-4", "s", "ABORTED")],  # -4: clockwise
+                         ids=["emergency-stop", "stop-in-the-dialog"])
+async def test_a_stop_ends_the_turns_and_nothing_is_written(emulator_backend, tmp_path,
+                                                            turns: str, key: str,
+                                                            code: str) -> None:
     app = GroundStationApp(emulator_backend, log_dir=tmp_path)
     async with app.run_test(size=SIZE) as pilot:
         dialog = await _open(pilot, app)
-        await press(pilot, *CLEAR, "4", "enter")
+        await press(pilot, *CLEAR, *turns, "enter")
         await wait_until(pilot, lambda: app.snapshot.state == MoveState.TURN, timeout=30,
                          what=f"turning ({dialog.step}: {dialog.refusal})")
-        await press(pilot, "space")
+        await press(pilot, key)
         await wait_until(pilot, lambda: dialog.step == "setup", timeout=20,
                          what="the calibration ended")
-        assert "ABORTED_ESTOP" in dialog.refusal and "gyro_scale not changed" in dialog.refusal
-        await wait_until(pilot, lambda: app.snapshot.state == MoveState.ESTOP, what="ESTOP")
+        assert code in dialog.refusal and "gyro_scale not changed" in dialog.refusal
+        if key == "space":
+            await wait_until(pilot, lambda: app.snapshot.state == MoveState.ESTOP, what="ESTOP")
+        else:
+            assert emulator_backend.link.stats.tx_by_type.get("CMD_STOP", 0) >= 1
         assert emulator_backend.link.stats.tx_by_type.get("PARAM_SET", 0) == 0
-
-
-@pytest.mark.slow
-async def test_stop_in_the_dialog_ends_the_turns_and_nothing_is_written(emulator_backend,
-                                                                        tmp_path) -> None:
-    app = GroundStationApp(emulator_backend, log_dir=tmp_path)
-    async with app.run_test(size=SIZE) as pilot:
-        dialog = await _open(pilot, app)
-        await press(pilot, *CLEAR, *"-4", "enter")  # four turns clockwise
-        await wait_until(pilot, lambda: app.snapshot.state == MoveState.TURN, timeout=30,
-                         what=f"turning ({dialog.step}: {dialog.refusal})")
-        await press(pilot, "s")
-        await wait_until(pilot, lambda: dialog.step == "setup", timeout=20,
-                         what="the calibration ended")
-        assert "ABORTED" in dialog.refusal and "gyro_scale not changed" in dialog.refusal
-        assert emulator_backend.link.stats.tx_by_type.get("PARAM_SET", 0) == 0
-        assert emulator_backend.link.stats.tx_by_type.get("CMD_STOP", 0) >= 1

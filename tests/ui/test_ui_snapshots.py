@@ -3,7 +3,10 @@ noted). Update deliberately with ``pytest tests/ui --snapshot-update`` and revie
 
 from __future__ import annotations
 
+from collections.abc import Awaitable, Callable
+
 import pytest
+from textual.pilot import Pilot
 from ui_support import wait_until
 
 from groundstation.ui.fake import fake_replay_data
@@ -18,6 +21,17 @@ async def _ready(pilot) -> None:
     await wait_until(pilot, lambda: app.connected and app.params, what="connect + params")
     await wait_until(pilot, lambda: app.ticks >= 2, what="two ticks")
     await pilot.pause()
+
+
+def _ready_then(*keys: str) -> Callable[[Pilot], Awaitable[None]]:
+    """A ``run_before``: the app ready, then ``keys`` pressed and their effect drawn."""
+
+    async def run_before(pilot: Pilot) -> None:
+        await _ready(pilot)
+        await pilot.press(*keys)
+        await pilot.pause()
+
+    return run_before
 
 
 @pytest.mark.slow
@@ -40,42 +54,23 @@ def test_dashboard_refused_value(snap_compare, make_fake_app) -> None:
 
 @pytest.mark.slow
 def test_link_screen(snap_compare, make_fake_app) -> None:
-    async def run_before(pilot) -> None:
-        await _ready(pilot)
-        await pilot.press("f3")
-        await pilot.pause()
-
-    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
+    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=_ready_then("f3"))
 
 
 @pytest.mark.slow
 def test_params_screen(snap_compare, make_fake_app) -> None:
-    async def run_before(pilot) -> None:
-        await _ready(pilot)
-        await pilot.press("f4", "down", "down")
-        await pilot.pause()
-
+    run_before = _ready_then("f4", "down", "down")
     assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
 
 
 @pytest.mark.slow
 def test_event_log_screen(snap_compare, make_fake_app) -> None:
-    async def run_before(pilot) -> None:
-        await _ready(pilot)
-        await pilot.press("f5")
-        await pilot.pause()
-
-    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
+    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=_ready_then("f5"))
 
 
 @pytest.mark.slow
 def test_help_screen(snap_compare, make_fake_app) -> None:
-    async def run_before(pilot) -> None:
-        await _ready(pilot)
-        await pilot.press("f1")
-        await pilot.pause()
-
-    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
+    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=_ready_then("f1"))
 
 
 @pytest.mark.slow
