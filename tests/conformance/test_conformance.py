@@ -18,8 +18,8 @@ from groundstation.link.transport import SerialTransport
 @pytest.mark.slow
 def test_cli_passes_against_the_embedded_emulator() -> None:
     res = subprocess.run([sys.executable, "-m", "groundstation.cli.main", "conformance",
-                          "--speedup", "max", "--json"], capture_output=True, text=True,
-                         timeout=240)
+                          "--speedup", "max", "--timeout", "5", "--json"], capture_output=True,
+                         text=True, timeout=240)
     assert res.returncode == 0, res.stdout + res.stderr[-3000:]
     doc = json.loads(res.stdout)
     assert doc["passed"] is True
@@ -31,8 +31,8 @@ def test_cli_passes_against_the_embedded_emulator() -> None:
 @pytest.mark.slow
 def test_cli_table_and_usage_errors() -> None:
     res = subprocess.run([sys.executable, "-m", "groundstation.cli.main", "conformance",
-                          "--speedup", "max", "--check", "heartbeat"], capture_output=True,
-                         text=True, timeout=120)
+                          "--speedup", "max", "--timeout", "5", "--check", "heartbeat"],
+                         capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr[-2000:]
     assert "heartbeat" in res.stdout and "PASS" in res.stdout and "passed, 0 failed" in res.stdout
     bad = subprocess.run([sys.executable, "-m", "groundstation.cli.main", "conformance",
@@ -53,7 +53,9 @@ def _subset(factory: object, checks: set[str], **options: object) -> list:
     server = EmulatorServer(device_factory=factory, **options)
     path = server.start()
     try:
-        return run_suite(SerialTransport(path), only=checks, timeout=2.0, move_timeout=15)
+        # a reply normally takes milliseconds: 5 s is for a machine loaded by xdist workers
+        # (the late-acks device waits it out at each of its 7 commands)
+        return run_suite(SerialTransport(path), only=checks, timeout=5.0, move_timeout=30)
     finally:
         server.stop()
 

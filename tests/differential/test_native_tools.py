@@ -29,8 +29,9 @@ def test_simulate_gives_the_same_result_with_either_firmware() -> None:
 def test_conformance_passes_against_the_model_too() -> None:
     # (tests/conformance runs it against the default, the native firmware)
     res = subprocess.run([sys.executable, "-m", "groundstation.cli.main", "conformance",
-                          "--speedup", "max", "--emulator-args", "--firmware model", "--json"],
-                         capture_output=True, text=True, timeout=240)
+                          "--speedup", "max", "--timeout", "5", "--emulator-args",
+                          "--firmware model", "--json"], capture_output=True, text=True,
+                         timeout=240)
     assert res.returncode == 0, res.stdout + res.stderr[-3000:]
     doc = json.loads(res.stdout)
     assert doc["passed"] is True

@@ -43,6 +43,10 @@ from protocol import (
     Telemetry,
 )
 
+WAIT_S = 30.0
+"""The host's default wait for a frame (wall-clock seconds). A wait ends when its frame arrives,
+so this only bounds a failure: generous, for a machine loaded by the suite's xdist workers."""
+
 # --- a fake firmware ---------------------------------------------------------------------------
 
 
@@ -261,7 +265,7 @@ class Host:
             self.session.heartbeat.send_now()
             self._flush()
 
-    def handshake(self, timeout: float = 5.0) -> DeviceInfo:
+    def handshake(self, timeout: float = 20.0) -> DeviceInfo:
         """SPEC section 6: 0x00, HELLO, repeated every 250 ms until DEVICE_INFO."""
         mark = self.mark()
         self.write(b"\x00")
@@ -312,7 +316,7 @@ class Host:
             return len(self.frames)
 
     def wait_for(
-        self, pred: Callable[[Frame], bool], *, since: int = 0, timeout: float = 5.0
+        self, pred: Callable[[Frame], bool], *, since: int = 0, timeout: float = WAIT_S
     ) -> Frame | None:
         deadline = time.monotonic() + timeout
         i = since
@@ -334,7 +338,7 @@ class Host:
         pred: Callable[[Any], bool] | None = None,
         *,
         since: int = 0,
-        timeout: float = 5.0,
+        timeout: float = WAIT_S,
     ) -> Frame | None:
         return self.wait_for(
             lambda f: isinstance(f.msg, cls) and (pred is None or pred(f.msg)),

@@ -41,7 +41,7 @@ def test_handshake_at_any_client_baud(make_server, make_host, client_baud: int) 
     assert info.schema_hash == SCHEMA_HASH
     # 1.1 (issue 14.2): at 1x the lockstep rule is off, so LOCKSTEP is not advertised
     assert not info.capabilities & Capability.LOCKSTEP
-    assert host.wait_msg(Heartbeat, timeout=2.0) is not None
+    assert host.wait_msg(Heartbeat, timeout=30) is not None
     assert not host.msgs(Hello)  # the slave is raw: nothing is echoed back
     # At most the frame the port was opened in the middle of is broken.
     assert host.dec.stats.errors <= 1

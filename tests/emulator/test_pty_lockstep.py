@@ -20,12 +20,12 @@ def test_device_waits_for_the_echo_then_runs_on_when_the_host_is_gone(make_serve
     mark = host.mark()
     host.heartbeat()
     assert server.wait_for(lambda: server.blocked is Blocked.LOCKSTEP
-                           and server.device.host_echo_time_ms == echo, timeout=5)
+                           and server.device.host_echo_time_ms == echo, timeout=30)
     # Periods start at most 100 ms after the echo, so the clock ends at most 110 ms after it;
     # our own heartbeat, while on the line and until parsed, buys up to two periods more
     # (SPEC section 7, liveness), when its echo was no newer than the one the device held.
     assert server.device.time_ms <= echo + 130
-    assert server.wait_for(lambda: server.device.time_ms >= echo + 2000, timeout=5)
+    assert server.wait_for(lambda: server.device.time_ms >= echo + 2000, timeout=30)
     assert server.lockstep.stats.escapes >= 1  # 1 s of wall time without the host
     stalled = [m for m in host.msgs(Heartbeat, mark) if m.time_ms <= echo + 100]
     assert stalled and stalled[-1].time_ms >= echo  # it did not stop short either

@@ -45,7 +45,7 @@ def _move(host, msg, timeout: float = 20.0) -> tuple[MoveResult, Ack, int]:
     mark = host.mark()
     ack = host.command(msg, timeout=timeout)
     res = host.wait_msg(MoveResult, lambda m: m.request_id == msg.request_id, since=mark,
-                        timeout=1)
+                        timeout=10)
     assert res is not None
     # MOVE_RESULT comes immediately before the final ACK (SPEC section 8)
     with host.cond:
@@ -55,7 +55,7 @@ def _move(host, msg, timeout: float = 20.0) -> tuple[MoveResult, Ack, int]:
 
 
 def _truth_after(host, mark: int) -> SimTruth:
-    f = host.wait_msg(SimTruth, since=mark, timeout=5)
+    f = host.wait_msg(SimTruth, since=mark, timeout=30)
     assert f is not None and f.flags & FrameFlags.SIM
     return f.msg
 

@@ -13,7 +13,7 @@ def test_socket_url_handshake_and_telemetry(make_server, make_host) -> None:
     assert url is not None and url.startswith("socket://127.0.0.1:")
     host = make_host(url)
     host.handshake()
-    assert host.wait_msg(Telemetry, timeout=5) is not None
+    assert host.wait_msg(Telemetry, timeout=30) is not None
 
 
 def test_a_reconnecting_client_gets_a_fresh_link(make_server, make_host) -> None:
@@ -25,7 +25,7 @@ def test_a_reconnecting_client_gets_a_fresh_link(make_server, make_host) -> None
     first.close()
     second = make_host(server.address)
     second.handshake()  # nothing left over from the first session gets in the way
-    hb = second.wait_msg(Heartbeat, timeout=5)
+    hb = second.wait_msg(Heartbeat, timeout=30)
     assert hb is not None and hb.msg.time_ms > seen.msg.time_ms  # the device kept running
     assert second.dec.stats.crc_errors == 0 and second.dec.stats.framing_errors == 0
 
@@ -35,7 +35,7 @@ def test_a_second_client_is_refused(make_server, make_host) -> None:
     host = make_host(server.address)
     host.handshake()
     port = int(server.address.rsplit(":", 1)[1])
-    with socket.create_connection(("127.0.0.1", port), timeout=5) as intruder:
+    with socket.create_connection(("127.0.0.1", port), timeout=30) as intruder:
         intruder.settimeout(5)
         assert intruder.recv(100) == b""  # closed at once: one client at a time
-    assert host.wait_msg(Heartbeat, since=host.mark(), timeout=5) is not None
+    assert host.wait_msg(Heartbeat, since=host.mark(), timeout=30) is not None

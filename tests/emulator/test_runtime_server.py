@@ -30,7 +30,7 @@ def test_context_manager_serves_and_cleans_up(fake_device) -> None:
                         device_factory=lambda c: fake_device()) as srv:
         path = srv.address
         assert path is not None and os.path.exists(path)
-        assert srv.wait_device_time(500, timeout=5)
+        assert srv.wait_device_time(500, timeout=30)
         stats = srv.stats()
         assert stats["device_time_s"] >= 0.5 and stats["real_time_factor"] > 0
         assert set(stats) >= {"uart", "host_buffer", "lockstep", "link"}
@@ -52,16 +52,16 @@ def test_messages_transport_cannot_be_served() -> None:
 
 def test_hold_stops_the_clock_exactly_until_release(make_server) -> None:
     srv = make_server(speedup="max", fake=True, hold_at=1230, lockstep=False)
-    assert srv.wait_held(timeout=5)
+    assert srv.wait_held(timeout=30)
     assert srv.device.time_ms == 1230  # a period never runs past the hold
     srv.release()
-    assert srv.wait_device_time(2000, timeout=5)
+    assert srv.wait_device_time(2000, timeout=30)
 
 
 def test_an_accelerated_device_waits_at_t0_for_its_first_host_frame(make_server,
                                                                      make_host) -> None:
     srv = make_server(speedup="max")
-    assert srv.wait_for(lambda: srv.blocked is not None, timeout=5)
+    assert srv.wait_for(lambda: srv.blocked is not None, timeout=30)
     assert srv.device.time_ms == 0  # no stale frames pile up for a host that opens later
     host = make_host(srv.address)
     host.handshake()

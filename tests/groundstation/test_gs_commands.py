@@ -27,7 +27,7 @@ from protocol import (
 
 def test_short_command_completes_with_rtt(memory_link: tuple[Link, FakeDevice]) -> None:
     link, dev = memory_link
-    result = link.stop().wait(5)
+    result = link.stop().wait(30)
     assert result.ok and result.sends >= 1
     if result.sends == 1:  # a reader thread 50 ms late can mean a retransmission: no sample
         assert result.rtt_ms is not None and result.rtt_ms >= 0
@@ -60,7 +60,7 @@ def test_long_command_goes_accepted_in_progress_completed(
 def test_refusal_names_the_offending_field(memory_link: tuple[Link, FakeDevice]) -> None:
     link, _ = memory_link
     with pytest.raises(CommandRefused) as exc:
-        link.straight(1.0, 1.5).wait(5)  # fake device: max_speed 800 mm/s
+        link.straight(1.0, 1.5).wait(30)  # fake device: max_speed 800 mm/s
     err = exc.value
     assert err.result == ResultCode.INVALID_ARGUMENT
     assert err.field == "speed_mm_s" and err.detail == 800
@@ -70,10 +70,10 @@ def test_refusal_names_the_offending_field(memory_link: tuple[Link, FakeDevice])
 def test_param_refusal_codes(memory_link: tuple[Link, FakeDevice]) -> None:
     link, _ = memory_link
     with pytest.raises(CommandRefused) as exc:
-        link.param_set_raw("pid_a", 5).wait(5)
+        link.param_set_raw("pid_a", 5).wait(30)
     assert exc.value.result == ResultCode.READ_ONLY and exc.value.field is None
     with pytest.raises(CommandRefused) as exc:
-        link.param_get(200).wait(5)
+        link.param_get(200).wait(30)
     assert exc.value.result == ResultCode.UNKNOWN_PARAM
 
 
@@ -86,7 +86,7 @@ def test_out_of_range_field_is_refused_locally_without_sending(
     assert exc.value.field == "distance_mm"
     assert link.stats.tx_frames == sent
     # the id was not consumed: the next command gets the next id in sequence
-    assert link.stop().wait(5).request_id == 1
+    assert link.stop().wait(30).request_id == 1
 
 
 class _Recorder:

@@ -25,7 +25,7 @@ def _check_stats_and_params(link: Link) -> None:
     names = {pv.name for pv in result.param_values}
     assert {"kp", "gyro_enabled", "max_speed"} <= names
     assert link.store.params["kp"].unit == "mm/s/deg"
-    assert link.param_set("kp", 6.5).wait(5).param_values[-1].value == 6500
+    assert link.param_set("kp", 6.5).wait(30).param_values[-1].value == 6500
     snap = link.stats.snapshot()
     assert snap["rx"]["crc_errors"] == 0 and snap["rx"]["seq_gaps"] == 0
     assert link.stats.heartbeat_rtt.summary().count > 0
@@ -48,7 +48,7 @@ def test_no_gyro_move_restores_the_parameter(emulator_link: Link) -> None:
     report = run_move(link, MoveSpec("turn", angle_deg=90, speed_m_s=0.32), gyro=False)
     assert report["result"] == "COMPLETED" and not report["calibrated_first"]
     assert report["truth"]["actual_turn_deg"] == pytest.approx(90, abs=5)
-    assert link.param_get("gyro_enabled").wait(5).param_values[-1].value == 1
+    assert link.param_get("gyro_enabled").wait(30).param_values[-1].value == 1
 
 
 @pytest.mark.slow
@@ -98,6 +98,6 @@ def test_cut_link_is_lost_then_recovers_and_device_failsafes() -> None:
                                  and link.store.status.failsafe_events >= 1, 3.0)
             assert link.wait_for(lambda: link.store.state == MoveState.IDLE
                                  and not link.store.flags & StatusFlags.FAILSAFE, 3.0)
-            assert link.stop().wait(5).ok
+            assert link.stop().wait(30).ok
         finally:
             link.close()

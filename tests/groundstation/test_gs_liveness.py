@@ -161,7 +161,7 @@ def test_device_reboot_is_detected_and_handshake_repeated() -> None:
         assert any(e.code == "REBOOT" for e in link.store.events)
         assert link.state == LinkState.CONNECTED
         assert isinstance(dev.received[-1].msg, Heartbeat | Hello)
-        assert link.stop().wait(5).ok  # commands work after the new handshake
+        assert link.stop().wait(30).ok  # commands work after the new handshake
     finally:
         link.close()
         dev.stop()

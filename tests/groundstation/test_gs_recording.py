@@ -28,7 +28,7 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, 
         link.open()
         link.calibrate(0.5).wait(30, check=True)
         link.straight(1.0, 0.48).wait(60, check=True)
-        link.param_get("kp").wait(5)
+        link.param_get("kp").wait(30)
     finally:
         link.close()
         rec.close()

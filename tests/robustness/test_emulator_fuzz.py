@@ -25,7 +25,7 @@ class Client:
         self.port = port
         self.session = HostSession(port=port.name, now=time.monotonic())
 
-    def round_trip(self, timeout: float = 3.0) -> bool:
+    def round_trip(self, timeout: float = 20.0) -> bool:
         """A PARAM_GET answered by its ACK: the device still understands us."""
         session = self.session
         rid = session.request_id()

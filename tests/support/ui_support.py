@@ -13,9 +13,10 @@ from textual.keys import KEY_NAME_REPLACEMENTS, key_to_character
 from textual.pilot import Pilot
 
 
-async def wait_until(pilot: Pilot, predicate: Callable[[], object], *, timeout: float = 10.0,
+async def wait_until(pilot: Pilot, predicate: Callable[[], object], *, timeout: float = 30.0,
                      what: str = "condition") -> None:
-    """Let the app run until ``predicate()`` is true; fail after ``timeout`` seconds.
+    """Let the app run until ``predicate()`` is true; fail after ``timeout`` seconds (generous:
+    the wait ends as soon as it is true, and the suite's xdist workers load the machine).
 
     On a timeout the message carries the end of the app's event log (when it has one), which
     is what explains most failures against a live device.

@@ -172,7 +172,7 @@ async def test_link_faults_show_as_degraded_then_lost_and_recovered(tmp_path) ->
                              what="DEGRADED from dropped frames")
             assert "DEGRADED" in screen_text(app).splitlines()[0]
             # a damaged frame counts at its delimiter, the gap only at the next valid frame
-            await wait_until(pilot, lambda: app.snapshot.stats.seq_gaps > 0, timeout=5,
+            await wait_until(pilot, lambda: app.snapshot.stats.seq_gaps > 0, timeout=30,
                              what="a sequence gap")
             await press(pilot, "f3")
             await wait_until(pilot, lambda: "gaps" in screen_text(app), what="link panel")
@@ -210,7 +210,7 @@ async def test_a_port_that_fails_is_reopened_by_itself(tmp_path) -> None:
             await wait_until(pilot, lambda: app.snapshot.health == Health.FAILED, timeout=10,
                              what="FAILED")
             await wait_until(pilot, lambda: any("reopening" in t for t in log_texts(app)),
-                             timeout=5, what="'reopening' in the log")
+                             timeout=30, what="'reopening' in the log")
             await pilot.pause(0.5)  # an attempt or two against nothing
             again = EmulatorServer(speedup=10, tcp_port=int(url.rsplit(":", 1)[1]))
             again.start()
