@@ -1,9 +1,20 @@
-"""Shared test configuration: make tests/support importable (helpers, strategies, fakes)."""
+"""Shared test configuration: make tests/support importable (helpers, strategies, fakes), and
+hand the slow tests out first."""
 
 from __future__ import annotations
 
 import sys
 from pathlib import Path
 
+import pytest
+
 # tests/ itself must not go on sys.path: tests/protocol would shadow the protocol package.
 sys.path.insert(0, str(Path(__file__).parent / "support"))
+
+
+@pytest.hookimpl(trylast=True)  # after pytest's own reordering (by parametrised fixtures)
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The tests marked slow first, each kind in its collected order: xdist hands tests out in
+    this order as workers free up, so the long ones start at once and the many short ones fill
+    the gaps at the end, instead of one long test starting last and running alone."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)

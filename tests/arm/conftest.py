@@ -7,6 +7,7 @@ import importlib.util
 from pathlib import Path
 
 import pytest
+from run_once import built_once
 
 REPO = Path(__file__).resolve().parents[2]
 BUILD = REPO / "firmware" / "board" / "lpc2294" / "test" / "build.py"
@@ -23,5 +24,11 @@ def _build_module():
 @pytest.fixture(scope="session")
 def arm_images(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     """name -> ELF: 'stub' (the real board code around a test core), 'stub_57600' (the same
-    with UART0 at the wrong baud), and one image per fault kind."""
-    return _build_module().build_all(tmp_path_factory.mktemp("arm_images"))
+    with UART0 at the wrong baud), and one image per fault kind. Built once per run (by
+    whichever xdist worker asks first)."""
+
+    def build(out: Path) -> dict[str, str]:
+        return {name: str(elf) for name, elf in _build_module().build_all(out).items()}
+
+    return {name: Path(elf) for name, elf in built_once(tmp_path_factory, "arm_images",
+                                                          build).items()}

@@ -26,9 +26,10 @@ from groundstation.store import Ring
 from protocol import StatusFlags, Telemetry
 
 HAS_MPL = importlib.util.find_spec("matplotlib") is not None
-# The one reduced reproduction (41 emulator boots, about 650 s of device time) is the suite's
-# longest setup; on a shared 2-core machine it can pass the suite-wide 300 s safety net.
-pytestmark = pytest.mark.timeout(600)
+# The one reduced reproduction is the suite's longest setup; on a shared 2-core machine it can
+# pass the suite-wide 300 s safety net. One xdist group: the tests that read it run on one
+# worker, so the module fixture runs once, not once per worker (`--dist loadgroup`).
+pytestmark = [pytest.mark.timeout(600), pytest.mark.xdist_group("reproduce")]
 SECTIONS = ("## Results at a glance", "## 1. How the runs were made",
             "## 2. The emulator's error model", "## 3. What issue 15 changed",
             "## 4. Straight runs", "## 4a. The deviation against the calibration time",
