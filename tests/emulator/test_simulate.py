@@ -25,6 +25,13 @@ from firmware_emulator.simulate import (
 SEEDS = (0, 1, 2)
 
 
+# Runs shared by two tests each are cached, and those tests share an xdist worker (one group):
+# the 10 m straights at 0.48 m/s with the gyro, and each seed's scale calibration.
+SAME_10M = pytest.mark.xdist_group("simulate-10m")
+SAME_CALIBRATION = pytest.mark.xdist_group("simulate-calibrated")
+
+
+@functools.cache
 def _deviation_at_10m(speed: float, gyro: bool) -> float:
     runs = [run_straight(10.0, speed, gyro=gyro, seed=s) for s in SEEDS]
     return statistics.mean(abs(r["lateral_deviation_mm"][-1]) for r in runs)
@@ -44,6 +51,7 @@ def test_straight_result_shape_is_json() -> None:
     assert r["duration_s"] > 3.4 / 0.48 and r["plant"]["robot"]["wheel_diameter_ratio"] > 0
 
 
+@SAME_10M
 def test_without_the_gyro_the_straight_run_curves_away() -> None:
     with_gyro = _deviation_at_10m(0.48, True)
     without = _deviation_at_10m(0.48, False)
@@ -52,6 +60,7 @@ def test_without_the_gyro_the_straight_run_curves_away() -> None:
     assert 200 < without < 700
 
 
+@SAME_10M
 def test_with_the_gyro_slower_runs_deviate_more() -> None:
     # the residual gyro bias acts over the run's duration, three times longer at 0.16 m/s
     assert _deviation_at_10m(0.16, True) > _deviation_at_10m(0.48, True)
@@ -69,6 +78,7 @@ def _scale_run(seed: int) -> dict:
     return run_scale_calibration(2, seed=seed)
 
 
+@SAME_CALIBRATION
 def test_scale_calibration_leaves_a_fraction_of_a_percent() -> None:
     for seed in SEEDS:
         cal = _scale_run(seed)
@@ -78,6 +88,7 @@ def test_scale_calibration_leaves_a_fraction_of_a_percent() -> None:
         assert cal["gyro_scale_ppm"] == pytest.approx(ideal, rel=0.005)
 
 
+@SAME_CALIBRATION
 def test_turns_with_a_calibrated_gyro_beat_the_encoders_at_the_default_model() -> None:
     """Default model (E_b and the floor's scrub as documented): a scale-calibrated gyro errs by
     its residual scale (< 0.5 %) plus the tolerance; the encoders by 1 - 1/E_b (1 %) plus the
@@ -95,6 +106,7 @@ def test_turns_with_a_calibrated_gyro_beat_the_encoders_at_the_default_model() -
     assert abs(r["estimated_angle_deg"] - 90) <= 0.25  # within turn_tolerance
 
 
+@SAME_CALIBRATION
 def test_polygon_closure_gap_is_smaller_with_closure() -> None:
     """Default model, calibrated scale: closure (eq. 17) removes the controller's residual
     heading errors as the gyro sees them, so the end heading error shrinks with it."""
