@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import pytest
 
-from benchmarks.soak import soak
+from benchmarks.soak import SEEDS_QUICK, soak
 
-SEEDS = range(1, 9)  # 8 of the benchmark's 200 seeds: about a minute, two runs at a time
+# 8 of the benchmark's 200 seeds, two runs at a time. Seeds 1-2 are the quick benchmark's
+# (tests/bench/test_bench_smoke.py runs them and asserts they all completed), so the suite
+# runs each of the eight once.
+SEEDS = [s for s in range(1, 9) if s not in SEEDS_QUICK]
 
 
 @pytest.mark.slow
