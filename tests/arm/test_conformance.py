@@ -1,6 +1,16 @@
-"""The conformance suite against the ARM image on the emulated chip: the checks that do not
-drive long moves, in the suite's time (the whole suite passes too, see firmware/README.md:
-about 15 minutes of wall time on this shared machine, the chip running below real time)."""
+"""The conformance suite against the ARM image on the emulated chip: the checks of what only
+the served chip does (the whole suite passes too, see firmware/README.md: about 15 minutes of
+wall time on this shared machine, the chip running below real time).
+
+The protocol logic on the chip is the C core of the native build, which tests/conformance
+judges on every check, and tests/arm/test_differential.py shows that the chip answers the same
+input with the same bytes as native (bad frames, unknown ids, parameters, calibration, estop
+and moves included). What neither shows is the chip served on a pty to a real host: held at
+t = 0, its UART's handshake, its heartbeat against our clock, its lockstep, and a command's
+round trip over the line. Those are checked here; duplicates, unknown-ids, corruption,
+version-mismatch, invalid-arguments, not-calibrated, derived-params and estop were dropped from
+this list (45 of its 59 s on a loaded machine, estop's calibration included).
+"""
 
 from __future__ import annotations
 
@@ -12,9 +22,8 @@ import pytest
 
 from firmware_emulator.arm import DEFAULT_ELF
 
-CHECKS = ("hold-at-start", "handshake", "heartbeat", "param-get-set", "derived-params",
-          "short-commands", "not-calibrated", "estop", "invalid-arguments", "duplicates",
-          "unknown-ids", "corruption", "version-mismatch", "lockstep-advertised")
+CHECKS = ("hold-at-start", "handshake", "heartbeat", "param-get-set", "short-commands",
+          "lockstep-advertised")
 
 pytestmark = pytest.mark.skipif(not DEFAULT_ELF.exists(),
                                 reason="no ARM image: `make firmware` builds it")
