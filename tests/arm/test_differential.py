@@ -75,6 +75,7 @@ def test_device_info_names_the_board_and_build() -> None:
     assert info[0].serial_number == arm.device.image.build_id
 
 
+@pytest.mark.slow
 def test_calibration_params_and_bad_frames() -> None:
     rate = PARAMS_BY_NAME["telemetry_rate"].param_id
     kp = PARAMS_BY_NAME["kp"].param_id
@@ -87,6 +88,7 @@ def test_calibration_params_and_bad_frames() -> None:
     assert acks[5] == ResultCode.COMPLETED and acks[8] != ResultCode.COMPLETED
 
 
+@pytest.mark.slow
 def test_straight_and_its_first_wheel_command_in_the_periods_first_tick() -> None:
     _, arm = assert_same_as_native([*BOOT, (60, CmdStraight(2, 300, 400))], 120,
                                    config=EmulatorConfig(seed=1))
@@ -97,6 +99,7 @@ def test_straight_and_its_first_wheel_command_in_the_periods_first_tick() -> Non
     assert stats["rewinds"] == 0 and stats["late_commands"] == 0
 
 
+@pytest.mark.slow
 def test_turn_estop_clear_straight_stop_and_pose_reset() -> None:
     script = [*BOOT, (60, CmdTurn(2, 90_000, 300)), (100, CmdEstop(3)),
               (105, CmdStraight(4, 100, 100)), (110, CmdClearEstop(5)),
@@ -151,6 +154,7 @@ def _norm(m: object) -> object:
     return m._replace(board="", serial_number=0) if isinstance(m, DeviceInfo) else m
 
 
+@pytest.mark.slow
 def test_temperature_compensation_reads_the_temp_pin_as_native() -> None:
     """gyro_tc corrects the null by the TEMP pin's change since the calibration. The board
     reads the pin on AIN2 once a period and holds the rate codes meanwhile; the plant gives

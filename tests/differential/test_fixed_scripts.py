@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import pytest
 from differential import Overruns, assert_same, messages
 
 from firmware_emulator.config import EmulatorConfig
@@ -80,6 +81,7 @@ def test_turn_both_ways() -> None:
     assert _move_result(msgs, 3).result == R.COMPLETED
 
 
+@pytest.mark.slow
 def test_polygon_with_closure_clockwise() -> None:
     t = assert_same([*BOOT, (60, CmdPolygon(2, 3, 300, 400, 1, 1))], 1400,
                     config=EmulatorConfig(seed=4))
@@ -87,6 +89,7 @@ def test_polygon_with_closure_clockwise() -> None:
     assert res.result == R.COMPLETED and res.segments_done == 6
 
 
+@pytest.mark.slow
 def test_polygon_without_closure() -> None:
     t = assert_same([*BOOT, (60, CmdPolygon(2, 4, 200, 400, 0, 0))], 1560,
                     config=EmulatorConfig(seed=5))

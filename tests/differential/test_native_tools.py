@@ -19,6 +19,7 @@ def _simulate(firmware: str) -> str:
     return res.stdout
 
 
+@pytest.mark.slow
 def test_simulate_gives_the_same_result_with_either_firmware() -> None:
     model, native = _simulate("model"), _simulate("native")
     assert json.loads(model)["move_result"]["result_name"] == "COMPLETED"

@@ -3,6 +3,8 @@ command (a rest shorter than the 10 s rest quantum)."""
 
 from __future__ import annotations
 
+import pytest
+
 from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.device import Device
 from firmware_emulator.simulate import InProcessHost
@@ -56,6 +58,7 @@ def test_same_seed_same_result_different_seed_different_result() -> None:
     assert _run(12) != a
 
 
+@pytest.mark.slow
 def test_idle_time_under_the_rest_quantum_does_not_change_the_result() -> None:
     """Host latency (well under 10 s of device time) never changes a run (REST_QUANTUM_S)."""
     base = _run(21)
@@ -65,6 +68,7 @@ def test_idle_time_under_the_rest_quantum_does_not_change_the_result() -> None:
     assert _run(21, idle_before_move=1100) == _run(21, idle_before_move=1900)
 
 
+@pytest.mark.slow
 def test_a_long_wait_after_calibrating_costs_drift_and_warm_up() -> None:
     """The slow states evolve between moves (issue 15 item 6; they were put back to the
     calibration's values before): a move 60 s after its calibration differs."""

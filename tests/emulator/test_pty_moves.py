@@ -90,6 +90,7 @@ def test_turn(robot) -> None:
     assert truth.theta_mdeg == pytest.approx(90_000 / unit, abs=700)
 
 
+@pytest.mark.slow
 def test_polygon_closes(robot) -> None:
     _server, host = robot
     res, ack, _ = _move(host, CmdPolygon(request_id=4, sides=3, side_mm=300, speed_mm_s=300,
@@ -168,6 +169,7 @@ def _scenario(make_server, make_host, speedup: float | str) -> tuple[MoveResult,
     return res, (t.x_um, t.y_um, t.theta_mdeg, t.left_mm_s, t.right_mm_s)
 
 
+@pytest.mark.slow
 def test_identical_results_at_any_speedup(make_server, make_host) -> None:
     fast = _scenario(make_server, make_host, "max")
     paced = _scenario(make_server, make_host, 20.0)

@@ -52,6 +52,7 @@ def test_straight_result_shape_is_json() -> None:
 
 
 @SAME_10M
+@pytest.mark.slow
 def test_without_the_gyro_the_straight_run_curves_away() -> None:
     with_gyro = _deviation_at_10m(0.48, True)
     without = _deviation_at_10m(0.48, False)
@@ -61,6 +62,7 @@ def test_without_the_gyro_the_straight_run_curves_away() -> None:
 
 
 @SAME_10M
+@pytest.mark.slow
 def test_with_the_gyro_slower_runs_deviate_more() -> None:
     # the residual gyro bias acts over the run's duration, three times longer at 0.16 m/s
     assert _deviation_at_10m(0.16, True) > _deviation_at_10m(0.48, True)
@@ -79,6 +81,7 @@ def _scale_run(seed: int) -> dict:
 
 
 @SAME_CALIBRATION
+@pytest.mark.slow
 def test_scale_calibration_leaves_a_fraction_of_a_percent() -> None:
     for seed in SEEDS:
         cal = _scale_run(seed)
@@ -89,6 +92,7 @@ def test_scale_calibration_leaves_a_fraction_of_a_percent() -> None:
 
 
 @SAME_CALIBRATION
+@pytest.mark.slow
 def test_turns_with_a_calibrated_gyro_beat_the_encoders_at_the_default_model() -> None:
     """Default model (E_b and the floor's scrub as documented): a scale-calibrated gyro errs by
     its residual scale (< 0.5 %) plus the tolerance; the encoders by 1 - 1/E_b (1 %) plus the
@@ -107,6 +111,7 @@ def test_turns_with_a_calibrated_gyro_beat_the_encoders_at_the_default_model() -
 
 
 @SAME_CALIBRATION
+@pytest.mark.slow
 def test_polygon_closure_gap_is_smaller_with_closure() -> None:
     """Default model, calibrated scale: closure (eq. 17) removes the controller's residual
     heading errors as the gyro sees them, so the end heading error shrinks with it."""
@@ -130,6 +135,7 @@ def test_polygon_result_shape() -> None:
     assert r["move_result"]["segments_done"] == 6
 
 
+@pytest.mark.slow
 def test_cli_json(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["straight", "--distance", "2", "--speed", "0.48", "--json", "--seed", "3",
                  "--wheel-ratio", "1.01", "--no-gyro"]) == 0

@@ -44,12 +44,14 @@ def test_a_million_inputs_under_ubsan(harnesses: dict[str, Path], tmp_path: Path
     assert all(n > 1000 for n in report.errors_by_kind.values()), report.errors_by_kind
 
 
+@pytest.mark.slow
 def test_inputs_under_asan(harnesses: dict[str, Path], tmp_path: Path) -> None:
     report = cfuzz.run_generated(_asan(harnesses), 250_000, 3, tmp_path)
     assert report.ok, f"{report.detail}\ninput saved to {report.crash_file}"
     assert report.inputs == 250_000
 
 
+@pytest.mark.slow
 def test_c_and_python_decoders_agree_on_fuzz_inputs(harnesses: dict[str, Path],
                                                      tmp_path: Path) -> None:
     rng = random.Random(2)

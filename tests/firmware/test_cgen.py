@@ -57,6 +57,7 @@ def _write(tmp_path: Path) -> Path:
     return gen
 
 
+@pytest.mark.slow
 def test_a_grown_table_generates_c_that_compiles_and_agrees(
         grown_table: dict[int, schema.MessageDef], tmp_path: Path) -> None:
     gen = _write(tmp_path)

@@ -149,6 +149,7 @@ def test_run_json_polygon_reports_closure(tmp_path: Path) -> None:
     assert run.stderr == ""  # no progress lines with --json
 
 
+@pytest.mark.slow
 def test_calibrate_scale_with_the_emulators_truth_writes_the_units_scale(tmp_path: Path) -> None:
     """One full turn, the end heading error from SIM_TRUTH: gyro_scale becomes 1 / the seeded
     unit's sensitivity ratio (drawn within the datasheet's +-10 %), to the turn tolerance."""

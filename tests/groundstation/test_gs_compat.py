@@ -71,6 +71,7 @@ def _old_cli(tree: Path, port: str, args: list[str]) -> subprocess.CompletedProc
         env=_env_1_0(tree), cwd=tree, capture_output=True, text=True, timeout=120, check=False)
 
 
+@pytest.mark.slow
 def test_a_1_0_ground_station_drives_a_1_1_device(tree_1_0: Path) -> None:
     with EmulatorServer(speedup="max") as server:
         assert server.address is not None
@@ -97,6 +98,7 @@ def device_1_0(tree_1_0: Path) -> Iterator[str]:
         proc.wait(timeout=10)
 
 
+@pytest.mark.slow
 def test_a_1_1_ground_station_drives_a_1_0_device(device_1_0: str) -> None:
     cli = [sys.executable, "-m", "groundstation.cli.main", "--port", device_1_0]
     listed = subprocess.run([*cli, "params", "list"], capture_output=True, text=True,

@@ -9,6 +9,7 @@ import json
 import subprocess
 import sys
 
+import pytest
 from gs_helpers import REPO, subprocess_env
 
 _PROBE = """
@@ -32,6 +33,7 @@ def test_cli_import_and_parser_load_no_physics_and_no_report() -> None:
                    "groundstation.experiments") == []
 
 
+@pytest.mark.slow
 def test_report_import_loads_no_physics_until_it_renders() -> None:
     assert _loaded("import groundstation.report", "firmware_emulator.hardware") == []
     after = _loaded("from groundstation.report.sources import hardware_sources\n"

@@ -66,6 +66,7 @@ def test_a_stop_never_acknowledged_says_so(
     assert "NOT acknowledged" in str(outcome) and "failsafe" in str(outcome)
 
 
+@pytest.mark.slow
 def test_ctrl_c_during_a_run_waits_for_the_stops_ack_and_says_so() -> None:
     # a short calibration: the test is about Ctrl-C during the move, not the 10 s default
     proc = subprocess.Popen([sys.executable, "-m", "groundstation.cli.main", "run", "straight",

@@ -47,6 +47,7 @@ def test_a_second_opener_is_refused_and_told_who_holds_the_port() -> None:
         os.close(slave)
 
 
+@pytest.mark.slow
 def test_a_second_ground_station_leaves_the_running_one_alone(emulator: Any) -> None:
     holder = Link(SerialTransport(emulator.address))
     holder.open()
@@ -113,6 +114,7 @@ def test_disk_full_stops_the_recording_once_and_keeps_it_recoverable(
     assert salvaged.messages > 1000 and Recording(tmp_path / "fixed.mcap").complete
 
 
+@pytest.mark.slow
 def test_a_run_onto_a_full_disk_still_reports_the_move(
         small_disk: type[_SmallDisk], tmp_path: Path,
         capsys: pytest.CaptureFixture[str]) -> None:
@@ -173,6 +175,7 @@ def test_a_run_through_a_cut_and_noisy_link_reports_it(
     assert "  odometry: " in text  # the result or why there is none, never nothing
 
 
+@pytest.mark.slow
 def test_a_clean_run_says_its_link_was_clean(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["run", "turn", "--angle", "30", "--speed", "0.3", "--speedup", "max"]) == 0
     out = capsys.readouterr().out

@@ -294,6 +294,7 @@ async def test_the_footer_is_not_rebuilt_by_a_screen_switch(make_fake_app) -> No
         assert footer._shown == shown_bindings(app.screen)
 
 
+@pytest.mark.slow
 async def test_a_screen_comes_back_restyled_only_when_its_styles_may_have_changed(
         make_fake_app) -> None:
     app = make_fake_app()

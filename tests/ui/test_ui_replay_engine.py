@@ -58,6 +58,7 @@ def test_live_and_replay_of_one_session_show_the_same_times(session: Path) -> No
     assert live_events["BOOT"] == next(e.device_time_s for e in replay.log if e.code == "BOOT")
 
 
+@pytest.mark.slow
 async def test_the_ui_replay_and_the_cli_replay_give_the_same_samples(
         session: Path, make_fake_app: Any, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["replay", str(session), "--speed", "max", "--json", "--messages",

@@ -47,6 +47,7 @@ class _SmallDisk(io.FileIO):
         return super().write(data)
 
 
+@pytest.mark.slow
 async def test_a_full_disk_stops_the_recording_with_one_toast_and_the_link_carries_on(
         emulator_backend: LinkBackend, tmp_path: Any, monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(writer_mod, "open", lambda path, mode: io.BufferedWriter(
@@ -267,6 +268,7 @@ async def test_labels_are_whole_at_80_and_150_columns(make_fake_app: Any,
         assert "^r Rec " in footer and "^p palette" in footer
 
 
+@pytest.mark.slow
 async def test_the_parameters_keep_id_and_name_in_view_after_a_resize(
         make_fake_app: Any) -> None:
     app = make_fake_app()

@@ -40,6 +40,7 @@ async def _open(pilot, app: GroundStationApp) -> ScaleCalibrationScreen:
     return _dialog(app)
 
 
+@pytest.mark.slow
 async def test_bad_turns_and_end_errors_are_refused_with_the_reason(make_fake_app) -> None:
     backend = FakeBackend()
     app = make_fake_app(backend)
