@@ -1,5 +1,6 @@
 """Snapshots of the main screens with fixed data (fake backend, fixed clocks, 100x30 unless
-noted). Update deliberately with ``pytest tests/ui --snapshot-update`` and review the SVGs."""
+noted). Update deliberately with ``pytest tests/ui --snapshot-update -n0`` (in one process: xdist
+workers cannot remove stale snapshots) and review the SVGs."""
 
 from __future__ import annotations
 
