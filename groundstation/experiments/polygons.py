@@ -39,15 +39,26 @@ def side(opts: Options) -> float:
 def plan(opts: Options) -> list[Job]:
     """One fresh emulator session per run: for a seed, closure and plain turns meet the same
     sensor errors and noise (common random numbers), so their difference is the method's.
-    A gyro session first calibrates the unit's scale (as an operator would before polygons)."""
+    A gyro session first calibrates the unit's scale (as an operator would before polygons).
+
+    The reduced version (``--quick``, the test suite's) checks that every variant runs and is
+    reported, not the comparison: one session per shape and sensor drives its four runs in
+    turn (a gyro run still calibrates before it), 4 sessions where the full plan boots 16."""
     s = side(opts)
     cal = () if opts.quick else (scale_calibration_task(SPEED_M_S),)  # quick: turns does it
+
+    def task(n: int, c: bool, cw: bool) -> MoveTask:
+        return MoveTask(f"{SHAPES[n]} {s:g} m {'closure' if c else 'plain'} {_dir(cw)}",
+                        MoveSpec("polygon", sides=n, side_m=s, speed_m_s=SPEED_M_S,
+                                 closure=c, clockwise=cw),
+                        tags={"shape": SHAPES[n], "closure": c, "direction": _dir(cw)})
+
+    if opts.quick:
+        return [Job(NAME, f"{SHAPES[n]}-all", seed, gyro,
+                    tuple(task(n, c, cw) for c in (True, False) for cw in (False, True)))
+                for n in SHAPES for seed in opts.seeds for gyro in (True, False)]
     return [Job(NAME, f"{SHAPES[n]}-{'closure' if c else 'plain'}-{_dir(cw)}", seed, gyro,
-                (*(cal if gyro else ()),
-                 MoveTask(f"{SHAPES[n]} {s:g} m {'closure' if c else 'plain'} {_dir(cw)}",
-                          MoveSpec("polygon", sides=n, side_m=s, speed_m_s=SPEED_M_S,
-                                   closure=c, clockwise=cw),
-                          tags={"shape": SHAPES[n], "closure": c, "direction": _dir(cw)})))
+                (*(cal if gyro else ()), task(n, c, cw)))
             for n in SHAPES for c in (True, False) for cw in (False, True)
             for seed in opts.seeds for gyro in (True, False)]
 
