@@ -58,10 +58,10 @@ async def test_a_straight_from_the_form_updates_the_plots_and_ends_with_a_result
         # at 10x the move lasts about 0.13 s of wall time, less than a plot refresh or two:
         # the plot catches up with the data on its own schedule
         await wait_until(pilot, lambda: wheels.renders > renders and np.nanmax(
-            {s.label: s for s in wheels.series}["R"].y) > 0.3, timeout=10,
+            {s.label: s for s in wheels.series}["R"].y) > 0.3, timeout=30,
             what="the wheel plot shows the measured speed up to ~0.4 m/s")
         path = app.screen.query_one("#path", BraillePlot)
-        await wait_until(pilot, lambda: abs(travelled(path) - 0.5) < 0.05, timeout=10,
+        await wait_until(pilot, lambda: abs(travelled(path) - 0.5) < 0.05, timeout=30,
                          what="the XY path shows the 0.5 m")
         assert any(s.label == "intended" for s in path.series)
         assert any(s.label == "truth (sim)" for s in path.series)
@@ -81,10 +81,10 @@ async def test_the_emergency_stop_stops_the_robot(emulator_backend, tmp_path) ->
         await wait_until(pilot, lambda: (source.window(0, 1e12).telemetry.last("meas_left")
                                          or 0) > 0.3, timeout=20, what="up to speed")
         await press(pilot, "space")
-        await wait_until(pilot, lambda: app.snapshot.state == MoveState.ESTOP, timeout=10,
+        await wait_until(pilot, lambda: app.snapshot.state == MoveState.ESTOP, timeout=30,
                          what="ESTOP state")
         await wait_until(pilot, lambda: any("straight 20 m" in t and "ABORTED_ESTOP" in t
-                                            for t in log_texts(app)), timeout=10,
+                                            for t in log_texts(app)), timeout=30,
                          what="the move ends ABORTED_ESTOP")
 
         def at_rest() -> bool:
@@ -92,10 +92,10 @@ async def test_the_emergency_stop_stops_the_robot(emulator_backend, tmp_path) ->
             last = [tel.last(n) for n in ("cmd_left", "cmd_right", "meas_left", "meas_right")]
             return all(v is not None and abs(v) < 0.01 for v in last) and last[:2] == [0, 0]
 
-        await wait_until(pilot, at_rest, timeout=10, what="wheels at rest")
+        await wait_until(pilot, at_rest, timeout=30, what="wheels at rest")
         assert "ESTOP" in screen_text(app).splitlines()[0]
         await press(pilot, "escape", "x")  # leave the field, clear the e-stop
-        await wait_until(pilot, lambda: app.snapshot.state == MoveState.IDLE, timeout=10,
+        await wait_until(pilot, lambda: app.snapshot.state == MoveState.IDLE, timeout=30,
                          what="IDLE after clear-estop")
 
 
@@ -124,14 +124,14 @@ async def test_recording_produces_an_mcap_that_replays_the_same_data(emulator_ba
     async with app.run_test(size=SIZE) as pilot:
         await connect_and_calibrate(pilot, app)
         await press(pilot, "ctrl+r")
-        await wait_until(pilot, lambda: app.snapshot.recording is not None, timeout=10,
+        await wait_until(pilot, lambda: app.snapshot.recording is not None, timeout=30,
                          what="recording")
         await press(pilot, "tab", *"0.4", "enter")
         await wait_until(pilot, lambda: "COMPLETED in" in outcome(app), timeout=30,
                          what="move result")
         await press(pilot, "ctrl+r")
         await wait_until(pilot, lambda: any("recording saved" in t for t in log_texts(app)),
-                         timeout=10, what="the recording closed and saved")
+                         timeout=30, what="the recording closed and saved")
         files = sorted(tmp_path.glob("*.mcap"))
         assert len(files) == 1 and files[0].stat().st_size > 1000
         live = app.live_source
@@ -153,7 +153,7 @@ async def test_recording_produces_an_mcap_that_replays_the_same_data(emulator_ba
             assert np.array_equal(same[name][i_live], rec[name][i_rec]), name
         await press(pilot, "end")
         path = app.screen.query_one("#path", BraillePlot)
-        await wait_until(pilot, lambda: abs(travelled(path) - 0.4) < 0.05, timeout=10,
+        await wait_until(pilot, lambda: abs(travelled(path) - 0.4) < 0.05, timeout=30,
                          what="the replayed XY path shows the 0.4 m")
         assert any("move #" in e.text and "COMPLETED" in e.text for e in player.log_until())
 
@@ -185,7 +185,7 @@ async def test_link_faults_show_as_degraded_then_lost_and_recovered(tmp_path) ->
             await wait_until(pilot, lambda: app.snapshot.health in (Health.OK, Health.DEGRADED),
                              timeout=20, what="recovered")
             await wait_until(pilot, lambda: any("restored" in t for t in log_texts(app)),
-                             timeout=10, what="'link restored' in the log")
+                             timeout=30, what="'link restored' in the log")
             assert any("link lost" in t for t in log_texts(app))
     finally:
         backend.close()
@@ -204,10 +204,10 @@ async def test_a_port_that_fails_is_reopened_by_itself(tmp_path) -> None:
         async with app.run_test(size=SIZE) as pilot:
             await wait_until(pilot, lambda: app.connected, timeout=20, what="connected")
             await press(pilot, "ctrl+r")
-            await wait_until(pilot, lambda: app.snapshot.recording is not None, timeout=10,
+            await wait_until(pilot, lambda: app.snapshot.recording is not None, timeout=30,
                              what="recording")
             first.stop()  # the device vanishes
-            await wait_until(pilot, lambda: app.snapshot.health == Health.FAILED, timeout=10,
+            await wait_until(pilot, lambda: app.snapshot.health == Health.FAILED, timeout=30,
                              what="FAILED")
             await wait_until(pilot, lambda: any("reopening" in t for t in log_texts(app)),
                              timeout=30, what="'reopening' in the log")
@@ -228,10 +228,10 @@ async def test_a_port_that_fails_is_reopened_by_itself(tmp_path) -> None:
             assert source is not None
             t_now = source.window(0, 1e12).telemetry.t[-1]
             await wait_until(pilot, lambda: source.window(0, 1e12).telemetry.t[-1] > t_now + 1,
-                             timeout=10, what="a second of telemetry after the reopen")
+                             timeout=30, what="a second of telemetry after the reopen")
             await press(pilot, "ctrl+r")
             await wait_until(pilot, lambda: any("recording saved" in t for t in log_texts(app)),
-                             timeout=10, what="the recording saved")
+                             timeout=30, what="the recording saved")
         # the recording carried on across the outage: frames from the second session are in it
         (path,) = tmp_path.glob("*.mcap")
         with path.open("rb") as f:

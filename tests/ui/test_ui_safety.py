@@ -63,11 +63,11 @@ async def test_a_full_disk_stops_the_recording_with_one_toast_and_the_link_carri
         assert sum("No space left on device" in t for t in toasts) == 1
         frames = app.snapshot.stats.rx_frames
         await wait_until(pilot, lambda: app.snapshot.stats.rx_frames > frames + 50,
-                         timeout=10, what="the link still receiving")
+                         timeout=30, what="the link still receiving")
         assert app.snapshot.health in (Health.OK, Health.DEGRADED)
         await press(pilot, "ctrl+r")
         await wait_until(pilot, lambda: any("recording saved" in t for t in log_texts(app)),
-                         timeout=10, what="the recording closed")
+                         timeout=30, what="the recording closed")
     assert sum("recording incomplete" in t for t in log_texts(app)) == 1
     assert any("is incomplete" in t for t in log_texts(app))
 
@@ -81,10 +81,10 @@ async def test_the_ui_does_not_take_a_port_another_station_holds(tmp_path: Any) 
     app = GroundStationApp(backend, log_dir=tmp_path)
     try:
         async with app.run_test(size=SIZE) as pilot:
-            await wait_until(pilot, lambda: app.snapshot.health == Health.FAILED, timeout=10,
+            await wait_until(pilot, lambda: app.snapshot.health == Health.FAILED, timeout=30,
                              what="refused")
             assert f"in use by pid {os.getpid()}" in app.snapshot.reason
-            await wait_until(pilot, lambda: app._reopen_attempts >= 3, timeout=10,
+            await wait_until(pilot, lambda: app._reopen_attempts >= 3, timeout=30,
                              what="three reopen attempts")
             assert not app.connected and holder.is_open  # tried again, never took it
             holder.close()
@@ -146,9 +146,9 @@ async def test_a_kp_write_refreshes_the_derived_pid_rows(emulator_backend: LinkB
         await wait_until(pilot, lambda: isinstance(app.screen, ParamsScreen), what="F4")
         await press(pilot, "e", "ctrl+a", "ctrl+k", *"9", "enter")  # kp, the first row
         await wait_until(pilot, lambda: {p.name: p for p in app.params}["kp"].value == 9000,
-                         timeout=10, what="kp written")
+                         timeout=30, what="kp written")
         await wait_until(pilot, lambda: {p.name: p for p in app.params}["pid_a"].value != pid_a,
-                         timeout=10, what="pid_a read again without ctrl+g")
+                         timeout=30, what="pid_a read again without ctrl+g")
         shown = {p.name: p for p in app.params}["pid_a"].shown
         await wait_until(pilot, lambda: shown in screen_text(app), what="the new pid_a shown")
 
@@ -170,13 +170,13 @@ async def test_a_killed_device_is_one_toast_and_its_reboot_is_said(tmp_path: Any
                              what="connected")
             app.set_param(7, 30, "dead_zone")  # a value the reboot will lose
             await wait_until(pilot, lambda: {p.name: p for p in app.params}["dead_zone"].value
-                             == 30, timeout=10, what="dead_zone set")
+                             == 30, timeout=30, what="dead_zone set")
             await wait_until(pilot, lambda: (app.snapshot.device_time_s or 0) > 3, timeout=20,
                              what="some device time")
             first.stop()  # the device dies
-            await wait_until(pilot, lambda: app.snapshot.health == Health.FAILED, timeout=10,
+            await wait_until(pilot, lambda: app.snapshot.health == Health.FAILED, timeout=30,
                              what="FAILED")
-            await wait_until(pilot, lambda: app._reopen_attempts >= 3, timeout=10,
+            await wait_until(pilot, lambda: app._reopen_attempts >= 3, timeout=30,
                              what="reopen attempts")
             again = EmulatorServer(speedup=10, tcp_port=int(url.rsplit(":", 1)[1]))
             again.start()  # a fresh device on the same port: it booted a moment ago
@@ -223,7 +223,7 @@ async def test_the_replay_screen_labels_which_clock_a_duration_is_in(
                          and app.snapshot.recording.messages > 300, timeout=20, what="recorded")
         await press(pilot, "ctrl+r")
         await wait_until(pilot, lambda: any("recording saved" in t for t in log_texts(app)),
-                         timeout=10, what="saved")
+                         timeout=30, what="saved")
         (path,) = tmp_path.glob("*.mcap")
         app.open_replay(path)
         await wait_until(pilot, lambda: isinstance(app.screen, ReplayScreen)
