@@ -6,9 +6,11 @@ from __future__ import annotations
 import csv
 import json
 from pathlib import Path
+from typing import Any
 
 import pytest
 from mcap.reader import make_reader
+from run_once import built_once
 
 from groundstation.link import EmbeddedEmulator, EmbeddedTransport, Link
 from groundstation.recording import Player, Recorder, Recording, export_csv, recover
@@ -20,19 +22,25 @@ from protocol import REGISTRY, SCHEMA_HASH, Frame, StreamDecoder
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict[str, int]]:
     """A real session with the emulator (a child process) at full speed: calibrate, a 1 m
-    straight, a parameter read. Returns the file and the live decoder's counters."""
-    path = tmp_path_factory.mktemp("rec") / "session.mcap"
-    rec = Recorder(path, command_line="pytest", metadata={"emulator": {"seed": 0}})
-    link = Link(EmbeddedTransport(EmbeddedEmulator(speedup="max")), listeners=[rec])
-    try:
-        link.open()
-        link.calibrate(0.5).wait(30, check=True)
-        link.straight(1.0, 0.48).wait(60, check=True)
-        link.param_get("kp").wait(30)
-    finally:
-        link.close()
-        rec.close()
-    return path, link.stats.rx.as_dict()
+    straight, a parameter read. Returns the file and the live decoder's counters. Made once
+    per run (by the first xdist worker that asks); the tests only read it."""
+
+    def record(out: Path) -> dict[str, Any]:
+        path = out / "session.mcap"
+        rec = Recorder(path, command_line="pytest", metadata={"emulator": {"seed": 0}})
+        link = Link(EmbeddedTransport(EmbeddedEmulator(speedup="max")), listeners=[rec])
+        try:
+            link.open()
+            link.calibrate(0.5).wait(30, check=True)
+            link.straight(1.0, 0.48).wait(60, check=True)
+            link.param_get("kp").wait(30)
+        finally:
+            link.close()
+            rec.close()
+        return {"path": str(path), "counters": link.stats.rx.as_dict()}
+
+    made = built_once(tmp_path_factory, "gs_recording", record)
+    return Path(made["path"]), made["counters"]
 
 
 @pytest.fixture(scope="module")

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
+from run_once import built_once
 
 from groundstation.recording.reader import Recording
 
@@ -23,11 +24,17 @@ def gs(*args: str, timeout: float = 120) -> subprocess.CompletedProcess[str]:
 
 @pytest.fixture(scope="module")
 def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    path = tmp_path_factory.mktemp("rec") / "s.mcap"
-    res = gs("run", "straight", "--distance", "1", "--speed", "0.4", "--speedup", "max",
-             "--record", str(path))
-    assert res.returncode == 0, res.stderr
-    return path
+    """A recorded 1 m run, made once per run (by the first xdist worker that asks): the tests
+    only read it."""
+
+    def record(out: Path) -> dict[str, str]:
+        path = out / "s.mcap"
+        res = gs("run", "straight", "--distance", "1", "--speed", "0.4", "--speedup", "max",
+                 "--record", str(path))
+        assert res.returncode == 0, res.stderr
+        return {"path": str(path)}
+
+    return Path(built_once(tmp_path_factory, "bad_input_recording", record)["path"])
 
 
 @pytest.mark.parametrize("content", [b"", b"not an mcap file at all\n" * 50])

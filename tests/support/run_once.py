@@ -14,6 +14,7 @@ import json
 import os
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -21,7 +22,7 @@ _DONE = "done.json"
 
 
 def built_once(tmp_path_factory: pytest.TempPathFactory, name: str,
-               build: Callable[[Path], dict[str, str]]) -> dict[str, str]:
+               build: Callable[[Path], dict[str, Any]]) -> dict[str, Any]:
     """``build(directory)`` once per run; every caller gets its JSON-able result.
 
     ``build`` writes only inside the directory it is given, and returns what the fixture's
@@ -34,7 +35,7 @@ def built_once(tmp_path_factory: pytest.TempPathFactory, name: str,
         fcntl.flock(lock, fcntl.LOCK_EX)
         done = shared / _DONE
         if done.exists():
-            result: dict[str, str] = json.loads(done.read_text(encoding="utf-8"))
+            result: dict[str, Any] = json.loads(done.read_text(encoding="utf-8"))
             return result
         result = build(shared)
         done.write_text(json.dumps(result), encoding="utf-8")
