@@ -14,7 +14,13 @@ sys.path.insert(0, str(Path(__file__).parent / "support"))
 
 @pytest.hookimpl(trylast=True)  # after pytest's own reordering (by parametrised fixtures)
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
-    """The tests marked slow first, each kind in its collected order: xdist hands tests out in
-    this order as workers free up, so the long ones start at once and the many short ones fill
-    the gaps at the end, instead of one long test starting last and running alone."""
-    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+    """The slow tests first, and among them the xdist groups (chains of slow tests that share
+    one worker: the reproduction, simulate's cached runs), each kind in its collected order:
+    xdist hands tests out in this order as workers free up, so the long ones start at once and
+    the many short ones fill the gaps at the end, instead of one long test starting last."""
+
+    def rank(item: pytest.Item) -> tuple[bool, bool]:
+        slow = item.get_closest_marker("slow") is not None
+        return not slow, item.get_closest_marker("xdist_group") is None
+
+    items.sort(key=rank)
