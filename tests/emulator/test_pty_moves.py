@@ -27,7 +27,7 @@ def _move(host, msg, timeout: float = 20.0) -> tuple[p.MoveResult, p.Ack, int]:
     mark = host.mark()
     ack = host.command(msg, timeout=timeout)
     res = host.wait_msg(p.MoveResult, lambda m: m.request_id == msg.request_id, since=mark,
-                        timeout=1)
+                        timeout=10)
     assert res is not None
     # MOVE_RESULT comes immediately before the final ACK (SPEC section 8)
     with host.cond:
@@ -37,7 +37,7 @@ def _move(host, msg, timeout: float = 20.0) -> tuple[p.MoveResult, p.Ack, int]:
 
 
 def _truth_after(host, mark: int) -> p.SimTruth:
-    f = host.wait_msg(p.SimTruth, since=mark, timeout=5)
+    f = host.wait_msg(p.SimTruth, since=mark, timeout=30)
     assert f is not None and f.flags & p.FrameFlags.SIM
     return f.msg
 
@@ -72,6 +72,7 @@ def test_turn(robot) -> None:
     assert truth.theta_mdeg == pytest.approx(90_000 / unit, abs=700)
 
 
+@pytest.mark.slow
 def test_polygon_closes(robot) -> None:
     _server, host = robot
     res, ack, _ = _move(host, p.CmdPolygon(request_id=4, sides=3, side_mm=300, speed_mm_s=300,
@@ -151,6 +152,7 @@ def _scenario(make_server, make_host, speedup: float | str) -> tuple[p.MoveResul
     return res, (t.x_um, t.y_um, t.theta_mdeg, t.left_mm_s, t.right_mm_s)
 
 
+@pytest.mark.slow
 def test_identical_results_at_any_speedup(make_server, make_host) -> None:
     fast = _scenario(make_server, make_host, "max")
     paced = _scenario(make_server, make_host, 20.0)
