@@ -5,9 +5,9 @@ Time. The device's clock is the only clock of the simulation. The server runs on
 
 - **pacing**: with a speed-up factor X (1 = real time), device time t is due at wall time
   ``t / X`` after the start; a period runs when its *start* is due, and the bytes it sends are
-  written to the port when the simulated time at which each reaches the host is due, in small
-  bursts (every 1 ms of wall time or so). ``max`` has no pacing. After any stall the mapping is
-  rebased to "now" instead of catching up in a burst.
+  written to the port when the simulated time at which each reaches the host is due, a frame
+  at a time (when a frame's delimiter is due, with every byte due by then). ``max`` has no
+  pacing. After any stall the mapping is rebased to "now" instead of catching up in a burst.
 - **lockstep** (accelerated modes, SPEC section 7): see :mod:`.lockstep`.
 - **back-pressure** (accelerated modes only): while the host is alive (a valid frame within
   1 s of wall time) and the host buffer is half full because the host does not read fast
@@ -72,7 +72,10 @@ def host_buffer_bytes(baud: int) -> int:
     only 44 ms at 921600)."""
     return max(OUT_QUEUE_LIMIT, baud // 10 // 4)
 IO_INTERVAL_S = 0.001
-"""How often the port is serviced while periods run back to back, and the write-burst spacing."""
+"""How often the port is serviced while paced periods run back to back (catching up)."""
+DUE_SLACK_S = 20e-6
+"""A wake-up for a byte's due time comes this much after it, so that the due time computed back
+from the wall clock (truncated to a line unit) is not a hair short of it."""
 
 
 class Blocked(enum.Enum):
@@ -152,6 +155,9 @@ class EmulatorServer:
         self._listen_fd: int | None = None
         self._resync = False  # the clock was held back: rebase pacing before the next period
         self._escapes_logged = 0
+        # wall seconds spent waiting, by reason (where a served emulator's time goes)
+        self.blocked_s: dict[str, float] = {b.value: 0.0 for b in Blocked}
+        self.blocked_waits: dict[str, int] = {b.value: 0 for b in Blocked}
 
     # --- life cycle ------------------------------------------------------------------------
 
@@ -268,6 +274,8 @@ class EmulatorServer:
                             "dropped_no_host": self.dropped_no_host, "queued": len(e.out)},
             "lockstep": {"enabled": self._lockstep.enabled, **self._lockstep.stats.as_dict(),
                          "clock_rebases": self._clock.rebases},
+            "blocked_s": dict(self.blocked_s),
+            "blocked_waits": dict(self.blocked_waits),
             "link": {"cut": self.link.is_cut, "to_device": self.link.to_device.stats.as_dict(),
                      "to_host": self.link.to_host.stats.as_dict()},
         }
@@ -432,13 +440,16 @@ class EmulatorServer:
         try:
             room = engine.rx.room
             while room > 0:
-                data = port.read(min(room, READ_CHUNK))
+                want = min(room, READ_CHUNK)
+                data = port.read(want)
                 if not data:
                     break
                 engine.feed_host(data)
                 read = True
                 self.rx_bytes_read += len(data)
                 room -= len(data)
+                if len(data) < want:  # the port had no more: a second look would find none
+                    break
             self._write_due(port, now)
         except PortClosed as exc:
             log.info("link closed: %s", exc)
@@ -488,18 +499,24 @@ class EmulatorServer:
                 deadline = gone
         out = engine.out
         if not clock.unpaced and len(out) > len(out.ready):
-            due = out.next_due()
+            # wake when the next frame's last byte is due, not for every byte: a frame is of
+            # no use to the host before its delimiter, so it gets each frame in one write, as
+            # soon as the frame is whole (the bytes' due times are the UART model's, unchanged)
+            due = out.next_end_due()
             if due is not None:
-                deadline = min(deadline, max(clock.wall_at(self.timing.to_s(due)),
-                                             now + IO_INTERVAL_S))
+                deadline = min(deadline, clock.wall_at(self.timing.to_s(due)) + DUE_SLACK_S)
         events = 0
         if engine.rx.room > 0:
             events |= selectors.EVENT_READ
         if out.ready and port.connected:
             events |= selectors.EVENT_WRITE
         self._arm(sel, port.data_fileno(), events)
-        timeout = None if deadline == math.inf else max(0.0, deadline - clock.now())
-        for key, _ in sel.select(timeout):
+        t0 = clock.now()
+        timeout = None if deadline == math.inf else max(0.0, deadline - t0)
+        ready = sel.select(timeout)
+        self.blocked_s[why.value] += clock.now() - t0
+        self.blocked_waits[why.value] += 1
+        for key, _ in ready:
             if key.data == "wake":
                 with contextlib.suppress(BlockingIOError):
                     while os.read(self._wake_r, 4096):
