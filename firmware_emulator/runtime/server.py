@@ -42,6 +42,7 @@ from collections.abc import Callable
 from typing import Any
 
 from protocol import Capability
+from protocol.timing import LOCKSTEP_STEP_MS, u32_signed
 
 from .clock import (
     PERIOD_MS,
@@ -72,7 +73,11 @@ def host_buffer_bytes(baud: int) -> int:
     only 44 ms at 921600)."""
     return max(OUT_QUEUE_LIMIT, baud // 10 // 4)
 IO_INTERVAL_S = 0.001
-"""How often the port is serviced while paced periods run back to back (catching up)."""
+"""How often the port is serviced while paced periods run back to back (catching up); unpaced,
+the longest that queued bytes wait for a write."""
+ECHO_WRITE_SPAN_MS = 2 * PERIOD_MS
+"""Unpaced, under lockstep: write every period for this long once the device's time has passed
+the latest echo by LOCKSTEP_STEP_MS (a frame of the first such period may end in the next)."""
 DUE_SLACK_S = 20e-6
 """A wake-up for a byte's due time comes this much after it, so that the due time computed back
 from the wall clock (truncated to a line unit) is not a hair short of it."""
@@ -155,6 +160,8 @@ class EmulatorServer:
         self._listen_fd: int | None = None
         self._resync = False  # the clock was held back: rebase pacing before the next period
         self._escapes_logged = 0
+        self._written_wall = -math.inf  # when the port was last written
+        self.port_writes = 0
         # wall seconds spent waiting, by reason (where a served emulator's time goes)
         self.blocked_s: dict[str, float] = {b.value: 0.0 for b in Blocked}
         self.blocked_waits: dict[str, int] = {b.value: 0 for b in Blocked}
@@ -270,7 +277,8 @@ class EmulatorServer:
             "real_time_factor": self._meter.factor,
             "periods": e.periods,
             "uart": e.stats.as_dict(),
-            "host_buffer": {"written": e.out.written, "dropped_full": e.out.dropped,
+            "host_buffer": {"written": e.out.written, "writes": self.port_writes,
+                            "dropped_full": e.out.dropped,
                             "dropped_no_host": self.dropped_no_host, "queued": len(e.out)},
             "lockstep": {"enabled": self._lockstep.enabled, **self._lockstep.stats.as_dict(),
                          "clock_rebases": self._clock.rebases},
@@ -376,9 +384,11 @@ class EmulatorServer:
         while not self._stop:
             now = clock.now()
             if now >= next_io:
-                self._service(sel, port, now)
-                # Unpaced, serve the port every period: the host must see the device's time
-                # (and answer with its echo) before the lockstep window runs out.
+                # Unpaced, serve the port every period: host bytes are taken in at once, and
+                # the host sees the device's time (and answers with its echo) before the
+                # lockstep window runs out; writes that nothing waits for are gathered
+                self._service(sel, port, now,
+                              write=not clock.unpaced or self._output_wanted(now))
                 next_io = now if clock.unpaced else now + IO_INTERVAL_S
             why = self.advance(now)
             if why is None:
@@ -429,8 +439,27 @@ class EmulatorServer:
         else:
             self._armed.pop(fd, None)
 
-    def _service(self, sel: selectors.BaseSelector, port: Port, now: float) -> bool:
-        """Accept clients, read host bytes, write due bytes; True if host bytes were read."""
+    def _output_wanted(self, now: float) -> bool:
+        """Unpaced: whether the bytes queued should go to the port now, or may wait for the
+        next period. A write costs the served loop about as much as 5 % of a period (the tty
+        layer's work, and the host woken for it), and under lockstep the host acts on the
+        device's time only when it has seen it pass the latest echo by LOCKSTEP_STEP_MS (SPEC
+        section 7: its next HEARTBEAT); until then, and from two periods later on, until the
+        device reaches the window's edge, where it waits and so writes everything, a write
+        changes nothing the host does. What the last period queued carries its start's time.
+        Never more than IO_INTERVAL_S of wall time between writes (a command's answer)."""
+        if now - self._written_wall >= IO_INTERVAL_S or not self._lockstep.enabled:
+            return True
+        echo = self.device.host_echo_time_ms
+        if echo is None:
+            return True
+        ahead = u32_signed(self.device.time_ms - PERIOD_MS, echo)
+        return LOCKSTEP_STEP_MS <= ahead < LOCKSTEP_STEP_MS + ECHO_WRITE_SPAN_MS
+
+    def _service(self, sel: selectors.BaseSelector, port: Port, now: float, *,
+                 write: bool = True) -> bool:
+        """Accept clients, read host bytes, write due bytes (unless ``write`` is False); True
+        if host bytes were read."""
         engine = self._engine
         if self._listen_fd is not None and port.accept():
             engine.fresh_link()
@@ -450,7 +479,8 @@ class EmulatorServer:
                 room -= len(data)
                 if len(data) < want:  # the port had no more: a second look would find none
                     break
-            self._write_due(port, now)
+            if write:
+                self._write_due(port, now)
         except PortClosed as exc:
             log.info("link closed: %s", exc)
             self._arm(sel, None, 0)
@@ -484,6 +514,8 @@ class EmulatorServer:
             out.consume(len(ready))
             return
         n = port.write(ready)
+        self._written_wall = now
+        self.port_writes += 1
         if n:
             out.consume(n)
 
