@@ -311,12 +311,12 @@ def run(quick: bool) -> Section:
         "figure above gives the share of the window the emulator's clock spent waiting for "
         "the echo (`blocked_s` in the server's stats); the rest it ran periods. What the "
         "served loop spends beyond the in-process one is its port: a pty read each period "
-        "that found nothing cost it 8-20 % of its CPU per period (measured side by side; the "
-        "tty layer's work, not the system call), so the port is read only when epoll says "
-        "input is there, and a write each period about 5 % more, so unpaced it writes only "
-        "what the host acts on: the two periods after the device time has passed the latest "
-        "echo by 50 ms (the host's next HEARTBEAT), else at most 1 ms of wall time apart and "
-        "before every wait.")
+        "that found nothing cost it 4-20 % more CPU per period (side by side in one process, "
+        "the more the busier the machine: the tty layer's work, not the system call), so the "
+        "port is read only when epoll says input is there; a write each period cost about "
+        "5 % more, so unpaced it writes only what the host acts on: the two periods after "
+        "the device time has passed the latest echo by 50 ms (the host's next HEARTBEAT), "
+        "else at most 1 ms of wall time apart and before every wait.")
 
     progress("emulator: batch of 8")
     batch = [Driver(10 + i) for i in range(8)]
