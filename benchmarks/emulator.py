@@ -314,9 +314,10 @@ def run(quick: bool) -> Section:
         "that found nothing cost it 4-20 % more CPU per period (side by side in one process, "
         "the more the busier the machine: the tty layer's work, not the system call), so the "
         "port is read only when epoll says input is there; a write each period cost about "
-        "5 % more, so unpaced it writes only what the host acts on: the two periods after "
-        "the device time has passed the latest echo by 50 ms (the host's next HEARTBEAT), "
-        "else at most 1 ms of wall time apart and before every wait.")
+        "5-10 % more, so unpaced it writes only what the host acts on: the period in which "
+        "the device time passes the latest echo by 50 ms (the host's next HEARTBEAT; and the "
+        "next period if a frame was cut), before every wait, else at most 4 ms of wall time "
+        "apart.")
 
     progress("emulator: batch of 8")
     batch = [Driver(10 + i) for i in range(8)]

@@ -73,11 +73,10 @@ def host_buffer_bytes(baud: int) -> int:
     only 44 ms at 921600)."""
     return max(OUT_QUEUE_LIMIT, baud // 10 // 4)
 IO_INTERVAL_S = 0.001
-"""How often the port is serviced while paced periods run back to back (catching up); unpaced,
-the longest that queued bytes wait for a write."""
-ECHO_WRITE_SPAN_MS = 2 * PERIOD_MS
-"""Unpaced, under lockstep: write every period for this long once the device's time has passed
-the latest echo by LOCKSTEP_STEP_MS (a frame of the first such period may end in the next)."""
+"""How often the port is serviced while paced periods run back to back (catching up)."""
+UNPACED_WRITE_MAX_S = 0.004
+"""Unpaced, the longest that queued bytes wait for a write (see _output_wanted): under lockstep
+the host's echoes bring a write every cycle of the window anyway, well within this."""
 DUE_SLACK_S = 20e-6
 """A wake-up for a byte's due time comes this much after it, so that the due time computed back
 from the wall clock (truncated to a line unit) is not a hair short of it."""
@@ -162,6 +161,7 @@ class EmulatorServer:
         self._escapes_logged = 0
         self._written_wall = -math.inf  # when the port was last written
         self.port_writes = 0
+        self._wrote_whole_frames = False  # the latest write ended with a frame's delimiter
         # wall seconds spent waiting, by reason (where a served emulator's time goes)
         self.blocked_s: dict[str, float] = {b.value: 0.0 for b in Blocked}
         self.blocked_waits: dict[str, int] = {b.value: 0 for b in Blocked}
@@ -441,20 +441,23 @@ class EmulatorServer:
 
     def _output_wanted(self, now: float) -> bool:
         """Unpaced: whether the bytes queued should go to the port now, or may wait for the
-        next period. A write costs the served loop about as much as 5 % of a period (the tty
-        layer's work, and the host woken for it), and under lockstep the host acts on the
-        device's time only when it has seen it pass the latest echo by LOCKSTEP_STEP_MS (SPEC
-        section 7: its next HEARTBEAT); until then, and from two periods later on, until the
-        device reaches the window's edge, where it waits and so writes everything, a write
-        changes nothing the host does. What the last period queued carries its start's time.
-        Never more than IO_INTERVAL_S of wall time between writes (a command's answer)."""
-        if now - self._written_wall >= IO_INTERVAL_S or not self._lockstep.enabled:
+        next period. Each write costs the served loop some 5-10 % of a period (the tty layer's
+        work, and the host it wakes), and under lockstep the host acts on the device's time
+        only when it has seen it pass the latest echo by LOCKSTEP_STEP_MS (SPEC section 7: its
+        next HEARTBEAT). So the period that passes that mark is written at once (what a period
+        queued carries its start's time), and the next one too if the first write stopped
+        inside a frame (the frame carrying the time may end there); else bytes wait, until
+        the device reaches the window's edge, where it waits and so writes everything, or
+        for UNPACED_WRITE_MAX_S of wall time (a command's answer)."""
+        if now - self._written_wall >= UNPACED_WRITE_MAX_S or not self._lockstep.enabled:
             return True
         echo = self.device.host_echo_time_ms
         if echo is None:
             return True
-        ahead = u32_signed(self.device.time_ms - PERIOD_MS, echo)
-        return LOCKSTEP_STEP_MS <= ahead < LOCKSTEP_STEP_MS + ECHO_WRITE_SPAN_MS
+        ahead = u32_signed(self.device.time_ms - PERIOD_MS, echo) - LOCKSTEP_STEP_MS
+        if ahead < 0:
+            return False
+        return ahead < PERIOD_MS or (ahead < 2 * PERIOD_MS and not self._wrote_whole_frames)
 
     def _service(self, sel: selectors.BaseSelector, port: Port, now: float, *,
                  write: bool = True) -> bool:
@@ -516,6 +519,7 @@ class EmulatorServer:
         n = port.write(ready)
         self._written_wall = now
         self.port_writes += 1
+        self._wrote_whole_frames = n == len(ready) and ready[-1] == 0
         if n:
             out.consume(n)
 
