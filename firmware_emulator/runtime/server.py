@@ -7,7 +7,8 @@ Time. The device's clock is the only clock of the simulation. The server runs on
   ``t / X`` after the start; a period runs when its *start* is due, and the bytes it sends are
   written to the port when the simulated time at which each reaches the host is due, a frame
   at a time (when a frame's delimiter is due, with every byte due by then). ``max`` has no
-  pacing. After any stall the mapping is rebased to "now" instead of catching up in a burst.
+  pacing (its bytes are written once the host acts on them: see ``_output_wanted``). After
+  any stall the mapping is rebased to "now" instead of catching up in a burst.
 - **lockstep** (accelerated modes, SPEC section 7): see :mod:`.lockstep`.
 - **back-pressure** (accelerated modes only): while the host is alive (a valid frame within
   1 s of wall time) and the host buffer is half full because the host does not read fast
