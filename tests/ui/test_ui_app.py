@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import numpy as np
 import pytest
 from textual.widgets import DataTable, Input
 from ui_support import log_texts, screen_text, wait_until
@@ -12,10 +13,13 @@ from groundstation.errors import CommandRefused, NoAnswer
 from groundstation.ui.app import GroundStationApp
 from groundstation.ui.backend import CommandOutcome, Health
 from groundstation.ui.fake import FakeBackend
+from groundstation.ui.intended import Pose, intended_path
 from groundstation.ui.screens.dialogs import HelpScreen
 from groundstation.ui.screens.params import ParamsScreen
+from groundstation.ui.series import Columns, TelemetryWindow
 from groundstation.ui.widgets.braille_plot import BraillePlot
 from groundstation.ui.widgets.command_panel import CommandPanel
+from groundstation.ui.widgets.plots import PathPlot
 from groundstation.ui.widgets.stable_footer import StableFooter, shown_bindings
 from protocol import PARAMS, CmdEstop, CmdStraight, ResultCode
 
@@ -350,3 +354,31 @@ async def test_the_live_plots_show_samples_left_in_an_unfinished_cell_once_they_
         source.feed(10.05)  # samples again: the edge stays, it does not step back
         dash.refresh_plots()
         assert yaw._xlim[1] > 10.03
+
+
+async def test_the_path_is_redrawn_only_when_its_points_change(make_fake_app) -> None:
+    # a resting robot: the window slides over thousands of copies of one pose, one picture
+    app = make_fake_app()
+    async with app.run_test(size=(100, 30)) as pilot:
+        await ready(pilot, app)
+        path = app.screen.query_one(PathPlot)
+        n = 500
+        t = np.arange(n) / 100.0
+
+        def window(x: np.ndarray, y: np.ndarray) -> TelemetryWindow:
+            return TelemetryWindow(Columns(t[:len(x)], {"x": x, "y": y}))
+
+        rest = np.full(n, 0.25)
+        path.show(window(rest, rest))
+        await pilot.pause()
+        renders = path.renders
+        path.show(window(rest[:-7], rest[:-7]))  # fewer samples of the same pose
+        assert path.renders == renders
+        moved = rest.copy()
+        moved[-1] = 0.5
+        path.show(window(moved, rest))
+        assert path.renders == renders + 1
+        path.show(window(moved, rest), intended_path(CmdStraight(request_id=1, distance_mm=1000,
+                                                                 speed_mm_s=300),
+                                                     Pose(0.0, 0.0, 0.0)))
+        assert path.renders == renders + 2

@@ -3,13 +3,18 @@ on a minimal app so that a Textual release that changes it fails here, by name, 
 
 from __future__ import annotations
 
+import random
 from importlib.metadata import version
 
+import pytest
+from textual._compositor import Compositor
 from textual.app import App, ComposeResult
 from textual.binding import Binding
+from textual.geometry import Region
 from textual.widgets import Static
-from ui_support import screen_text
+from ui_support import screen_text, wait_until
 
+from groundstation.ui.compositor import UpdateCompositor
 from groundstation.ui.widgets.stable_footer import StableFooter
 
 
@@ -46,3 +51,41 @@ async def test_the_stable_footer_shows_its_keys_as_footer_key_widgets() -> None:
         keys = list(footer.query("FooterKey"))
         assert [k.description for k in keys if k.key == "f9"] == ["Probe"]
         assert "Probe" in screen_text(app).splitlines()[-1]
+
+
+@pytest.mark.parametrize("size", [(160, 48), (80, 24)])
+async def test_the_update_compositor_sends_what_textuals_own_sends(make_fake_app, size) -> None:
+    # UpdateCompositor overrides Compositor.render_partial_update and _get_renders (private):
+    # for any set of refreshed regions it must write the terminal exactly the same bytes
+    app = make_fake_app()
+    rng = random.Random(17)
+    async with app.run_test(size=size) as pilot:
+        await wait_until(pilot, lambda: app.connected and app.params, what="connected")
+        app.notify("a toast over the plots", timeout=60)
+        await pilot.pause()
+        screen = app.screen
+        compositor = screen._compositor
+        assert isinstance(compositor, UpdateCompositor)
+        widgets = list(compositor.visible_widgets.items())
+        width, height = size
+        for _ in range(200):
+            regions = set()
+            for _ in range(rng.randint(1, 6)):
+                if rng.random() < 0.6:  # rows of a widget, as a widget's refresh() makes
+                    _, (region, clip) = rng.choice(widgets)
+                    area = region.intersection(clip)
+                    if not area:
+                        continue
+                    y = area.y + rng.randrange(area.height)
+                    area = Region(area.x, y, area.width, rng.randint(1, area.bottom - y))
+                else:  # anywhere
+                    x, y = rng.randrange(width), rng.randrange(height)
+                    area = Region(x, y, rng.randint(1, width - x), rng.randint(1, height - y))
+                regions.add(area)
+            sent = []
+            for render in (Compositor.render_partial_update,
+                           UpdateCompositor.render_partial_update):
+                compositor._dirty_regions.update(regions)
+                update = render(compositor)
+                sent.append(None if update is None else update.render_segments(app.console))
+            assert sent[0] == sent[1], sorted(regions)

@@ -8,6 +8,7 @@ from textual import events
 from textual.screen import Screen
 
 from groundstation.ui.backend import LinkSnapshot
+from groundstation.ui.compositor import UpdateCompositor
 from groundstation.ui.widgets.status_bar import StatusBar
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -18,6 +19,12 @@ class GsScreen(Screen[None]):
     """A screen the app refreshes on its timer with :meth:`tick`."""
 
     AUTO_FOCUS = ""  # nothing focused: letter keys act at once; Tab moves into the fields
+
+    def __init__(self, name: str | None = None, id: str | None = None,  # noqa: A002
+                 classes: str | None = None) -> None:
+        super().__init__(name, id, classes)
+        # a frame renders only the rows of each widget that changed (see UpdateCompositor)
+        self._compositor = UpdateCompositor()
 
     @property
     def gs(self) -> GroundStationApp:

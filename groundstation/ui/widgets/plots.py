@@ -7,6 +7,7 @@ drawn as its own, labelled series so it is never mistaken for an estimate.
 
 from __future__ import annotations
 
+import numpy as np
 from textual.app import ComposeResult
 from textual.containers import Vertical
 
@@ -68,15 +69,34 @@ class TimePlots(Vertical):
         self.query_one("#plot-wheels", BraillePlot).set_series(wheels, xlim, x_origin=origin)
 
 
+def _path_key(x: np.ndarray, y: np.ndarray) -> tuple[int, int]:
+    """What a path's picture depends on: its points without consecutive repeats (a resting
+    robot sends the same pose 100 times a second; the drawing drops repeats anyway)."""
+    if len(x) > 1:
+        keep = np.ones(len(x), dtype=bool)
+        keep[1:] = (x[1:] != x[:-1]) | (y[1:] != y[:-1])
+        x, y = x[keep], y[keep]
+    return len(x), hash((x.tobytes(), y.tobytes()))
+
+
 class PathPlot(BraillePlot):
     """The XY path in the odom frame (x right, y up), equal axes: odometry, truth, intended."""
 
     def __init__(self, *, id: str | None = None) -> None:  # noqa: A002
         super().__init__("Path", "m", x_unit="m", equal_axes=True, min_span=0.5, id=id,
                          empty_text="no pose yet")
+        self._shown_key: object = None
+        self._shown_intended: IntendedPath | None = None
 
     def show(self, window: TelemetryWindow, intended: IntendedPath | None = None) -> None:
         tel, truth = window.telemetry, window.truth
+        # the same points as last time (at rest, as the window slides): nothing to redraw
+        key = (_path_key(tel.get("x"), tel.get("y")), _path_key(truth.get("x"), truth.get("y")),
+               self.size)
+        if (key == self._shown_key and intended is self._shown_intended
+                and self._strips is not None):
+            return
+        self._shown_key, self._shown_intended = key, intended
         series: list[PlotSeries] = []
         if intended is not None:
             series.append(PlotSeries(intended.label, INTENDED, intended.x, intended.y,

@@ -1,0 +1,83 @@
+"""A Textual compositor that renders, for a partial update, only what the update needs.
+
+Textual's compositor turns the regions refreshed since the last frame into one crop, their
+bounding box, and renders every widget whose clip overlaps it over the widget's whole visible
+height: a docked widget's clip is the screen, so the footer, the event log and the containers
+are rendered on every frame. On the dashboard each tick refreshes the status bar (row 0) and
+some rows of the plots, so the box spans most of the screen and every widget in it, about 20 a
+frame, each split at every cut of every line (issue 17: the compositor was 40 % of the UI's
+event loop while driving). This one renders a widget only over the rows where it meets a
+refreshed region, and not at all when it meets none.
+
+The output is the same: a frame writes only the refreshed spans, and every widget that draws
+in a span meets a refreshed region on that line, in the same front-to-back order. It relies on
+Textual 8's ``Compositor`` internals (``render_partial_update``, ``_get_renders``,
+``visible_widgets``); tests/ui/test_ui_textual.py compares its frames with the stock ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+from textual._compositor import ChopsUpdate, Compositor
+from textual.geometry import Region
+from textual.strip import Strip
+
+
+def _row_runs(visible: Region, dirty: Iterable[Region]) -> list[tuple[int, int]]:
+    """Rows (start, end exclusive) of ``visible`` that some region of ``dirty`` meets."""
+    rows: list[tuple[int, int]] = []
+    for region in dirty:
+        hit = visible.intersection(region)
+        if hit:
+            rows.append((hit.y, hit.y + hit.height))
+    if len(rows) <= 1:
+        return rows
+    rows.sort()
+    merged = [rows[0]]
+    for start, end in rows[1:]:
+        last_start, last_end = merged[-1]
+        if start <= last_end:
+            merged[-1] = (last_start, max(last_end, end))
+        else:
+            merged.append((start, end))
+    return merged
+
+
+class UpdateCompositor(Compositor):
+    """:class:`~textual._compositor.Compositor` whose partial updates render only the rows
+    of each widget that a refreshed region meets."""
+
+    _updating: list[Region] | None = None
+
+    def render_partial_update(self) -> ChopsUpdate | None:
+        # Textual 8's own method, keeping the refreshed regions for _get_renders
+        update_regions = self._dirty_regions.copy()
+        self._dirty_regions.clear()
+        if not update_regions:
+            return None
+        crop = Region.from_union(list(update_regions)).intersection(self.size.region)
+        spans = list(self._regions_to_spans(update_regions))
+        is_rendered_line = {y for y, _, _ in spans}.__contains__
+        self._updating = list(update_regions)
+        try:
+            chops = self._render_chops(crop, is_rendered_line)
+        finally:
+            self._updating = None
+        chop_ends = [cut_set[1:] for cut_set in self.cuts]
+        return ChopsUpdate(chops, spans, chop_ends)
+
+    def _get_renders(self, crop: Region | None = None
+                     ) -> Iterable[tuple[Region, Region, list[Strip]]]:
+        dirty = self._updating
+        if dirty is None or crop is None:  # a full update, a screenshot: Textual's own
+            yield from super()._get_renders(crop)
+            return
+        for widget, (region, clip) in self.visible_widgets.items():  # front to back
+            visible = region.intersection(clip)
+            if not visible:
+                continue
+            for start, end in _row_runs(visible, dirty):
+                band = Region(visible.x, start, visible.width, end - start)
+                yield (region, band, widget.render_lines(
+                    Region(band.x - region.x, start - region.y, band.width, band.height)))
