@@ -11,6 +11,7 @@ from __future__ import annotations
 import errno
 import os
 import random
+import select
 import threading
 from abc import ABC, abstractmethod
 
@@ -149,6 +150,8 @@ class SerialTransport(Transport):
         if ser is None:
             raise LinkClosed(f"{self.name}: port closed")
         try:
+            if isinstance(ser, serial.Serial) and getattr(ser, "pipe_abort_read_r", None):
+                return self._read_posix(ser)
             # like serial.threaded.ReaderThread: block for one byte, then take all that waits
             data = ser.read(max(1, ser.in_waiting))
             if data:
@@ -161,6 +164,29 @@ class SerialTransport(Transport):
             if self._ser is None:
                 raise LinkClosed(f"{self.name}: port closed") from None
             raise PortError(self.name, _os_reason(exc, self.name)) from None
+
+    @staticmethod
+    def _read_posix(ser: serial.Serial) -> bytes:
+        """A POSIX port (a device, a pty): one select and one read of all that waits.
+
+        pyserial's read(1), in_waiting and read(n) cost three system calls and two selects per
+        chunk, and the emulator's UART delivers a chunk per FIFO of 16 bytes: that was most of
+        the reader thread's CPU (issue 17). The same wake-up on cancel_read, the same error
+        when a port that selects readable returns nothing (the device went away).
+        """
+        abort = ser.pipe_abort_read_r
+        ready, _, _ = select.select([ser.fd, abort], [], [], READ_POLL_S)
+        if abort in ready:
+            os.read(abort, 1000)
+            return b""
+        if not ready:
+            return b""
+        data = os.read(ser.fd, 65536)
+        if not data:
+            raise serial.SerialException("device reports readiness to read but returned no "
+                                         "data (device disconnected or multiple access on "
+                                         "port?)")
+        return data
 
     def write(self, data: bytes) -> None:
         ser = self._ser
