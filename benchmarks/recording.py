@@ -348,8 +348,11 @@ def _ui_open_figures(sec: Section, tmp: Path, quick: bool) -> dict[str, Any]:
     except subprocess.CalledProcessError as exc:
         long_open = None
         detail = f"failed: {exc.stderr.strip().splitlines()[-1] if exc.stderr else exc}"
-    sec.add(f"ui_open_s_{long_min}min", f"UI: open a {long_min}-minute recording", long_open,
-            "s", detail, ("<", OPEN_TARGET_S))
+    # issue 17 item 5 sets no target here: "show progress for anything longer, and report
+    # open time for a 60-minute recording" (the < 1 s target is the 3-minute one's)
+    sec.add(f"ui_open_s_{long_min}min",
+            f"UI: open a {long_min}-minute recording (progress shown while it loads)",
+            long_open, "s", detail)
     sec.add(f"ui_open_whole_s_{long_min}min",
             f"UI: a {long_min}-minute recording wholly loaded",
             long_long["whole_s"][1] if long_long else None, "s",

@@ -5,13 +5,15 @@ the device-time axis the live view draws, with one rule after a reboot; a crashe
 from __future__ import annotations
 
 import json
+import re
+import threading
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 from replay_sessions import REBOOT_AT, write_session
-from ui_support import wait_until
+from ui_support import screen_text, wait_until
 
 from groundstation.cli.main import main
 from groundstation.recording import Player, Recording, load_timeline
@@ -168,3 +170,45 @@ def test_a_damaged_chunk_is_skipped_and_the_rest_replays(session: Path, tmp_path
     assert "recover" in timeline.note
     kept = set(timeline.telemetry["device_time"].tolist())
     assert kept <= set(whole.telemetry["device_time"].tolist())  # the same axis, minus a part
+
+
+async def test_the_status_bar_shows_the_progress_while_a_long_recording_loads(
+        session: Path, make_fake_app: Any, monkeypatch: pytest.MonkeyPatch) -> None:
+    # issue 17 item 5: a recording that takes longer than a moment shows how far it is read;
+    # the loading thread is held halfway (by its own progress report) while the screen is read
+    from groundstation.recording import timeline
+    from groundstation.ui import app as app_module
+
+    monkeypatch.setattr(timeline, "PARTIAL_FRAMES", 200)
+    real = app_module.load_replay
+    halfway, go_on = threading.Event(), threading.Event()
+
+    def held(path: Path, progress: Any = None, partial: Any = None) -> Any:
+        def report(fraction: float) -> None:
+            progress(fraction)
+            if fraction >= 0.5 and not halfway.is_set():
+                halfway.set()
+                go_on.wait(30)
+
+        return real(path, report, partial)
+
+    monkeypatch.setattr(app_module, "load_replay", held)
+    app = make_fake_app()
+    async with app.run_test(size=(120, 30)) as pilot:
+        app.open_replay(session)
+        await wait_until(pilot, halfway.is_set, timeout=20, what="halfway through the file")
+        shown = re.compile(r"⧗ opening session\.mcap +(\d+) %")
+
+        def percent() -> int:
+            found = shown.search(screen_text(app))
+            return int(found.group(1)) if found else -1
+
+        # (a tick before the hold may still be on screen: the next shows where the read is)
+        await wait_until(pilot, lambda: percent() >= 50, what="the progress shown")
+        assert percent() < 100
+        assert isinstance(app.screen, ReplayScreen)  # on the first part meanwhile
+        go_on.set()
+        await wait_until(pilot, lambda: app.replay_player is not None
+                         and app.replay_player.data.loaded and not app.replay_loading,
+                         timeout=20, what="whole recording loaded")
+        await wait_until(pilot, lambda: "⧗" not in screen_text(app), what="progress gone")
