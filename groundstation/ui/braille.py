@@ -46,20 +46,30 @@ class Raster:
     codes: np.ndarray  # (rows, cols) uint8
     layer: np.ndarray  # (rows, cols) int16
 
-    def row_runs(self, row: int) -> list[tuple[int, str]]:
-        """Row ``row`` as runs of ``(layer, text)``; layer -1 is empty space."""
-        codes = self.codes[row]
-        layer = self.layer[row]
-        if len(codes) == 0:
-            return []
-        cuts = np.flatnonzero(np.diff(layer)) + 1
-        starts = [0, *cuts.tolist()]
-        ends = [*cuts.tolist(), len(codes)]
-        glyph = GLYPHS.__getitem__
-        code_list = codes.tolist()
-        layer_list = layer.tolist()
-        return [(layer_list[a], "".join(map(glyph, code_list[a:b]))) for a, b in zip(starts, ends,
-                                                                                   strict=True)]
+    def runs(self) -> list[list[tuple[int, str]]]:
+        """Each row as runs of ``(layer, text)``; layer -1 is empty space.
+
+        One pass over the whole raster (a few numpy calls in all, not per row: a redraw's
+        cost is per-call overhead, not cells).
+        """
+        rows, cols = self.codes.shape
+        if cols == 0:
+            return [[] for _ in range(rows)]
+        text = "".join(map(GLYPHS.__getitem__, self.codes.ravel().tolist()))
+        layers = self.layer.tolist()
+        cuts: list[list[int]] = [[] for _ in range(rows)]
+        if cols > 1:
+            change = np.flatnonzero(self.layer[:, 1:] != self.layer[:, :-1])
+            for r, c in zip((change // (cols - 1)).tolist(), (change % (cols - 1) + 1).tolist(),
+                            strict=True):
+                cuts[r].append(c)
+        out = []
+        for r in range(rows):
+            row_cuts, layer, base = cuts[r], layers[r], r * cols
+            starts, ends = [0, *row_cuts], [*row_cuts, cols]
+            out.append([(layer[a], text[base + a:base + b])
+                        for a, b in zip(starts, ends, strict=True)])
+        return out
 
 
 class Canvas:

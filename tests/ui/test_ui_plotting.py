@@ -29,7 +29,7 @@ def test_buckets_drop_nan_and_out_of_range() -> None:
 
 def _rows(canvas: Canvas) -> list[str]:
     r = canvas.raster()
-    return ["".join(text for _, text in r.row_runs(i)) for i in range(canvas.rows)]
+    return ["".join(text for _, text in runs) for runs in r.runs()]
 
 
 def test_a_horizontal_line_fills_one_dot_row_across() -> None:
@@ -143,3 +143,19 @@ def test_the_live_window_moves_whole_cells_on_a_grid_from_the_first_time_shown()
     assert np.allclose(moves[moves > 0], step) and (moves > 0).sum() == 4  # 1 s: 5 cells
     dash.span = 10.0  # a new span starts a new grid at the time then
     assert dash._scroll_edge(14.0, 100) == 14.0
+
+
+def test_series_on_one_time_axis_bucket_as_each_alone() -> None:
+    # min_max_buckets shares the column layout of an x array between series: each series must
+    # still come out as if bucketed on its own (NaNs, samples outside the window, none inside)
+    rng = np.random.default_rng(8)
+    t = np.sort(rng.uniform(0.0, 10.0, 400))
+    for x0, x1, n in ((2.0, 7.5, 30), (0.0, 10.0, 7), (11.0, 12.0, 5), (-3.0, 4.0, 64)):
+        for _ in range(4):
+            y = rng.normal(0.0, 1.0, len(t))
+            y[rng.random(len(t)) < 0.05] = np.nan
+            for series in (y, np.nan_to_num(y)):
+                shared = min_max_buckets(t, series, x0, x1, n)
+                alone = min_max_buckets(t.copy(), series, x0, x1, n)  # another array object
+                for field in ("column", "first", "low", "high", "last", "t_first", "t_last"):
+                    assert np.array_equal(getattr(shared, field), getattr(alone, field))

@@ -234,11 +234,11 @@ class BraillePlot(Widget):
         styles = [self._series_style(s.color) for s in self._series]
         raster = canvas.raster()
         labels = self._y_labels(ylim, rows)
-        for r in range(rows):
+        for r, runs in enumerate(raster.runs()):
             segments = [Segment(labels[r].rjust(GUTTER - 1)[: GUTTER - 1], axis),
                         Segment("┤" if labels[r] else "│", axis)]
-            for layer, text in raster.row_runs(r):
-                segments.append(Segment(text, styles[layer] if layer >= 0 else base))
+            segments.extend(Segment(text, styles[layer] if layer >= 0 else base)
+                            for layer, text in runs)
             strips.append(Strip(segments, width))
         x_labels = self._x_labels(cols, xlim) if self.show_x_axis else ""
         if self.show_x_axis:
