@@ -106,14 +106,26 @@ class StatusBar(Horizontal):
     def __init__(self, *, id: str | None = None) -> None:  # noqa: A002
         super().__init__(id=id)
         self._shown: tuple[str, int] | None = None
+        self._inputs: tuple[object, ...] | None = None
 
     def compose(self) -> ComposeResult:
         yield Static(id="status-left")
         yield Static(f"{ESTOP_LABEL}: E-STOP", id="status-estop")
 
     def show(self, snap: LinkSnapshot, *, replay: str = "") -> None:
-        text = status_text(snap, replay=replay, wide=self.size.width >= 150,
-                           loading=getattr(self.app, "replay_loading", ""))
+        wide = self.size.width >= 150
+        loading = getattr(self.app, "replay_loading", "")
+        # what status_text reads, as it shows it: the same inputs make the same bar, so the
+        # text is not rebuilt on every tick (a clock at 0.1 s changes it at most every tick)
+        rec = snap.recording
+        inputs = (snap.health, snap.state, snap.flags, replay, wide, loading,
+                  fmt_duration(snap.device_time_s) if snap.device_time_s is not None else None,
+                  (fmt_bytes(rec.size_bytes), rec.path.name) if rec and rec.active else None,
+                  snap.identity, snap.reason)
+        if inputs == self._inputs:
+            return
+        self._inputs = inputs
+        text = status_text(snap, replay=replay, wide=wide, loading=loading)
         key = (text.plain, hash(tuple((s.start, s.end, str(s.style)) for s in text.spans)))
         if key != self._shown:  # repaint only on change: this runs at the UI's tick rate
             self._shown = key
