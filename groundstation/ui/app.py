@@ -31,6 +31,7 @@ from textual.binding import Binding, BindingType
 from textual.command import CommandPalette
 from textual.css.query import NoMatches
 from textual.screen import Screen
+from textual.widget import AwaitMount
 
 from groundstation.errors import CommandRefused, GroundStationError
 from groundstation.store import LogEntry
@@ -107,6 +108,7 @@ class GroundStationApp(App[int]):
         "replay": ReplayScreen,
     }
     DEFAULT_MODE = "dashboard"
+    _resuming_built = False  # inside switch_mode to a screen built before (no delay_update)
     # Keys that move focus or act on the dashboard are *app* priority bindings: the app runs
     # them while it routes keys, so in a burst (a paste, tmux send-keys "Tab 2 Enter") the keys
     # after them already see the new focus. As screen bindings they would run later, in the
@@ -738,6 +740,20 @@ class GroundStationApp(App[int]):
     async def action_show(self, mode: str) -> None:
         if self.current_mode != mode:
             await self.switch_mode(mode)
+
+    def switch_mode(self, mode: str) -> AwaitMount:
+        # Textual holds every switch's first frame back 50 ms (delay_update) to mask a screen
+        # being built; a screen built before, resumed as it was, has nothing to mask, and the
+        # 50 ms were half of a switch's keystroke-to-screen time (issue 17)
+        self._resuming_built = mode != self.current_mode and mode in self.views
+        try:
+            return super().switch_mode(mode)
+        finally:
+            self._resuming_built = False
+
+    def delay_update(self, delay: float = 0.05) -> None:
+        if not self._resuming_built:
+            super().delay_update(delay)
 
     def action_help(self) -> None:
         if not isinstance(self.screen, HelpScreen):

@@ -6,6 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from textual.app import App
 from textual.widgets import DataTable, Input
 from ui_support import log_texts, screen_text, wait_until
 
@@ -382,3 +383,22 @@ async def test_the_path_is_redrawn_only_when_its_points_change(make_fake_app) ->
                                                                  speed_mm_s=300),
                                                      Pose(0.0, 0.0, 0.0)))
         assert path.renders == renders + 2
+
+
+async def test_a_screen_built_before_is_switched_to_without_textuals_delay(
+        make_fake_app, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Textual's switch_mode holds the next frame back 50 ms to mask a screen being built;
+    # only a first visit builds one
+    delays: list[float] = []
+    monkeypatch.setattr(App, "delay_update", lambda self, delay=0.05: delays.append(delay))
+    app = make_fake_app()
+    async with app.run_test(size=(100, 30)) as pilot:
+        await ready(pilot, app)
+        await app.switch_mode("log")  # first visit: built now, behind the delay
+        assert len(delays) == 1
+        await app.switch_mode("dashboard")
+        await app.switch_mode("log")
+        assert len(delays) == 1
+        await pilot.pause()
+        text = screen_text(app)  # the log screen, drawn whole: no plot left over
+        assert "connected:" in text and "Yaw [deg]" not in text
