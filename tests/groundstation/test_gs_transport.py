@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import socket
 import threading
+from collections.abc import Iterator
 
 import pytest
 from gs_fakedevice import PtyPort
@@ -81,46 +82,43 @@ def test_memory_pair_drops_whole_frames_deterministically() -> None:
     assert len(frames) + dropped1 == 99
 
 
-def test_pty_read_takes_all_that_waits_in_one_chunk() -> None:
-    port = PtyPort()
-    try:
-        with SerialTransport(port.path, 115200) as t:
-            port.write(b"a" * 100 + b"\x00")
-            got = t.read()
-            while len(got) < 101:  # (the pty may hand it over in parts, never more)
-                got += t.read()
-            assert got == b"a" * 100 + b"\x00"
-            assert t.read() == b""  # nothing waiting: empty after the poll timeout
-    finally:
-        port.close()
-
-
-def test_a_pty_whose_device_side_went_away_is_a_port_error() -> None:
+@pytest.fixture
+def pty_transport() -> Iterator[tuple[PtyPort, SerialTransport]]:
+    """A pty's device end and the host's transport on it, open."""
     port = PtyPort()
     t = SerialTransport(port.path, 115200)
     t.open()
-    try:
-        port.close()  # the emulator exited: the slave reads EIO (or nothing) from now on
-        with pytest.raises(PortError):
-            for _ in range(100):
-                t.read()
-    finally:
-        t.close()
+    yield port, t
+    t.close()
+    port.close()
 
 
-def test_close_wakes_a_blocked_pty_read() -> None:
-    port = PtyPort()
-    t = SerialTransport(port.path, 115200)
-    t.open()
+def test_pty_read_takes_all_that_waits_in_one_chunk(pty_transport) -> None:
+    port, t = pty_transport
+    port.write(b"a" * 100 + b"\x00")
+    got = t.read()
+    while len(got) < 101:  # (the pty may hand it over in parts, never more)
+        got += t.read()
+    assert got == b"a" * 100 + b"\x00"
+    assert t.read() == b""  # nothing waiting: empty after the poll timeout
+
+
+def test_a_pty_whose_device_side_went_away_is_a_port_error(pty_transport) -> None:
+    port, t = pty_transport
+    port.close()  # the emulator exited: the slave reads EIO (or nothing) from now on
+    with pytest.raises(PortError):
+        for _ in range(100):
+            t.read()
+
+
+def test_close_wakes_a_blocked_pty_read(pty_transport) -> None:
+    _, t = pty_transport
     got: list[object] = []
     reader = threading.Thread(target=lambda: got.append(_read_until_closed(t)))
-    try:
-        reader.start()
-        t.close()
-        reader.join(5)
-        assert not reader.is_alive() and got == [LinkClosed]
-    finally:
-        port.close()
+    reader.start()
+    t.close()
+    reader.join(5)
+    assert not reader.is_alive() and got == [LinkClosed]
 
 
 def _read_until_closed(t: SerialTransport) -> object:
