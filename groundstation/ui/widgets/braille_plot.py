@@ -114,6 +114,8 @@ class BraillePlot(Widget):
         self._styles: tuple[Style, Style, Style, Style] | None = None
         self._series_styles: dict[str, Style] = {}
         self._cache_key: tuple[int, int] | None = None
+        self._rows: list[tuple[str, list[tuple[int, str]], Strip]] = []  # as last built
+        self._rows_look: object = None  # (width, styles) the rows were built with
         self.renders = 0  # how many times the canvas was rebuilt (tests check "only on change")
 
     # --- data -------------------------------------------------------------------------------
@@ -234,12 +236,24 @@ class BraillePlot(Widget):
         styles = [self._series_style(s.color) for s in self._series]
         raster = canvas.raster()
         labels = self._y_labels(ylim, rows)
+        # a row drawn as before (a flat trace, blank space, a path that moved elsewhere) keeps
+        # its strip: no segments or strip built again, and the change check is an identity
+        look = (width, base, axis, tuple(styles))
+        before = self._rows if self._rows_look == look else []
+        kept: list[tuple[str, list[tuple[int, str]], Strip]] = []
         for r, runs in enumerate(raster.runs()):
-            segments = [Segment(labels[r].rjust(GUTTER - 1)[: GUTTER - 1], axis),
-                        Segment("┤" if labels[r] else "│", axis)]
-            segments.extend(Segment(text, styles[layer] if layer >= 0 else base)
-                            for layer, text in runs)
-            strips.append(Strip(segments, width))
+            label = labels[r]
+            if r < len(before) and before[r][0] == label and before[r][1] == runs:
+                strip = before[r][2]
+            else:
+                segments = [Segment(label.rjust(GUTTER - 1)[: GUTTER - 1], axis),
+                            Segment("┤" if label else "│", axis)]
+                segments.extend(Segment(text, styles[layer] if layer >= 0 else base)
+                                for layer, text in runs)
+                strip = Strip(segments, width)
+            kept.append((label, runs, strip))
+            strips.append(strip)
+        self._rows, self._rows_look = kept, look
         x_labels = self._x_labels(cols, xlim) if self.show_x_axis else ""
         if self.show_x_axis:
             strips.append(Strip([Segment(" " * (GUTTER - 1) + "└", axis),
