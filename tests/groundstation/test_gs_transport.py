@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import socket
+import threading
+from collections.abc import Iterator
 
 import pytest
 from gs_fakedevice import PtyPort
@@ -78,3 +80,50 @@ def test_memory_pair_drops_whole_frames_deterministically() -> None:
     assert 20 < len(frames) < 80
     assert all(len(f) == 2 and f[0] == f[1] for f in frames)  # frames are whole or gone
     assert len(frames) + dropped1 == 99
+
+
+@pytest.fixture
+def pty_transport() -> Iterator[tuple[PtyPort, SerialTransport]]:
+    """A pty's device end and the host's transport on it, open."""
+    port = PtyPort()
+    t = SerialTransport(port.path, 115200)
+    t.open()
+    yield port, t
+    t.close()
+    port.close()
+
+
+def test_pty_read_takes_all_that_waits_in_one_chunk(pty_transport) -> None:
+    port, t = pty_transport
+    port.write(b"a" * 100 + b"\x00")
+    got = t.read()
+    while len(got) < 101:  # (the pty may hand it over in parts, never more)
+        got += t.read()
+    assert got == b"a" * 100 + b"\x00"
+    assert t.read() == b""  # nothing waiting: empty after the poll timeout
+
+
+def test_a_pty_whose_device_side_went_away_is_a_port_error(pty_transport) -> None:
+    port, t = pty_transport
+    port.close()  # the emulator exited: the slave reads EIO (or nothing) from now on
+    with pytest.raises(PortError):
+        for _ in range(100):
+            t.read()
+
+
+def test_close_wakes_a_blocked_pty_read(pty_transport) -> None:
+    _, t = pty_transport
+    got: list[object] = []
+    reader = threading.Thread(target=lambda: got.append(_read_until_closed(t)))
+    reader.start()
+    t.close()
+    reader.join(5)
+    assert not reader.is_alive() and got == [LinkClosed]
+
+
+def _read_until_closed(t: SerialTransport) -> object:
+    try:
+        while True:
+            t.read()
+    except LinkClosed:
+        return LinkClosed

@@ -10,6 +10,7 @@ from textual.screen import Screen
 from textual.widget import Widget
 
 from groundstation.ui.backend import LinkSnapshot
+from groundstation.ui.compositor import UpdateCompositor
 from groundstation.ui.widgets.plots import PathPlot, TimePlots
 from groundstation.ui.widgets.status_bar import StatusBar
 
@@ -37,6 +38,12 @@ class GsScreen(Screen[None]):
     """A screen the app refreshes on its timer with :meth:`tick`."""
 
     AUTO_FOCUS = ""  # nothing focused: letter keys act at once; Tab moves into the fields
+
+    def __init__(self, name: str | None = None, id: str | None = None,  # noqa: A002
+                 classes: str | None = None) -> None:
+        super().__init__(name, id, classes)
+        # a frame renders only the rows of each widget that changed (see UpdateCompositor)
+        self._compositor = UpdateCompositor()
 
     @property
     def gs(self) -> GroundStationApp:
