@@ -48,7 +48,13 @@ def make_fake_app(tmp_path, replay_clock: FakeClock) -> Callable[..., GroundStat
 
 @pytest.fixture
 def emulator_backend() -> Iterator[LinkBackend]:
-    """The real link layer with the embedded emulator (a child process on a pty), 10x speed."""
-    backend = LinkBackend(None, speedup=10, seed=3)
+    """The real link layer with the embedded emulator (a child process on a pty), 10x speed.
+
+    Its failsafe is the longest the firmware allows (10 s of device time, 1 s of wall time at
+    10x): the default 500 ms is 50 ms of wall time here, which any stall of this loaded test
+    process outlasts (a scale calibration was aborted ABORTED_FAILSAFE in a CI run). No test
+    on this fixture is about the failsafe; tests/robustness and the conformance suite are."""
+    backend = LinkBackend(None, speedup=10, seed=3,
+                          emulator_args=("--param", "failsafe_timeout=10000"))
     yield backend
     backend.close()
