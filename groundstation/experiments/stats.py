@@ -9,7 +9,7 @@ paper (BRIEF section 7: verdicts must be able to fail).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 _T975 = (12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179,
@@ -73,6 +73,12 @@ class Spread:
         if self.n == 1:
             return f"{self.mean:.{digits}f}{tail}"
         return f"{self.mean:.{digits}f} ± {self.std:.{digits}f}{tail}"
+
+
+def paired_difference(minuend: Mapping[int, float], subtrahend: Mapping[int, float]) -> Spread:
+    """Per seed ``minuend - subtrahend`` over the seeds both have (common random numbers: the
+    paired comparison of two settings), in the seeds' order in ``minuend``."""
+    return Spread.of(minuend[k] - subtrahend[k] for k in minuend if k in subtrahend)
 
 
 def versus_paper(result: Spread, paper: float) -> str | None:

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from groundstation.experiments.plan import Job, Options, RunRecord, straight_task
-from groundstation.experiments.stats import Spread, welch
+from groundstation.experiments.stats import Spread, paired_difference, welch
 
 NAME = "straight"
 TITLE = "Straight runs (Fig. 7 and Fig. 8)"
@@ -116,7 +116,7 @@ def _unpaired(records: Sequence[RunRecord]) -> tuple[Spread, Spread, tuple[float
 def _enc_minus_gyro(records: Sequence[RunRecord]) -> Spread:
     g = _final_by_seed(records, True, SPEEDS_M_S[-1])
     e = _final_by_seed(records, False, SPEEDS_M_S[-1])
-    return Spread.of(e[k] - g[k] for k in g if k in e)
+    return paired_difference(e, g)
 
 
 def _paired(records: Sequence[RunRecord]) -> tuple[int, int]:

@@ -15,7 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from groundstation.experiments.plan import Job, Options, RunRecord, straight_task
-from groundstation.experiments.stats import Spread
+from groundstation.experiments.stats import Spread, paired_difference
 
 NAME = "thermal"
 TITLE = "Temperature compensation on long runs"
@@ -68,9 +68,9 @@ def summarise(records: Sequence[RunRecord], opts: Options) -> Summary:
     off, on = lat.get(0, {}), lat.get(TC_UDPS_K, {})
     h_off, h_on = head.get(0, {}), head.get(TC_UDPS_K, {})
     return Summary(distance(opts), Spread.of(off.values()), Spread.of(on.values()),
-                   Spread.of(off[k] - on[k] for k in off if k in on),
+                   paired_difference(off, on),
                    Spread.of(h_off.values()), Spread.of(h_on.values()),
-                   Spread.of(h_on[k] - h_off[k] for k in h_off if k in h_on), Spread.of(dur))
+                   paired_difference(h_on, h_off), Spread.of(dur))
 
 
 def warmup_heading_deg(slope_dps_per_c: float, warmup_c: float, tau_s: float,

@@ -22,7 +22,7 @@ from groundstation.experiments.plan import (
     RunRecord,
     scale_calibration_task,
 )
-from groundstation.experiments.stats import Spread
+from groundstation.experiments.stats import Spread, paired_difference
 from groundstation.moves import MoveSpec
 
 DEFAULT_EB = 1.01
@@ -107,7 +107,7 @@ class Summary:
     def paired(self, better: str, worse: str) -> Spread:
         """Per seed: mean |error| of ``worse`` minus that of ``better`` (positive: better)."""
         a, b = self.per_seed_abs.get(better, {}), self.per_seed_abs.get(worse, {})
-        return Spread.of(b[k] - a[k] for k in a if k in b)
+        return paired_difference(b, a)
 
 
 def _phase_runs(records: Sequence[RunRecord], phase: str, eb: float = 0.0) -> list[RunRecord]:
@@ -141,7 +141,7 @@ def summarise(records: Sequence[RunRecord], opts: Options) -> Summary:
         runs = _phase_runs(records, "encoders", 0.0 if eb == DEFAULT_EB else eb)
         enc = _per_seed(runs, sweep)
         per_seed[f"eb{eb:g}"] = enc
-        eb_sweep[eb] = Spread.of(enc[k] - gyro_sweep[k] for k in enc if k in gyro_sweep)
+        eb_sweep[eb] = paired_difference(enc, gyro_sweep)
     return Summary(rows, phases, _scale_residual(records), per_seed, eb_sweep)
 
 
