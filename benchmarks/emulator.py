@@ -214,8 +214,14 @@ def _served(quick: bool) -> dict[str, Any]:
         finally:
             link.close()
     dev_s = u32_diff(d1, d0) / 1e3
+    periods = max(1, s1["periods"] - s0["periods"])
     return {"rtf": dev_s / (t1 - t0), "device_s": dev_s, "wall_s": t1 - t0,
             "lockstep_stalls": s1["lockstep"]["stalls"] - s0["lockstep"]["stalls"],
+            # wall time the emulator's clock waited, by reason (the rest it ran periods)
+            "blocked_share": {k: (v - s0["blocked_s"][k]) / (t1 - t0)
+                              for k, v in s1["blocked_s"].items()},
+            "port_writes_per_period": (s1["host_buffer"]["writes"]
+                                       - s0["host_buffer"]["writes"]) / periods,
             "server_rtf_since_start": s1["real_time_factor"], "state_at_end": state}
 
 
@@ -278,8 +284,10 @@ def run(quick: bool) -> Section:
             served["rtf"], "x",
             f"device time seen by the host over {served['wall_s']:.1f} s during CMD_STRAIGHT "
             f"(emulator in a child process, Link at 115200 baud); "
-            f"{served['lockstep_stalls']} lockstep stalls, {stall_rate:.1f} per device second "
-            "(see below)")
+            f"{served['lockstep_stalls']} lockstep stalls, {stall_rate:.1f} per device second, "
+            f"{100 * served['blocked_share']['lockstep']:.0f} % of the wall time waiting for "
+            f"the host's echo (see below); {served['port_writes_per_period']:.2f} port writes "
+            "per servo period")
     peer = statistics.median(around)
     sec.add("pty_vs_inprocess_ratio", "served on a pty / in-process, same minute",
             served["rtf"] / peer if peer > 0 else None, "x",
@@ -299,7 +307,17 @@ def run(quick: bool) -> Section:
         "measure the host's and the emulator's thread wake-ups on this machine, not a "
         "protocol cost; fewer need a host that echoes sooner (a shorter step) or is woken "
         "sooner, not a faster emulator. Since issue 17 host bytes are parsed one servo "
-        "period sooner (runtime/engine.py), which gives each echo 10 ms more slack.")
+        "period sooner (runtime/engine.py), which gives each echo 10 ms more slack. The "
+        "figure above gives the share of the window the emulator's clock spent waiting for "
+        "the echo (`blocked_s` in the server's stats); the rest it ran periods. What the "
+        "served loop spends beyond the in-process one is its port: a pty read each period "
+        "that found nothing cost it 4-20 % more CPU per period (side by side in one process, "
+        "the more the busier the machine: the tty layer's work, not the system call), so the "
+        "port is read only when epoll says input is there; a write each period cost about "
+        "5-10 % more, so unpaced it writes only what the host acts on: the period in which "
+        "the device time passes the latest echo by 50 ms (the host's next HEARTBEAT; and the "
+        "next period if a frame was cut), before every wait, else at most 4 ms of wall time "
+        "apart.")
 
     progress("emulator: batch of 8")
     batch = [Driver(10 + i) for i in range(8)]

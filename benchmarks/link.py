@@ -205,5 +205,11 @@ def run(quick: bool) -> Section:
         "target allows two servo periods and 5 ms above the wire time. (Until issue 17 the "
         "bytes went on the line at the start of the next period to run and were parsed one "
         "period later: 10-20 ms above the wire time.) The ratio to the wire time therefore "
-        "grows with the baud rate.")
+        "grows with the baud rate. `python -m benchmarks.rtt_trace` splits round trips into "
+        "the emulator's read, the period that parsed the request, the answer's place in the "
+        "TX queue (behind at most one TELEMETRY and one SIM_TRUTH, SPEC §8), the emulator's "
+        "write and the host's wake-up: what is neither the wire nor the period boundary is "
+        "the wake-up of the emulator's and the host's threads, each through the kernel's tty "
+        "work. The emulator writes each frame when its delimiter is due (before issue 17: "
+        "bursts at least 1 ms apart).")
     return sec

@@ -70,6 +70,21 @@ class OutQueue:
             return None
         return self._chunks[0][0][self._head]
 
+    def next_end_due(self) -> int | None:
+        """Due time of the first frame delimiter (0x00) not yet ready, else of the last byte
+        queued: when the host can next use what is on its way (a frame is of no use to it
+        before its delimiter)."""
+        head = self._head
+        for times, data in self._chunks:
+            end = data.find(0, head)
+            if end >= 0:
+                return times[end]
+            head = 0
+        if not self._chunks:
+            return None
+        times, _ = self._chunks[-1]
+        return times[-1]
+
     @property
     def ready(self) -> bytearray:
         return self._ready

@@ -4,6 +4,10 @@ A fresh pty slave is canonical and echoes, so it is put in raw mode at once; the
 its own descriptor of the slave open for its whole life, because reads on the master fail with
 EIO whenever no descriptor of the slave is open (between two clients). A pty moves bytes as fast
 as the kernel copies them, at whatever baud the client sets: pacing is the UART model's job.
+
+The master is read only when epoll says input is there (Linux): the server looks for host
+bytes every servo period, and a pty read that finds none costs several times an epoll look (the
+tty layer's locks and buffer flush, then an exception); epoll answers from its ready list.
 """
 
 from __future__ import annotations
@@ -11,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import os
+import select
 import tty
 
 from .errors import ServePortError
@@ -24,10 +29,14 @@ class PtyPort:
             self._master, self._slave = os.openpty()
         except OSError as exc:
             raise ServePortError(f"cannot open a pty pair: {exc}") from exc
+        self._input: select.epoll | None = None
         try:
             tty.setraw(self._slave)
             os.set_blocking(self._master, False)
             self.address = os.ttyname(self._slave)
+            if hasattr(select, "epoll"):
+                self._input = select.epoll()
+                self._input.register(self._master, select.EPOLLIN)
         except OSError as exc:
             self.close()
             raise ServePortError(f"cannot set up the pty: {exc}") from exc
@@ -46,13 +55,18 @@ class PtyPort:
         return False
 
     def read(self, max_bytes: int) -> bytes:
+        waiting = self._input
         try:
+            if waiting is not None and not waiting.poll(0):
+                return b""
             return os.read(self._master, max_bytes)
         except BlockingIOError:
             return b""
         except OSError as exc:
             if exc.errno == errno.EIO:  # no slave descriptor open: cannot happen while we hold one
                 return b""
+            raise ServePortError(f"pty read: {exc}") from exc
+        except ValueError as exc:  # the epoll object was closed under us (close())
             raise ServePortError(f"pty read: {exc}") from exc
 
     def write(self, data: bytes | bytearray | memoryview) -> int:
@@ -69,6 +83,9 @@ class PtyPort:
         pass
 
     def close(self) -> None:
+        if self._input is not None:
+            self._input.close()
+            self._input = None
         for name in ("_master", "_slave"):
             fd = getattr(self, name, None)
             if fd is not None:

@@ -5,9 +5,10 @@ Time. The device's clock is the only clock of the simulation. The server runs on
 
 - **pacing**: with a speed-up factor X (1 = real time), device time t is due at wall time
   ``t / X`` after the start; a period runs when its *start* is due, and the bytes it sends are
-  written to the port when the simulated time at which each reaches the host is due, in small
-  bursts (every 1 ms of wall time or so). ``max`` has no pacing. After any stall the mapping is
-  rebased to "now" instead of catching up in a burst.
+  written to the port when the simulated time at which each reaches the host is due, a frame
+  at a time (when a frame's delimiter is due, with every byte due by then). ``max`` has no
+  pacing (its bytes are written once the host acts on them: see ``_output_wanted``). After
+  any stall the mapping is rebased to "now" instead of catching up in a burst.
 - **lockstep** (accelerated modes, SPEC section 7): see :mod:`.lockstep`.
 - **back-pressure** (accelerated modes only): while the host is alive (a valid frame within
   1 s of wall time) and the host buffer is half full because the host does not read fast
@@ -42,6 +43,7 @@ from collections.abc import Callable
 from typing import Any
 
 from protocol import Capability
+from protocol.timing import LOCKSTEP_STEP_MS, u32_signed
 
 from .clock import (
     PERIOD_MS,
@@ -72,7 +74,13 @@ def host_buffer_bytes(baud: int) -> int:
     only 44 ms at 921600)."""
     return max(OUT_QUEUE_LIMIT, baud // 10 // 4)
 IO_INTERVAL_S = 0.001
-"""How often the port is serviced while periods run back to back, and the write-burst spacing."""
+"""How often the port is serviced while paced periods run back to back (catching up)."""
+UNPACED_WRITE_MAX_S = 0.004
+"""Unpaced, the longest that queued bytes wait for a write (see _output_wanted): under lockstep
+the host's echoes bring a write every cycle of the window anyway, well within this."""
+DUE_SLACK_S = 20e-6
+"""A wake-up for a byte's due time comes this much after it, so that the due time computed back
+from the wall clock (truncated to a line unit) is not a hair short of it."""
 
 
 class Blocked(enum.Enum):
@@ -152,6 +160,12 @@ class EmulatorServer:
         self._listen_fd: int | None = None
         self._resync = False  # the clock was held back: rebase pacing before the next period
         self._escapes_logged = 0
+        self._written_wall = -math.inf  # when the port was last written
+        self.port_writes = 0
+        self._wrote_whole_frames = False  # the latest write ended with a frame's delimiter
+        # wall seconds spent waiting, by reason (where a served emulator's time goes)
+        self.blocked_s: dict[str, float] = {b.value: 0.0 for b in Blocked}
+        self.blocked_waits: dict[str, int] = {b.value: 0 for b in Blocked}
 
     # --- life cycle ------------------------------------------------------------------------
 
@@ -264,10 +278,13 @@ class EmulatorServer:
             "real_time_factor": self._meter.factor,
             "periods": e.periods,
             "uart": e.stats.as_dict(),
-            "host_buffer": {"written": e.out.written, "dropped_full": e.out.dropped,
+            "host_buffer": {"written": e.out.written, "writes": self.port_writes,
+                            "dropped_full": e.out.dropped,
                             "dropped_no_host": self.dropped_no_host, "queued": len(e.out)},
             "lockstep": {"enabled": self._lockstep.enabled, **self._lockstep.stats.as_dict(),
                          "clock_rebases": self._clock.rebases},
+            "blocked_s": dict(self.blocked_s),
+            "blocked_waits": dict(self.blocked_waits),
             "link": {"cut": self.link.is_cut, "to_device": self.link.to_device.stats.as_dict(),
                      "to_host": self.link.to_host.stats.as_dict()},
         }
@@ -368,9 +385,11 @@ class EmulatorServer:
         while not self._stop:
             now = clock.now()
             if now >= next_io:
-                self._service(sel, port, now)
-                # Unpaced, serve the port every period: the host must see the device's time
-                # (and answer with its echo) before the lockstep window runs out.
+                # Unpaced, serve the port every period: host bytes are taken in at once, and
+                # the host sees the device's time (and answers with its echo) before the
+                # lockstep window runs out; writes that nothing waits for are gathered
+                self._service(sel, port, now,
+                              write=not clock.unpaced or self._output_wanted(now))
                 next_io = now if clock.unpaced else now + IO_INTERVAL_S
             why = self.advance(now)
             if why is None:
@@ -421,8 +440,30 @@ class EmulatorServer:
         else:
             self._armed.pop(fd, None)
 
-    def _service(self, sel: selectors.BaseSelector, port: Port, now: float) -> bool:
-        """Accept clients, read host bytes, write due bytes; True if host bytes were read."""
+    def _output_wanted(self, now: float) -> bool:
+        """Unpaced: whether the bytes queued should go to the port now, or may wait for the
+        next period. Each write costs the served loop some 5-10 % of a period (the tty layer's
+        work, and the host it wakes), and under lockstep the host acts on the device's time
+        only when it has seen it pass the latest echo by LOCKSTEP_STEP_MS (SPEC section 7: its
+        next HEARTBEAT). So the period that passes that mark is written at once (what a period
+        queued carries its start's time), and the next one too if the first write stopped
+        inside a frame (the frame carrying the time may end there); else bytes wait, until
+        the device reaches the window's edge, where it waits and so writes everything, or
+        for UNPACED_WRITE_MAX_S of wall time (a command's answer)."""
+        if now - self._written_wall >= UNPACED_WRITE_MAX_S or not self._lockstep.enabled:
+            return True
+        echo = self.device.host_echo_time_ms
+        if echo is None:
+            return True
+        ahead = u32_signed(self.device.time_ms - PERIOD_MS, echo) - LOCKSTEP_STEP_MS
+        if ahead < 0:
+            return False
+        return ahead < PERIOD_MS or (ahead < 2 * PERIOD_MS and not self._wrote_whole_frames)
+
+    def _service(self, sel: selectors.BaseSelector, port: Port, now: float, *,
+                 write: bool = True) -> bool:
+        """Accept clients, read host bytes, write due bytes (unless ``write`` is False); True
+        if host bytes were read."""
         engine = self._engine
         if self._listen_fd is not None and port.accept():
             engine.fresh_link()
@@ -432,14 +473,18 @@ class EmulatorServer:
         try:
             room = engine.rx.room
             while room > 0:
-                data = port.read(min(room, READ_CHUNK))
+                want = min(room, READ_CHUNK)
+                data = port.read(want)
                 if not data:
                     break
                 engine.feed_host(data)
                 read = True
                 self.rx_bytes_read += len(data)
                 room -= len(data)
-            self._write_due(port, now)
+                if len(data) < want:  # the port had no more: a second look would find none
+                    break
+            if write:
+                self._write_due(port, now)
         except PortClosed as exc:
             log.info("link closed: %s", exc)
             self._arm(sel, None, 0)
@@ -473,6 +518,9 @@ class EmulatorServer:
             out.consume(len(ready))
             return
         n = port.write(ready)
+        self._written_wall = now
+        self.port_writes += 1
+        self._wrote_whole_frames = n == len(ready) and ready[-1] == 0
         if n:
             out.consume(n)
 
@@ -488,18 +536,24 @@ class EmulatorServer:
                 deadline = gone
         out = engine.out
         if not clock.unpaced and len(out) > len(out.ready):
-            due = out.next_due()
+            # wake when the next frame's last byte is due, not for every byte: a frame is of
+            # no use to the host before its delimiter, so it gets each frame in one write, as
+            # soon as the frame is whole (the bytes' due times are the UART model's, unchanged)
+            due = out.next_end_due()
             if due is not None:
-                deadline = min(deadline, max(clock.wall_at(self.timing.to_s(due)),
-                                             now + IO_INTERVAL_S))
+                deadline = min(deadline, clock.wall_at(self.timing.to_s(due)) + DUE_SLACK_S)
         events = 0
         if engine.rx.room > 0:
             events |= selectors.EVENT_READ
         if out.ready and port.connected:
             events |= selectors.EVENT_WRITE
         self._arm(sel, port.data_fileno(), events)
-        timeout = None if deadline == math.inf else max(0.0, deadline - clock.now())
-        for key, _ in sel.select(timeout):
+        t0 = clock.now()
+        timeout = None if deadline == math.inf else max(0.0, deadline - t0)
+        ready = sel.select(timeout)
+        self.blocked_s[why.value] += clock.now() - t0
+        self.blocked_waits[why.value] += 1
+        for key, _ in ready:
             if key.data == "wake":
                 with contextlib.suppress(BlockingIOError):
                     while os.read(self._wake_r, 4096):

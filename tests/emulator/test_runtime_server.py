@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import select
 
 import pytest
 
@@ -10,6 +11,7 @@ import protocol as p
 from firmware_emulator.config import EmulatorConfig
 from firmware_emulator.runtime import EmulatorServer, FaultConfig, RuntimeConfigError
 from firmware_emulator.runtime.errors import ServerStateError
+from firmware_emulator.runtime.pty_port import PtyPort
 from firmware_emulator.runtime.server import Blocked
 
 
@@ -134,3 +136,19 @@ def test_bad_options_are_refused(fake_device) -> None:
         EmulatorServer(None, isr_interval_us=0, device_factory=make)
     with pytest.raises(RuntimeConfigError):
         EmulatorServer(None, faults=FaultConfig(drop=2.0), device_factory=make)
+
+
+def test_the_pty_port_reads_what_the_client_wrote_and_nothing_else() -> None:
+    port = PtyPort()
+    client = os.open(port.address, os.O_RDWR | os.O_NOCTTY)
+    try:
+        assert port.read(64) == b""
+        os.write(client, b"abc")
+        fd = port.data_fileno()
+        assert fd is not None
+        assert select.select([fd], [], [], 5.0)[0]  # the tty layer hands the bytes over
+        assert port.read(64) == b"abc"
+        assert port.read(64) == b""
+    finally:
+        os.close(client)
+        port.close()

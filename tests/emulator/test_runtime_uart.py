@@ -187,3 +187,15 @@ def test_outqueue_is_bounded_and_counts_drops() -> None:
     q.promote(None)
     assert bytes(q.ready) == b"efghij"
     assert q.written == 4
+
+
+def test_outqueue_next_end_due_is_the_next_frame_delimiter() -> None:
+    q = OutQueue()
+    assert q.next_end_due() is None
+    q.push(range(10, 15), b"ab\x00cd")  # a frame ends at 12, the next one is under way
+    q.push(range(15, 18), b"e\x00f")
+    assert q.next_end_due() == 12
+    q.promote(12)  # the first frame is ready: the next end is in the second chunk
+    assert bytes(q.ready) == b"ab\x00" and q.next_end_due() == 16
+    q.promote(16)
+    assert q.next_end_due() == 17  # no delimiter left: the last byte queued
