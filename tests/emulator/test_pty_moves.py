@@ -116,8 +116,10 @@ def test_failsafe_stops_the_motors_when_the_link_is_cut(robot) -> None:
     # 500 ms of device time without host frames: the firmware must have stopped everything.
     assert server.wait_device_time(cut_ms + 1500, timeout=10)
     restore_ms = server.device.time_ms  # read before restoring: it ends no earlier
-    server.link.cut(False)
+    # Marked before restoring: the host's next heartbeat may clear the failsafe (and its EVENT
+    # arrive) before this thread runs again, so a mark taken after could miss it.
     back = host.mark()
+    server.link.cut(False)
     tel = host.wait_msg(p.Telemetry, lambda t: t.time_ms > cut_ms + 1500, since=back)
     assert tel is not None
     assert tel.msg.cmd_left_mm_s == tel.msg.cmd_right_mm_s == 0
