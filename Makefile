@@ -3,6 +3,10 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 comma := ,
+# Let Python cache compiled modules even where the environment says not to (this machine's does):
+# otherwise every test worker and every emulator process a test starts compiles the tree again,
+# a third of the quick suite's CPU time (`pytest -m "not slow"`: 184 CPU s without, 130 with).
+unexport PYTHONDONTWRITEBYTECODE
 
 # $(VENV)/.installed-EXTRAS: the venv with the package and those extras ('+' between them).
 # Re-installs only when the project's metadata changed, so a second `make test` is quick.
