@@ -56,19 +56,15 @@ def test_turn_both_ways() -> None:
 
 
 @pytest.mark.slow
-def test_polygon_with_closure_clockwise() -> None:
-    t = assert_same([*BOOT, (60, p.CmdPolygon(2, 3, 300, 400, 1, 1))], 1400,
-                    config=EmulatorConfig(seed=4))
+@pytest.mark.parametrize(("polygon", "periods", "seed"), [
+    pytest.param(p.CmdPolygon(2, 3, 300, 400, 1, 1), 1400, 4, id="with_closure_clockwise"),
+    pytest.param(p.CmdPolygon(2, 4, 200, 400, 0, 0), 1560, 5, id="without_closure"),
+])
+def test_polygon(polygon: p.CmdPolygon, periods: int, seed: int) -> None:
+    t = assert_same([*BOOT, (60, polygon)], periods, config=EmulatorConfig(seed=seed))
     res = _move_result(messages(t), 2)
-    assert res.result == R.COMPLETED and res.segments_done == 6
-
-
-@pytest.mark.slow
-def test_polygon_without_closure() -> None:
-    t = assert_same([*BOOT, (60, p.CmdPolygon(2, 4, 200, 400, 0, 0))], 1560,
-                    config=EmulatorConfig(seed=5))
-    res = _move_result(messages(t), 2)
-    assert res.result == R.COMPLETED and res.segments_done == 8
+    # a side and a turn per corner
+    assert res.result == R.COMPLETED and res.segments_done == 2 * polygon.sides
 
 
 def test_calibration_good_and_moved() -> None:

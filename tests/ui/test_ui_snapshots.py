@@ -54,24 +54,14 @@ def test_dashboard_refused_value(snap_compare, make_fake_app) -> None:
 
 
 @pytest.mark.slow
-def test_link_screen(snap_compare, make_fake_app) -> None:
-    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=_ready_then("f3"))
-
-
-@pytest.mark.slow
-def test_params_screen(snap_compare, make_fake_app) -> None:
-    run_before = _ready_then("f4", "down", "down")
-    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=run_before)
-
-
-@pytest.mark.slow
-def test_event_log_screen(snap_compare, make_fake_app) -> None:
-    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=_ready_then("f5"))
-
-
-@pytest.mark.slow
-def test_help_screen(snap_compare, make_fake_app) -> None:
-    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=_ready_then("f1"))
+@pytest.mark.parametrize("keys", [
+    pytest.param(("f3",), id="link"),
+    pytest.param(("f4", "down", "down"), id="params"),
+    pytest.param(("f5",), id="event_log"),
+    pytest.param(("f1",), id="help"),
+])
+def test_screen(snap_compare, make_fake_app, keys: tuple[str, ...]) -> None:
+    assert snap_compare(make_fake_app(), terminal_size=SIZE, run_before=_ready_then(*keys))
 
 
 @pytest.mark.slow

@@ -22,7 +22,7 @@ from groundstation.ui.replay_player import ReplayPlayer
 from groundstation.ui.screens.base import GsScreen, PlotsBody
 from groundstation.ui.widgets.event_log import EventLogView
 from groundstation.ui.widgets.plots import PathPlot, TimePlots
-from groundstation.ui.widgets.seek_bar import SeekBar
+from groundstation.ui.widgets.seek_bar import SEEK_BINDINGS, SeekBar
 from groundstation.ui.widgets.stable_footer import StableFooter
 from groundstation.ui.widgets.status_bar import StatusBar
 
@@ -90,12 +90,7 @@ class ReplayScreen(GsScreen):
         Binding("comma", "step(-1)", "Back", show=False),
         Binding("plus,equals_sign", "faster", "Faster"),
         Binding("minus", "slower", "Slower"),
-        Binding("left", "nudge(-1)", "-1 s", show=False),
-        Binding("right", "nudge(1)", "+1 s", show=False),
-        Binding("shift+left", "nudge(-10)", "-10 s", show=False),
-        Binding("shift+right", "nudge(10)", "+10 s", show=False),
-        Binding("home", "jump(0)", "Start", show=False),
-        Binding("end", "jump(1)", "End", show=False),
+        *SEEK_BINDINGS,
         Binding("t", "goto", "Go to"),
         Binding("ctrl+o", "app.open_replay", "Open"),
     ]

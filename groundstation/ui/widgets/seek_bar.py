@@ -16,6 +16,17 @@ from textual.message import Message
 from textual.reactive import reactive
 from textual.widget import Widget
 
+#: The seek keys (``nudge(seconds)``, ``jump(fraction)``): the bar's when it has the focus, and
+#: the replay screen's (which has the same two actions) when it has not.
+SEEK_BINDINGS: tuple[Binding, ...] = (
+    Binding("left", "nudge(-1)", "-1 s", show=False),
+    Binding("right", "nudge(1)", "+1 s", show=False),
+    Binding("shift+left", "nudge(-10)", "-10 s", show=False),
+    Binding("shift+right", "nudge(10)", "+10 s", show=False),
+    Binding("home", "jump(0)", "Start", show=False),
+    Binding("end", "jump(1)", "End", show=False),
+)
+
 
 class SeekBar(Widget, can_focus=True):
     """``━━━━●────`` over the recording's time span."""
@@ -24,14 +35,7 @@ class SeekBar(Widget, can_focus=True):
     SeekBar { height: 1; width: 1fr; }
     SeekBar:focus { background: $boost; }
     """
-    BINDINGS: ClassVar[list[BindingType]] = [
-        Binding("left", "nudge(-1)", "-1 s", show=False),
-        Binding("right", "nudge(1)", "+1 s", show=False),
-        Binding("shift+left", "nudge(-10)", "-10 s", show=False),
-        Binding("shift+right", "nudge(10)", "+10 s", show=False),
-        Binding("home", "jump(0)", "start", show=False),
-        Binding("end", "jump(1)", "end", show=False),
-    ]
+    BINDINGS: ClassVar[list[BindingType]] = [*SEEK_BINDINGS]
 
     start: reactive[float] = reactive(0.0)
     end: reactive[float] = reactive(1.0)
