@@ -48,6 +48,7 @@ from protocol.messages import SimTruth
 from .device import BUSY_STATES
 from .errors import ConfigError, FirmwareError
 from .firmware.core import DEFAULT_CAPABILITIES, MotorPort, SensorBlock
+from .firmware.fixedpoint import sat16, wrap32
 from .firmware.parameters import ParamStore
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -175,16 +176,6 @@ def _declare(lib: ctypes.CDLL) -> ctypes.CDLL:
 # ---- the firmware -------------------------------------------------------------------------------
 
 
-def _i32(v: int) -> int:
-    """A cumulative 32-bit hardware counter as the board reads it (the core takes differences
-    modulo 2**32, so only the value modulo 2**32 matters)."""
-    return ((v + (1 << 31)) & 0xFFFFFFFF) - (1 << 31)
-
-
-def _sat16(v: int) -> int:
-    return -32768 if v < -32768 else 32767 if v > 32767 else v
-
-
 class NativeParams:
     """The C firmware's parameter values, read-only, in the model's ParamStore interface."""
 
@@ -309,9 +300,11 @@ class NativeFirmware:
         else:
             left, right = block.encoder_counts
             ml, mr = block.measured_speed_mm_s
-            self._period(self._h, 1, int(block.adc_counts.sum()), _i32(int(left)),
-                         _i32(int(right)), _sat16(int(ml)), _sat16(int(mr)),
-                         _i32(int(block.temp_counts)))
+            # the cumulative counters as the board's 32-bit registers read them (the core takes
+            # differences modulo 2**32), the wheel speeds saturated as the motor link sends them
+            self._period(self._h, 1, int(block.adc_counts.sum()), wrap32(int(left)),
+                         wrap32(int(right)), sat16(int(ml)), sat16(int(mr)),
+                         wrap32(int(block.temp_counts)))
         if self._error is not None:
             self._raise_pending()
 
