@@ -191,6 +191,18 @@ class PyFrameEncoder:
         return data
 
 
+_COUNTER = {
+    CrcError: "crc_errors",
+    FramingError: "framing_errors",
+    LengthError: "length_errors",
+    UnknownMessageError: "unknown_ids",
+    VersionError: "version_errors",
+}
+
+#: The decoder's counters of bad frames, which every "receive errors" total adds up.
+ERROR_COUNTERS: tuple[str, ...] = tuple(_COUNTER.values())
+
+
 @dataclass
 class DecoderStats:
     """What a :class:`StreamDecoder` has seen. ``seq_gaps`` counts frames missing by sequence."""
@@ -207,20 +219,11 @@ class DecoderStats:
 
     @property
     def errors(self) -> int:
-        return (self.crc_errors + self.framing_errors + self.length_errors + self.unknown_ids
-                + self.version_errors)
+        return sum(getattr(self, name) for name in ERROR_COUNTERS)
 
     def as_dict(self) -> dict[str, int]:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
-
-_COUNTER = {
-    CrcError: "crc_errors",
-    FramingError: "framing_errors",
-    LengthError: "length_errors",
-    UnknownMessageError: "unknown_ids",
-    VersionError: "version_errors",
-}
 
 #: msg_id -> (class, unpack_from, payload size, decoded frame size) of numeric messages: the
 #: decoder's inlined fast path indexes this list with the id byte (cheaper than a dict look-up).

@@ -30,6 +30,7 @@ from protocol import (
     ResultCode,
     StatusFlags,
 )
+from protocol.framing import ERROR_COUNTERS
 
 
 class Health(enum.Enum):
@@ -95,8 +96,7 @@ class LinkStatsView:
 
     @property
     def rx_errors(self) -> int:
-        return (self.crc_errors + self.framing_errors + self.length_errors + self.unknown_ids
-                + self.version_errors)
+        return sum(getattr(self, name) for name in ERROR_COUNTERS)
 
 
 @dataclass(frozen=True)

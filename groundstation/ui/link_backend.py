@@ -58,6 +58,7 @@ from protocol import (
     Severity,
     StatusFlags,
 )
+from protocol.framing import ERROR_COUNTERS
 
 DEGRADED_WINDOW_S = 2.0  # frames lost or damaged within this window make the link "degraded"
 COMMAND_WAIT_S = 600.0  # a polygon of 24 x 100 m at a crawl still ends well within this
@@ -85,9 +86,7 @@ def stats_view(snap: dict[str, Any], device: Any) -> LinkStatsView:
         rx_frames=rx["frames"], rx_bytes=rx["bytes"], tx_frames=tx["frames"],
         tx_bytes=tx["bytes"], rx_frames_per_s=rx["frames_per_s"],
         rx_bytes_per_s=rx["bytes_per_s"], tx_frames_per_s=tx["frames_per_s"],
-        tx_bytes_per_s=tx["bytes_per_s"], crc_errors=rx["crc_errors"],
-        framing_errors=rx["framing_errors"], length_errors=rx["length_errors"],
-        unknown_ids=rx["unknown_ids"], version_errors=rx["version_errors"],
+        tx_bytes_per_s=tx["bytes_per_s"], **{name: rx[name] for name in ERROR_COUNTERS},
         seq_gaps=rx["seq_gaps"], seq_repeats=rx["seq_repeats"],
         loss_percent=rx["loss_percent"], retransmits=tx["retransmits"],
         command_timeouts=snap["command_timeouts"], link_lost_events=snap["link_lost_events"],

@@ -16,6 +16,7 @@ from collections import Counter, deque
 from dataclasses import asdict, dataclass
 
 from protocol import DecoderStats
+from protocol.framing import ERROR_COUNTERS
 
 
 @dataclass(frozen=True)
@@ -148,8 +149,7 @@ class LinkStats:
     def rx_errors(self) -> int:
         """Bad frames received this session (CRC, framing, length, unknown id, version)."""
         rx = self.rx_session()
-        return (rx["crc_errors"] + rx["framing_errors"] + rx["length_errors"]
-                + rx["unknown_ids"] + rx["version_errors"])
+        return sum(rx[name] for name in ERROR_COUNTERS)
 
     def snapshot(self) -> dict[str, object]:
         """A plain, JSON-serialisable copy of every counter."""
