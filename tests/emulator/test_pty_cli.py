@@ -149,16 +149,19 @@ def test_a_signal_taken_by_any_thread_is_handled(proc, make_host) -> None:
 
 @pytest.mark.slow
 def test_scheduled_cut_trips_the_failsafe(proc, make_host) -> None:
-    # Until the host's first frame the device runs free at max speed (about 100x), so the cut
-    # is late enough (0.5 s of wall time) for the handshake to come first even under load.
-    pr = proc("--speedup", "max", "--fault-cut-at", "60", "--fault-cut-for", "1.5")
+    # The device's clock is held at 0 until the host's first frame (SPEC section 7), and then
+    # runs at most 100 ms ahead of what the host has seen, so the handshake comes long before
+    # a cut at 10 s. Under lockstep "max" is only as fast as the host echoes: a loaded machine
+    # (six of these at once on two cores) ran 1.6x real time, so a cut late in device time
+    # (it was at 60 s) did not end within the wait.
+    pr = proc("--speedup", "max", "--fault-cut-at", "10", "--fault-cut-for", "1.5")
     host = make_host(pr.first_line())
     host.handshake()
-    assert host.seen_ms is not None and host.seen_ms < 60_000, "handshake after the cut began"
-    after = host.wait_msg(DeviceStatus, lambda m: m.time_ms >= 61_500 and m.failsafe_events >= 1,
-                          timeout=20)
+    assert host.seen_ms is not None and host.seen_ms < 10_000, "handshake after the cut began"
+    after = host.wait_msg(DeviceStatus, lambda m: m.time_ms >= 11_500 and m.failsafe_events >= 1,
+                          timeout=60)
     assert after is not None
-    assert not [m for m in host.msgs(Heartbeat) if 60_000 <= m.time_ms < 61_400]
+    assert not [m for m in host.msgs(Heartbeat) if 10_000 <= m.time_ms < 11_400]
     host.close()
     assert pr.stop() == 0
 
