@@ -25,6 +25,7 @@ from firmware_emulator.runtime.faults import FaultConfig, FaultDirection
 from firmware_emulator.runtime.lockstep import HOST_GONE_S, LOCKSTEP_WINDOW_MS
 from firmware_emulator.runtime.uart import FIFO_DEPTH
 from protocol import argtypes
+from protocol.heap import freeze_long_lived
 
 log = logging.getLogger("firmware_emulator")
 
@@ -203,6 +204,7 @@ def _serve(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int:
                                 tcp_port=args.tcp, faults=faults,
                                 isr_interval_us=args.isr_interval_us, lockstep=args.lockstep,
                                 device_factory=factory)
+        freeze_long_lived()  # a full collection would stall the served device's clock
         address = server.start()
     except (EmulatorRuntimeError, EmulatorError) as exc:
         log.error("%s", exc)  # an ArmFault's text is its whole report

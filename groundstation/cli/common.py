@@ -18,6 +18,7 @@ from groundstation.errors import GroundStationError
 from groundstation.link import DEFAULT_BAUD, EmbeddedTransport, Link, make_transport
 from groundstation.recording import Recorder, default_path
 from protocol import argtypes
+from protocol.heap import freeze_long_lived
 
 #: A duration in seconds, > 0 (the shared wording of protocol.argtypes).
 positive_seconds = argtypes.number(0.0, None, "s", lo_open=True, what="a duration")
@@ -138,6 +139,7 @@ def session(args: argparse.Namespace, *, record: Path | None = None,
                 if record is not None else None)
     watch = LinkWatch()
     link = Link(transport, listeners=[watch, *([recorder] if recorder is not None else [])])
+    freeze_long_lived()  # before the link's threads: a full collection stalls all of them
     try:
         link.open()
         if recorder is not None:

@@ -90,6 +90,7 @@ from protocol import (
     Severity,
     StatusFlags,
 )
+from protocol.heap import freeze_long_lived
 
 REFRESH_HZ = 10.0
 FIRST_PART_WAIT_S = 2.0  # the most the loading thread waits for the first part to show
@@ -187,6 +188,7 @@ class GroundStationApp(App[int]):
     # --- lifecycle --------------------------------------------------------------------------
 
     def on_mount(self) -> None:
+        freeze_long_lived()  # the app's widgets and imports: out of the link threads' pauses
         self.set_interval(1.0 / self.refresh_hz, self._tick, name="ui-tick")
         # A closed terminal (SIGHUP) or a kill (SIGTERM) must still end the link properly:
         # exit the app, and run_app's finally closes the link and stops the embedded emulator.
