@@ -64,7 +64,7 @@ from unicorn.arm_const import (
     UC_ARM_REG_SPSR,
     UC_CPU_ARM_926,
 )
-from unicorn.unicorn_py3.unicorn import uclib
+from unicorn.unicorn_py3.unicorn import UcContext, uclib
 
 from .bus import Bus
 from .faults import FaultReport, TraceLine, disassemble
@@ -90,6 +90,19 @@ _ACCESS = {
 }
 
 
+# The C API called per slice and per IRQ without the binding's wrappers (each adds Python
+# frames and argument checks) or its prototypes (converting arrays to the declared pointer
+# types is half a call's cost): the same library, other function objects.
+_C = ctypes.CDLL(uclib._name)  # noqa: SLF001 - the binding's loaded library
+_c_emu_start = _C.uc_emu_start
+_c_emu_start.argtypes = (ctypes.c_void_p, ctypes.c_uint64, ctypes.c_uint64, ctypes.c_uint64,
+                         ctypes.c_size_t)
+_c_emu_stop = _C.uc_emu_stop
+_c_reg_read_batch = _C.uc_reg_read_batch
+_c_reg_write_batch = _C.uc_reg_write_batch
+_c_context_save = _C.uc_context_save
+
+
 class _RegBatch:
     """uc_reg_read_batch / uc_reg_write_batch on fixed registers with arrays made once: the
     binding's batch calls build them (and look up each register's class) per call, which is
@@ -97,7 +110,7 @@ class _RegBatch:
 
     def __init__(self, uc: Uc, regs: tuple[int, ...]) -> None:
         n = len(regs)
-        self._uch = uc._uch  # noqa: SLF001 - the C API's handle
+        self._uch = ctypes.c_void_p(uc._uch.value)  # noqa: SLF001 - the C API's handle
         self._ids = (ctypes.c_int * n)(*regs)
         self._vals = (ctypes.c_uint32 * n)()
         self._ptrs = (ctypes.c_void_p * n)(*(ctypes.addressof(self._vals) + 4 * i
@@ -105,16 +118,14 @@ class _RegBatch:
         self._n = n
 
     def read(self) -> list[int]:
-        status = uclib.uc_reg_read_batch(self._uch, self._ids, self._ptrs, self._n)
+        status = _c_reg_read_batch(self._uch, self._ids, self._ptrs, self._n)
         if status:
             raise UcError(status)
-        return list(self._vals)
+        return self._vals[:]
 
     def write(self, *values: int) -> None:
-        vals = self._vals
-        for i, v in enumerate(values):
-            vals[i] = v & 0xFFFF_FFFF
-        status = uclib.uc_reg_write_batch(self._uch, self._ids, self._ptrs, self._n)
+        self._vals[:] = [v & 0xFFFF_FFFF for v in values]
+        status = _c_reg_write_batch(self._uch, self._ids, self._ptrs, self._n)
         if status:
             raise UcError(status)
 
@@ -138,7 +149,7 @@ class Cpu:
         self._idle = False
         self._stopped = False
         self._idle_ok: dict[int, bool] = {}
-        self._ctx: object | None = None
+        self._ctx: UcContext | None = None
         self._sram_snap = ctypes.create_string_buffer(SRAM_SIZE)
         self._tracing: deque[int] | None = None
         self.instructions = 0
@@ -150,7 +161,9 @@ class Cpu:
         self._irq_entry = _RegBatch(uc, (UC_ARM_REG_CPSR, UC_ARM_REG_SPSR, UC_ARM_REG_LR,
                                          UC_ARM_REG_PC))
         self._resume: tuple[int, int] | None = None  # (PC, CPSR) after an idle slice
-        self._set_pc = _RegBatch(uc, (UC_ARM_REG_PC,))
+        self._h = ctypes.c_void_p(uc._uch.value)  # noqa: SLF001 - the C API's handle
+        self._begin = 0  # the running slice's start address (a replay starts there)
+        self._ctx_ptr: object | None = None
         uc.hook_add(UC_HOOK_MEM_INVALID, self._on_invalid)
         uc.hook_add(UC_HOOK_INTR, self._on_intr)
         guard = (image.symbol("__stack_guard_start"), image.symbol("__stack_guard_end"))
@@ -166,6 +179,8 @@ class Cpu:
 
     @property
     def pc(self) -> int:
+        if self._resume is not None:  # idle: unicorn's PC is still the PCON store's
+            return self._resume[0]
         return int(self.uc.reg_read(UC_ARM_REG_PC))
 
     @property
@@ -194,21 +209,21 @@ class Cpu:
         """PCON.IDL written: end the slice; the core sleeps until an interrupt."""
         if not self.bus.replaying:
             self._idle = True
-        self.uc.emu_stop()
+        _c_emu_stop(self._h)
 
     def stop_early(self) -> None:
         """End the slice now (a peripheral's schedule changed): the current instruction is
         rolled back by unicorn and runs again at the next slice, so it must be idempotent."""
         if not self.bus.replaying:
             self._stopped = True
-        self.uc.emu_stop()
+        _c_emu_stop(self._h)
 
     def fault(self, kind: str, message: str) -> None:
         """A model or board fault found in a callback: stop and report after the slice."""
         if self._pending_kind is None and not self.bus.replaying:
             self._pending_kind = (kind, message)
             self.bus.note_fault_access()
-        self.uc.emu_stop()
+        _c_emu_stop(self._h)
 
     def _on_invalid(self, uc: Uc, access: int, addr: int, size: int, value: int,
                     _ud: object) -> bool:
@@ -226,7 +241,7 @@ class Cpu:
                 f"write to 0x{addr:08x} in the stack guard (0x{self.guard[0]:08x}.."
                 f"0x{self.guard[1] - 1:08x}, between .bss and the stacks) with SP=0x{sp:08x}: "
                 f"the stack has grown into the data")
-        uc.emu_stop()
+        _c_emu_stop(self._h)
 
     def _on_intr(self, uc: Uc, intno: int, _ud: object) -> None:
         names = {1: "undefined instruction", 2: "software interrupt (SWI)",
@@ -235,7 +250,7 @@ class Cpu:
         if self._pending_kind is None and not self.bus.replaying:
             self._pending_kind = (kind if intno in (1, 3, 4) else "model",
                                   f"{kind}: the board has no handler for it")
-        uc.emu_stop()
+        _c_emu_stop(self._h)
 
     def _on_code(self, uc: Uc, addr: int, size: int, _ud: object) -> None:
         if self._tracing is not None:
@@ -260,22 +275,28 @@ class Cpu:
             pc, cpsr = self.pc_cpsr()
             begin = pc | (1 if cpsr & T_BIT else 0)
         self._resume = None
+        self._begin = begin
         # the slice's starting state, for an exact replay if it faults: the registers into a
         # context reused from slice to slice, SRAM into a buffer of ours (one memcpy)
         if self._ctx is None:
             self._ctx = uc.context_save()
-        else:
-            uc.context_update(self._ctx)
+            self._ctx_ptr = self._ctx.context
+        elif _c_context_save(self._h, self._ctx_ptr):
+            uc.context_update(self._ctx)  # raises the error
         ctypes.memmove(self._sram_snap, self._sram, SRAM_SIZE)
         self.bus.start_slice()
         self._invalid = None
         err: UcError | None = None
         self.slices += 1
         self.last_n = n
-        try:
-            uc.emu_start(begin, _NEVER, 0, n)
-        except UcError as exc:
-            err = exc
+        # uc.emu_start's body on the C API: the binding's hooks (fw_period, faults) leave
+        # their exceptions in _hook_exception
+        uc._hook_exception = None  # noqa: SLF001
+        status = _c_emu_start(self._h, begin, _NEVER, 0, n)
+        if status:
+            err = UcError(status)
+        elif uc._hook_exception is not None:  # noqa: SLF001
+            raise uc._hook_exception  # noqa: SLF001
         if self.bus.error is not None:
             exc2 = self.bus.error
             self.bus.error = None
@@ -305,7 +326,8 @@ class Cpu:
                                            f"cannot skip at 0x{pc:08x}")
             self.pending = self._report(None, 0)
             return
-        self._set_pc.write(pc + 4)
+        # PC is not written back: the next slice starts at the resume address (emu_start
+        # sets PC), or the IRQ entry writes it
         self._resume = (pc + 4, cpsr)
 
     # ---- reports ------------------------------------------------------------------------
@@ -361,7 +383,7 @@ class Cpu:
         now_ram = bytes(uc.mem_read(SRAM_BASE, SRAM_SIZE))
         uc.context_restore(self._ctx)
         uc.mem_write(SRAM_BASE, self._sram_snap.raw)
-        begin = self.pc | (1 if self.cpsr & T_BIT else 0)
+        begin = self._begin  # the slice's start (unicorn's PC after an idle slice is not it)
         self._tracing = deque(maxlen=TRACE_DEPTH)
         hook = uc.hook_add(UC_HOOK_CODE, self._on_code)
         self.bus.start_replay()
