@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ctypes
 import struct
+import sys
 from collections.abc import Callable
 from typing import IO, Any, Protocol
 
@@ -35,6 +36,24 @@ class Peripheral(Protocol):
 
     def read(self, off: int) -> int: ...
     def write(self, off: int, value: int) -> bool: ...
+
+
+_MASKS = {1: 0xFF, 2: 0xFFFF, 4: 0xFFFF_FFFF}
+
+
+def _words(buf: Any) -> Any:
+    """``buf`` as little-endian 32-bit words, assignable by index (the chip's byte order)."""
+    if sys.byteorder == "little":
+        return memoryview(buf).cast("B").cast("I")
+    return _BigEndianWords(buf)
+
+
+class _BigEndianWords:
+    def __init__(self, buf: Any) -> None:
+        self._buf = buf
+
+    def __setitem__(self, index: int, value: int) -> None:
+        struct.pack_into("<I", self._buf, 4 * index, value)
 
 
 def _check(status: int) -> None:
@@ -60,6 +79,7 @@ class Bus:
         self._keep: list[Any] = []  # callbacks must outlive the mapping
         self._pages: list[tuple[int, Any]] = []  # RAM-backed pages (base, buffer)
         self._bufs: dict[int, Any] = {}
+        self._words: dict[int, Any] = {}  # the RAM-backed pages as 32-bit words
         self._pokes: list[tuple[int, int, int]] = []  # (access index, address, value)
         self._stale: set[int] = set()  # mirrors a store of the firmware overwrote
         self._poke_pos = 0
@@ -92,18 +112,53 @@ class Bus:
         buf = ctypes.create_string_buffer(size)
         self._pages.append((base, buf))
         self._uc.mem_map_ptr(base, size, UC_PROT_READ | UC_PROT_WRITE, ctypes.addressof(buf))
-        pack = struct.pack_into
-
-        def hrd(_h: object, access: int, addr: int, sz: int, value: int, _ud: object) -> None:
-            off = addr - base
-            pack("<I", buf, off & ~3, read(off & ~3, 4))
-
+        words = _words(buf)
+        self._words[base] = words
         mirrored = frozenset(base + m for m in mirrors)
+        counts = self.counts
+        log = self.reads_log
+        stale = self._stale
+        dev_read, dev_write = dev.read, dev.write
+
+        # The common case inline (no replay, no trace, no fault): these hooks run several
+        # times a tick; the rest goes through read()/write().
+        def hrd(_h: object, access: int, addr: int, sz: int, value: int, _ud: object) -> None:
+            off = (addr - base) & ~3
+            if self.replaying or self.trace is not None:
+                words[off >> 2] = read(off, 4) & 0xFFFF_FFFF
+                return
+            self.slice_accesses += 1
+            counts[name] += 1
+            try:
+                v = dev_read(off)
+            except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
+                self._fail(exc)
+                words[off >> 2] = 0
+                return
+            if v < 0:
+                self._on_fault("model", f"read of {name} register 0x{off:03x} "
+                                        f"(0x{base + off:08x}): not modelled")
+                v = 0
+            log.append(v)
+            words[off >> 2] = v & 0xFFFF_FFFF
 
         def hwr(_h: object, access: int, addr: int, sz: int, value: int, _ud: object) -> None:
-            write(addr - base, value & ((1 << (8 * sz)) - 1))
+            value &= _MASKS[sz]
+            if self.replaying or self.trace is not None:
+                write(addr - base, value)
+            else:
+                self.slice_accesses += 1
+                counts[name] += 1
+                try:
+                    ok = dev_write(addr - base, value)
+                except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
+                    self._fail(exc)
+                    ok = True
+                if not ok:
+                    self._on_fault("model", f"write of 0x{value:x} to {name} register "
+                                            f"0x{addr - base:03x} (0x{addr:08x}): not modelled")
             if addr & ~3 in mirrored:  # the store will overwrite the mirror: poke it again
-                self._stale.add(addr & ~3)
+                stale.add(addr & ~3)
 
         self._keep.append(buf)
         lo = 0
@@ -127,22 +182,33 @@ class Bus:
         self._keep.append(c_fn)
 
     def mirror(self, addr: int) -> Callable[[int], None]:
-        """A setter for the mirrored register at ``addr`` that pokes only on a change."""
-        last = [None]
+        """A setter for the mirrored register at ``addr`` that pokes only on a change (what
+        :meth:`poke` does, inline: the models call it several times a tick)."""
+        base = addr & ~0xFFF
+        words = self._words[base]
+        index = (addr - base) >> 2
         stale = self._stale
+        pokes = self._pokes
+        now = self._mirror_now
+        last: int | None = None
 
         def set_value(value: int) -> None:
-            if value != last[0] or addr in stale or self.replaying:
-                last[0] = value
-                stale.discard(addr)
-                self.poke(addr, value)
+            nonlocal last
+            if value == last and not self.replaying and addr not in stale:
+                return
+            last = value
+            stale.discard(addr)
+            words[index] = value & 0xFFFF_FFFF
+            if not self.replaying:
+                pokes.append((self.slice_accesses, addr, value))
+                now[addr] = value
 
         return set_value
 
     def poke(self, addr: int, value: int) -> None:
         """Set a mirrored register (what the firmware reads there from now on)."""
         base = addr & ~0xFFF
-        struct.pack_into("<I", self._bufs[base], addr - base, value & 0xFFFF_FFFF)
+        self._words[base][(addr - base) >> 2] = value & 0xFFFF_FFFF
         if not self.replaying:
             self._pokes.append((self.slice_accesses, addr, value))
             self._mirror_now[addr] = value
