@@ -197,7 +197,8 @@ class Bus:
             if value == last and not self.replaying and addr not in stale:
                 return
             last = value
-            stale.discard(addr)
+            if stale:
+                stale.discard(addr)
             words[index] = value & 0xFFFF_FFFF
             if not self.replaying:
                 pokes.append((self.slice_accesses, addr, value))

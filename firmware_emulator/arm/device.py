@@ -276,33 +276,40 @@ class ArmDevice(PlantSide):
             self._trim_blocks()
 
     def _run_until(self, end: int, boot: bool = False) -> None:
+        # the scheduler's loop runs twice a tick: what it asks of the models is bound once
         cpu = self.cpu
         timer = self.timer
+        vic = self.vic
+        syscon = self.syscon
+        uart0, uart1, gpio = self.uart0, self.uart1, self.gpio
+        next_match, fire_match = timer.next_match, timer.fire_match
+        hang_units = self._hang_units
         while True:
-            m = timer.next_match()
-            while m is not None and m <= self.now:
-                timer.fire_match()
-                m = timer.next_match()
-            if self.now >= end or (boot and timer.started_at is not None):
+            now = self.now
+            m = next_match()
+            while m is not None and m <= now:
+                fire_match()
+                m = next_match()
+            if now >= end or (boot and timer.started_at is not None):
                 break
             begin = None
-            if self.vic.irq_pending():
+            if vic.irq_pending():
                 cpu.wake()
                 pc, cpsr = cpu.pc_cpsr()
                 if not cpsr & 0x80:
-                    self._vect(self.vic.read(0x030))  # what the vector's load will find
+                    self._vect(vic.take())  # what the vector's load will find
                     cpu.enter_irq(pc, cpsr)
                     begin = 0x18
-            stop = end if m is None else min(m, end)
+            stop = end if m is None or m > end else m
             if cpu.idle:
                 self._period_busy = False
-                self.now = stop
+                self.now = now = stop
             else:
-                cclk = self.syscon.cclk_hz
-                n = instructions_in(stop - self.now, cclk)
-                self.uart0.refresh()
-                self.uart1.refresh()
-                self.gpio.refresh()
+                cclk = syscon.cclk_hz
+                n = instructions_in(stop - now, cclk)
+                uart0.refresh()
+                uart1.refresh()
+                gpio.refresh()
                 done = cpu.run(n, begin)
                 if cpu.pending is not None:
                     report = cpu.pending
@@ -310,14 +317,16 @@ class ArmDevice(PlantSide):
                     raise ArmFault(report)
                 if done == n:
                     self.now = max(stop, self.now + int(n * units_per_instruction(cclk)))
-            self.uart0.flush_tx(self.now)
-            self._host_flush()
-            self.uart1.flush_tx(self.now)
-            if not boot and self._last_period_at is not None \
-                    and self.now - self._last_period_at > self._hang_units:
-                last = (self._last_period_at - (self.origin or 0)) / UNITS_PER_S * 1e3
+                now = self.now
+            uart0.flush_tx(now)
+            if self._host_raw:
+                self._host_flush()
+            uart1.flush_tx(now)
+            last_at = self._last_period_at
+            if not boot and last_at is not None and now - last_at > hang_units:
+                last = (last_at - (self.origin or 0)) / UNITS_PER_S * 1e3
                 self._raise("hang", f"no servo period (fw_period) for "
-                                    f"{self._hang_units * 1000 // UNITS_PER_S} ms of device "
+                                    f"{hang_units * 1000 // UNITS_PER_S} ms of device "
                                     f"time; the last began at {last:.1f} ms")
 
     def _raise(self, kind: str, message: str) -> None:

@@ -42,48 +42,55 @@ class Spi:
         """Set when S0SPSR is a mirrored register: the firmware's poll of SPIF then costs no
         callback (and counts as the status read that lets an S0SPDR access clear SPIF)."""
         self.on_transfer: Callable[[], None] | None = None
+        self._mode_key: tuple[int, int, int] | None = None
+        self._mode_ok = False
 
     def irq(self) -> bool:
         return bool(self.spcr & 0x80 and self._spif)
 
     def _transfer(self, mosi: int) -> None:
-        if not self.spcr & 0x20:
+        spcr = self.spcr
+        if not spcr & 0x20:
             return  # slave mode: nothing is clocked by us
-        if self.spccr < 8 or self.spccr & 1:
-            self._on_fault(f"S0SPCCR = {self.spccr}: it must be even and at least 8 (UM10114)")
+        spccr = self.spccr
+        if spccr < 8 or spccr & 1:
+            self._on_fault(f"S0SPCCR = {spccr}: it must be even and at least 8 (UM10114)")
             return
         self.stats["transfers"] += 1
-        cpha = (self.spcr >> 3) & 1
-        cpol = (self.spcr >> 4) & 1
-        lsbf = bool(self.spcr & 0x40)
-        sclk = self._pclk_hz() / self.spccr
+        pclk = self._pclk_hz()
+        key = (spcr, spccr, pclk)
+        if key != self._mode_key:  # the slave's verdict on the clocking, asked on a change
+            self._mode_key = key
+            self._mode_ok = self._slave.accepts(pclk / spccr, (spcr >> 4) & 1,
+                                                (spcr >> 3) & 1, bool(spcr & 0x40))
         if not (self._connected() and self._selected()):
             self._rx = 0xFF  # MISO floats high: nobody drives it
-        elif not self._slave.accepts(sclk, cpol, cpha, lsbf):
+        elif not self._mode_ok:
             self._slave.exchange(0xFF)  # the slave clocks in junk (and out its data)
             self._rx = 0xFF
             self.stats["garbled"] += 1
         else:
             self._rx = self._slave.exchange(mosi)
         self._spif = True
-        self._status_read = self.mirror is not None
-        if self.mirror is not None:
-            self.mirror(0x80)
+        mirror = self.mirror
+        self._status_read = mirror is not None
+        if mirror is not None:
+            mirror(0x80)
         if self.on_transfer is not None:
             self.on_transfer()
 
     def read(self, off: int) -> int:
-        if off == 0x00:
-            return self.spcr
-        if off == 0x04:
-            self._status_read = True
-            return 0x80 if self._spif else 0
-        if off == 0x08:
+        if off == 0x08:  # S0SPDR first: three reads a tick
             if self._status_read:
                 self._spif = False
                 if self.mirror is not None:
                     self.mirror(0)
             return self._rx
+        if off == 0x00:
+            return self.spcr
+        if off == 0x04:
+            self._status_read = True
+            return 0x80 if self._spif else 0
         if off == 0x0C:
             return self.spccr
         if off == 0x1C:
@@ -91,12 +98,12 @@ class Spi:
         return -1
 
     def write(self, off: int, value: int) -> bool:
-        if off == 0x00:
-            self.spcr = value & 0xF8
-        elif off == 0x08:
+        if off == 0x08:  # S0SPDR first: three writes a tick
             if self._status_read:
                 self._spif = False
             self._transfer(value & 0xFF)
+        elif off == 0x00:
+            self.spcr = value & 0xF8
         elif off == 0x0C:
             self.spccr = value & 0xFF
         elif off == 0x1C:

@@ -136,7 +136,13 @@ class Uart:
                 self._sink(start, byte)
 
     def tx_in_fifo(self, now: int) -> int:
-        return sum(1 for start, _ in self._tx if start > now)
+        # the start times grow along the queue: count the ones after ``now`` from the end
+        n = 0
+        for start, _ in reversed(self._tx):
+            if start <= now:
+                break
+            n += 1
+        return n
 
     @property
     def tx_busy(self) -> bool:

@@ -35,6 +35,9 @@ class Vic:
         self.vect_addr = [0] * 16
         self.vect_cntl = [0] * 16
         self._active: list[int] = []  # priority levels in service (16 = the default vector)
+        self._slot = 16  # the slot irq_pending() found, for take()
+        self._enabled: tuple[tuple[int, int, int], list[tuple[int, Callable[[], bool]]]] = \
+            ((-1, 0, 0), [])
 
     def raw(self) -> int:
         bits = self.soft
@@ -53,16 +56,32 @@ class Vic:
         """An IRQ the priority logic lets through to the core now (asked once or twice a
         tick: only the enabled channels' sources are evaluated)."""
         enable = self.enable
+        sources = self.sources
+        key = (enable, id(sources), len(sources))
+        cached, enabled = self._enabled
+        if cached != key:  # the enabled channels' sources, listed once
+            enabled = [(1 << ch, src) for ch, src in sources.items() if enable >> ch & 1]
+            self._enabled = (key, enabled)
         raw = self.soft & enable
-        for ch, src in self.sources.items():
-            if enable >> ch & 1 and src():
-                raw |= 1 << ch
+        for bit, src in enabled:
+            if src():
+                raw |= bit
         if not raw:
             return False
         if raw & self.select:
             self._on_fault("an FIQ source is enabled: FIQ is not modelled")
         status = raw & ~self.select
-        return bool(status) and self._best(status) < self._ceiling()
+        if not status:
+            return False
+        self._slot = slot = self._best(status)
+        return slot < self._ceiling()
+
+    def take(self) -> int:
+        """The core takes the IRQ irq_pending() just found: what a read of VICVectAddr gives
+        then (the slot goes in service), without evaluating the sources again."""
+        slot = self._slot
+        self._active.append(slot)
+        return self.vect_addr[slot] if slot < 16 else self.def_vect
 
     def _best(self, status: int) -> int:
         for slot in range(16):
