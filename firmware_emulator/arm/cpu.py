@@ -124,7 +124,9 @@ class _RegBatch:
         return self._vals[:]
 
     def write(self, *values: int) -> None:
-        self._vals[:] = [v & 0xFFFF_FFFF for v in values]
+        vals = self._vals
+        for i, v in enumerate(values):
+            vals[i] = v & 0xFFFF_FFFF
         status = _c_reg_write_batch(self._uch, self._ids, self._ptrs, self._n)
         if status:
             raise UcError(status)

@@ -115,6 +115,8 @@ class ArmDevice(PlantSide):
         self.image: Image = load_image(path)
         self._init_plant_side(cfg)
         self._blocks: dict[int, PlantBlock] = {}
+        self._codes_of: PlantBlock | None = None  # the block _codes are of
+        self._codes: list[int] = []
         self._boundary_truth: PlantTruth | None = None
         self._boundary_slow = (self.plant.gyro.drift_dps, self.plant.thermal_tick)
         self._period_busy = False  # in the servo period's work (fw_period entered, no idle)
@@ -181,16 +183,16 @@ class ArmDevice(PlantSide):
         self._vect = bus.mirror(VIC_BASE + 0x030)
         bus.map(UART0_BASE, self.uart0, mirrors=(0x14,))
         bus.map(UART1_BASE, self.uart1, mirrors=(0x14,))
-        bus.map(SPI0_BASE, self.spi, mirrors=(0x04,))
+        # SPI0 as MMIO: each byte is three callbacks (S0SPDR write, S0SPSR read, S0SPDR read)
+        # either way, and unicorn's MMIO callbacks cost a third of a RAM page's memory hooks
+        bus.map(SPI0_BASE, self.spi)
         bus.map(GPIO_BASE, self.gpio, mirrors=(0x00,))
         self.uart0.mirror = bus.mirror(UART0_BASE + 0x14)
         self.uart1.mirror = bus.mirror(UART1_BASE + 0x14)
-        self.spi.mirror = bus.mirror(SPI0_BASE + 0x04)
         self.gpio.mirror = bus.mirror(GPIO_BASE + 0x00)
         self.ads.on_read = self.gpio.refresh  # a conversion read raises /DRDY
         for dev in (self.uart0, self.uart1, self.gpio):
             dev.refresh()
-        self.spi.mirror(0)
         boot = self.image.symbol("board_emu_boot")
         self._mailbox = self.image.symbol("board_emu_truth")
         if boot is not None:
@@ -395,8 +397,17 @@ class ArmDevice(PlantSide):
         return self._blocks.get(tick - tick % TICKS_PER_PERIOD)
 
     def _sample(self, tick: int) -> int:
-        block = self._block_at(tick)
-        return 0 if block is None else int(block.adc_counts[tick - block.start_tick])
+        # three conversions a tick: the block's codes as ints once, the plant stepped only
+        # when the tick is beyond it (what _block_at does)
+        if self.plant.tick <= tick:
+            self._ensure_plant(tick + 1)
+        block = self._blocks.get(tick - tick % TICKS_PER_PERIOD)
+        if block is None:
+            return 0
+        if block is not self._codes_of:
+            self._codes_of = block
+            self._codes = [int(c) for c in block.adc_counts]
+        return self._codes[tick - block.start_tick]
 
     def _temp_sample(self, tick: int) -> int:
         """The TEMP pin's conversion at ``tick``: its block's, as the other firmware paths

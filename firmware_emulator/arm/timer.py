@@ -41,11 +41,17 @@ class Timer:
         self._nm: int | None = _UNKNOWN  # next_match()'s cached answer
         self.on_start: Callable[[], None] | None = None
         """Called when the counter starts: the emulator ends the CPU's slice there."""
+        self._upc_key = (0, 0)  # (PCLK, PR) _upc was computed for
+        self._upc = 1
 
     # ---- counting -----------------------------------------------------------------------
 
     def _units_per_count(self) -> int:
-        return max(1, round(UNITS_PER_S / self._pclk_hz())) * (self.pr + 1)
+        pclk = self._pclk_hz()
+        if pclk != self._upc_key[0] or self.pr != self._upc_key[1]:  # asked every tick
+            self._upc_key = (pclk, self.pr)
+            self._upc = max(1, round(UNITS_PER_S / pclk)) * (self.pr + 1)
+        return self._upc
 
     @property
     def running(self) -> bool:
