@@ -98,12 +98,45 @@ class Bus:
         self.counts.setdefault(name, 0)
         read = self._reader(base, dev)
         write = self._writer(base, dev)
+        counts = self.counts
+        log = self.reads_log
+        dev_read, dev_write = dev.read, dev.write
         if not mirrors:
+            # as read()/write(), the common case inline (SPI0 alone is nine callbacks a tick)
             def rd(_h: object, off: int, sz: int, _ud: object) -> int:
-                return read(off, sz)
+                if self.replaying or self.trace is not None:
+                    return read(off, sz)
+                self.slice_accesses += 1
+                counts[name] += 1
+                try:
+                    v = dev_read(off)
+                except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
+                    self._fail(exc)
+                    return 0
+                if v < 0:
+                    self._on_fault("model", f"read of {name} register 0x{off:03x} "
+                                            f"(0x{base + off:08x}): not modelled")
+                    v = 0
+                if sz < 4:
+                    v &= _MASKS[sz]
+                log.append(v)
+                return v
 
             def wr(_h: object, off: int, sz: int, value: int, _ud: object) -> None:
-                write(off, value)
+                if self.replaying or self.trace is not None:
+                    write(off, value)
+                    return
+                self.slice_accesses += 1
+                counts[name] += 1
+                try:
+                    ok = dev_write(off, value & 0xFFFF_FFFF)
+                except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
+                    self._fail(exc)
+                    return
+                if not ok:
+                    self._on_fault("model", f"write of 0x{value & 0xFFFFFFFF:x} to {name} "
+                                            f"register 0x{off:03x} (0x{base + off:08x}): not "
+                                            f"modelled")
 
             rd_c, wr_c = MMIO_READ_CFUNC(rd), MMIO_WRITE_CFUNC(wr)
             self._keep += [rd_c, wr_c]
@@ -115,10 +148,7 @@ class Bus:
         words = _words(buf)
         self._words[base] = words
         mirrored = frozenset(base + m for m in mirrors)
-        counts = self.counts
-        log = self.reads_log
         stale = self._stale
-        dev_read, dev_write = dev.read, dev.write
 
         # The common case inline (no replay, no trace, no fault): these hooks run several
         # times a tick; the rest goes through read()/write().
