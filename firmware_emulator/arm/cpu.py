@@ -112,7 +112,7 @@ class _RegBatch:
         n = len(regs)
         self._uch = ctypes.c_void_p(uc._uch.value)  # noqa: SLF001 - the C API's handle
         self._ids = (ctypes.c_int * n)(*regs)
-        self._vals = (ctypes.c_uint32 * n)()
+        self._vals = self.vals = (ctypes.c_uint32 * n)()
         self._ptrs = (ctypes.c_void_p * n)(*(ctypes.addressof(self._vals) + 4 * i
                                              for i in range(n)))
         self._n = n
@@ -124,9 +124,11 @@ class _RegBatch:
         return self._vals[:]
 
     def write(self, *values: int) -> None:
-        vals = self._vals
-        for i, v in enumerate(values):
-            vals[i] = v & 0xFFFF_FFFF
+        self._vals[:] = [v & 0xFFFF_FFFF for v in values]
+        self.commit()
+
+    def commit(self) -> None:
+        """Write the values already in :attr:`vals` (the IRQ entry sets them one by one)."""
         status = _c_reg_write_batch(self._uch, self._ids, self._ptrs, self._n)
         if status:
             raise UcError(status)
@@ -203,7 +205,13 @@ class Cpu:
         if pc is None or cpsr is None:
             pc, cpsr = self.pc_cpsr()
         self._resume = None
-        self._irq_entry.write((cpsr & ~0x3F & ~T_BIT) | MODE_IRQ | I_BIT, cpsr, pc + 4, 0x18)
+        entry = self._irq_entry
+        vals = entry.vals  # c_uint32 items: CPSR, SPSR, LR, PC
+        vals[0] = (cpsr & ~0x3F & ~T_BIT) | MODE_IRQ | I_BIT
+        vals[1] = cpsr
+        vals[2] = pc + 4
+        vals[3] = 0x18
+        entry.commit()
 
     # ---- hooks --------------------------------------------------------------------------
 

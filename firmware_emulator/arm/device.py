@@ -55,7 +55,7 @@ from ..device import BUSY_STATES, PlantSide
 from ..errors import DeviceError
 from ..hardware import Plant, PlantBlock, PlantTruth
 from .ads1256 import Ads1256
-from .clock import UNITS_PER_S, UNITS_PER_TICK, instructions_in, units_per_instruction
+from .clock import CPI_DEN, CPI_NUM, UNITS_PER_S, UNITS_PER_TICK, units_per_instruction
 from .cpu import Cpu
 from .errors import ArmFault, ImageError
 from .faults import FaultReport
@@ -308,7 +308,10 @@ class ArmDevice(PlantSide):
                 self.now = now = stop
             else:
                 cclk = syscon.cclk_hz
-                n = instructions_in(stop - now, cclk)
+                # instructions_in(stop - now, cclk), inline: once a slice
+                n = (stop - now) * CPI_DEN * cclk // (CPI_NUM * UNITS_PER_S)
+                if n < 1:
+                    n = 1
                 uart0.refresh()
                 uart1.refresh()
                 gpio.refresh()

@@ -108,7 +108,12 @@ class SysCon:
         return -1
 
     def write(self, off: int, value: int) -> bool:
-        if off == 0x000:
+        if off == 0x0C0:  # PCON first: the main loop idles every tick
+            if value & 2:
+                self._on_fault("PCON power-down: the emulator has no wake-up source for it")
+            elif value & 1:
+                self._on_idle()
+        elif off == 0x000:
             self.mamcr = value & 3
         elif off == 0x004:
             self.mamtim = value & 7
@@ -120,11 +125,6 @@ class SysCon:
             self._pllcfg_w = value & 0x7F
         elif off == 0x08C:
             self._feed(value & 0xFF)
-        elif off == 0x0C0:
-            if value & 2:
-                self._on_fault("PCON power-down: the emulator has no wake-up source for it")
-            elif value & 1:
-                self._on_idle()
         elif off == 0x0C4:
             self.pconp = value
         elif off == 0x100:
