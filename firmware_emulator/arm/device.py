@@ -55,7 +55,7 @@ from ..device import BUSY_STATES, PlantSide
 from ..errors import DeviceError
 from ..hardware import Plant, PlantBlock, PlantTruth
 from .ads1256 import Ads1256
-from .clock import UNITS_PER_S, UNITS_PER_TICK, instructions_in, units_per_instruction
+from .clock import CPI_DEN, CPI_NUM, UNITS_PER_S, UNITS_PER_TICK, units_per_instruction
 from .cpu import Cpu
 from .errors import ArmFault, ImageError
 from .faults import FaultReport
@@ -115,6 +115,8 @@ class ArmDevice(PlantSide):
         self.image: Image = load_image(path)
         self._init_plant_side(cfg)
         self._blocks: dict[int, PlantBlock] = {}
+        self._codes_of: PlantBlock | None = None  # the block _codes are of
+        self._codes: list[int] = []
         self._boundary_truth: PlantTruth | None = None
         self._boundary_slow = (self.plant.gyro.drift_dps, self.plant.thermal_tick)
         self._period_busy = False  # in the servo period's work (fw_period entered, no idle)
@@ -181,16 +183,16 @@ class ArmDevice(PlantSide):
         self._vect = bus.mirror(VIC_BASE + 0x030)
         bus.map(UART0_BASE, self.uart0, mirrors=(0x14,))
         bus.map(UART1_BASE, self.uart1, mirrors=(0x14,))
-        bus.map(SPI0_BASE, self.spi, mirrors=(0x04,))
+        # SPI0 as MMIO: each byte is three callbacks (S0SPDR write, S0SPSR read, S0SPDR read)
+        # either way, and unicorn's MMIO callbacks cost a third of a RAM page's memory hooks
+        bus.map(SPI0_BASE, self.spi)
         bus.map(GPIO_BASE, self.gpio, mirrors=(0x00,))
         self.uart0.mirror = bus.mirror(UART0_BASE + 0x14)
         self.uart1.mirror = bus.mirror(UART1_BASE + 0x14)
-        self.spi.mirror = bus.mirror(SPI0_BASE + 0x04)
         self.gpio.mirror = bus.mirror(GPIO_BASE + 0x00)
         self.ads.on_read = self.gpio.refresh  # a conversion read raises /DRDY
         for dev in (self.uart0, self.uart1, self.gpio):
             dev.refresh()
-        self.spi.mirror(0)
         boot = self.image.symbol("board_emu_boot")
         self._mailbox = self.image.symbol("board_emu_truth")
         if boot is not None:
@@ -276,33 +278,43 @@ class ArmDevice(PlantSide):
             self._trim_blocks()
 
     def _run_until(self, end: int, boot: bool = False) -> None:
+        # the scheduler's loop runs twice a tick: what it asks of the models is bound once
         cpu = self.cpu
         timer = self.timer
+        vic = self.vic
+        syscon = self.syscon
+        uart0, uart1, gpio = self.uart0, self.uart1, self.gpio
+        next_match, fire_match = timer.next_match, timer.fire_match
+        hang_units = self._hang_units
         while True:
-            m = timer.next_match()
-            while m is not None and m <= self.now:
-                timer.fire_match()
-                m = timer.next_match()
-            if self.now >= end or (boot and timer.started_at is not None):
+            now = self.now
+            m = next_match()
+            while m is not None and m <= now:
+                fire_match()
+                m = next_match()
+            if now >= end or (boot and timer.started_at is not None):
                 break
             begin = None
-            if self.vic.irq_pending():
+            if vic.irq_pending():
                 cpu.wake()
                 pc, cpsr = cpu.pc_cpsr()
                 if not cpsr & 0x80:
-                    self._vect(self.vic.read(0x030))  # what the vector's load will find
+                    self._vect(vic.take())  # what the vector's load will find
                     cpu.enter_irq(pc, cpsr)
                     begin = 0x18
-            stop = end if m is None else min(m, end)
+            stop = end if m is None or m > end else m
             if cpu.idle:
                 self._period_busy = False
-                self.now = stop
+                self.now = now = stop
             else:
-                cclk = self.syscon.cclk_hz
-                n = instructions_in(stop - self.now, cclk)
-                self.uart0.refresh()
-                self.uart1.refresh()
-                self.gpio.refresh()
+                cclk = syscon.cclk_hz
+                # instructions_in(stop - now, cclk), inline: once a slice
+                n = (stop - now) * CPI_DEN * cclk // (CPI_NUM * UNITS_PER_S)
+                if n < 1:
+                    n = 1
+                uart0.refresh()
+                uart1.refresh()
+                gpio.refresh()
                 done = cpu.run(n, begin)
                 if cpu.pending is not None:
                     report = cpu.pending
@@ -310,14 +322,16 @@ class ArmDevice(PlantSide):
                     raise ArmFault(report)
                 if done == n:
                     self.now = max(stop, self.now + int(n * units_per_instruction(cclk)))
-            self.uart0.flush_tx(self.now)
-            self._host_flush()
-            self.uart1.flush_tx(self.now)
-            if not boot and self._last_period_at is not None \
-                    and self.now - self._last_period_at > self._hang_units:
-                last = (self._last_period_at - (self.origin or 0)) / UNITS_PER_S * 1e3
+                now = self.now
+            uart0.flush_tx(now)
+            if self._host_raw:
+                self._host_flush()
+            uart1.flush_tx(now)
+            last_at = self._last_period_at
+            if not boot and last_at is not None and now - last_at > hang_units:
+                last = (last_at - (self.origin or 0)) / UNITS_PER_S * 1e3
                 self._raise("hang", f"no servo period (fw_period) for "
-                                    f"{self._hang_units * 1000 // UNITS_PER_S} ms of device "
+                                    f"{hang_units * 1000 // UNITS_PER_S} ms of device "
                                     f"time; the last began at {last:.1f} ms")
 
     def _raise(self, kind: str, message: str) -> None:
@@ -386,8 +400,17 @@ class ArmDevice(PlantSide):
         return self._blocks.get(tick - tick % TICKS_PER_PERIOD)
 
     def _sample(self, tick: int) -> int:
-        block = self._block_at(tick)
-        return 0 if block is None else int(block.adc_counts[tick - block.start_tick])
+        # three conversions a tick: the block's codes as ints once, the plant stepped only
+        # when the tick is beyond it (what _block_at does)
+        if self.plant.tick <= tick:
+            self._ensure_plant(tick + 1)
+        block = self._blocks.get(tick - tick % TICKS_PER_PERIOD)
+        if block is None:
+            return 0
+        if block is not self._codes_of:
+            self._codes_of = block
+            self._codes = [int(c) for c in block.adc_counts]
+        return self._codes[tick - block.start_tick]
 
     def _temp_sample(self, tick: int) -> int:
         """The TEMP pin's conversion at ``tick``: its block's, as the other firmware paths
