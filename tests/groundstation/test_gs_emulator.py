@@ -85,6 +85,9 @@ def test_cut_link_is_lost_then_recovers_and_device_failsafes() -> None:
         link = Link(SerialTransport(srv.address))
         try:
             link.open()
+            # the handshake's DEVICE_INFO carries no clock: the device time is known from the
+            # next frame that does, which a loaded machine may deliver after open() returns
+            assert link.wait_for(lambda: link.device_time_ms is not None, 5.0)
             assert link.wait_device_time(link.device_time_ms + 200, 5.0)
             srv.link.cut(True)
             assert link.wait_for(lambda: link.state == LinkState.LOST, 3.0)
