@@ -114,8 +114,7 @@ class Bus:
                     self._fail(exc)
                     return 0
                 if v < 0:
-                    self._on_fault("model", f"read of {name} register 0x{off:03x} "
-                                            f"(0x{base + off:08x}): not modelled")
+                    self._unmodelled(name, base, off)
                     v = 0
                 if sz < 4:
                     v &= _MASKS[sz]
@@ -134,9 +133,7 @@ class Bus:
                     self._fail(exc)
                     return
                 if not ok:
-                    self._on_fault("model", f"write of 0x{value & 0xFFFFFFFF:x} to {name} "
-                                            f"register 0x{off:03x} (0x{base + off:08x}): not "
-                                            f"modelled")
+                    self._unmodelled(name, base, off, value)
 
             rd_c, wr_c = MMIO_READ_CFUNC(rd), MMIO_WRITE_CFUNC(wr)
             self._keep += [rd_c, wr_c]
@@ -166,8 +163,7 @@ class Bus:
                 words[off >> 2] = 0
                 return
             if v < 0:
-                self._on_fault("model", f"read of {name} register 0x{off:03x} "
-                                        f"(0x{base + off:08x}): not modelled")
+                self._unmodelled(name, base, off)
                 v = 0
             log.append(v)
             words[off >> 2] = v & 0xFFFF_FFFF
@@ -185,8 +181,7 @@ class Bus:
                     self._fail(exc)
                     ok = True
                 if not ok:
-                    self._on_fault("model", f"write of 0x{value:x} to {name} register "
-                                            f"0x{addr - base:03x} (0x{addr:08x}): not modelled")
+                    self._unmodelled(name, base, addr - base, value)
             if addr & ~3 in mirrored:  # the store will overwrite the mirror: poke it again
                 stale.add(addr & ~3)
 
@@ -263,8 +258,7 @@ class Bus:
                 self._fail(exc)
                 return 0
             if v < 0:
-                self._on_fault("model", f"read of {name} register 0x{off:03x} "
-                                        f"(0x{base + off:08x}): not modelled")
+                self._unmodelled(name, base, off)
                 v = 0
             if sz < 4:
                 v &= (1 << (8 * sz)) - 1
@@ -295,10 +289,15 @@ class Bus:
                 self._fail(exc)
                 return
             if not ok:
-                self._on_fault("model", f"write of 0x{value & 0xFFFFFFFF:x} to {name} register "
-                                        f"0x{off:03x} (0x{base + off:08x}): not modelled")
+                self._unmodelled(name, base, off, value)
 
         return write
+
+    def _unmodelled(self, name: str, base: int, off: int, value: int | None = None) -> None:
+        """A fault for a register the model does not know (a read when ``value`` is None)."""
+        reg = f"{name} register 0x{off:03x} (0x{base + off:08x})"
+        what = f"read of {reg}" if value is None else f"write of 0x{value & 0xFFFFFFFF:x} to {reg}"
+        self._on_fault("model", f"{what}: not modelled")
 
     def _fail(self, exc: BaseException) -> None:
         if self.error is None:
