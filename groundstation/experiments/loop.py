@@ -16,8 +16,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # the emulator loads only when an identification runs
+    from firmware_emulator.device import Device
+    from firmware_emulator.simulate import InProcessHost
 
 OMEGAS_RAD_S = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 12.0)
 QUICK_OMEGAS_RAD_S = (3.0, 8.0)
@@ -36,7 +41,7 @@ class LoopResult:
     step_heading_deg: list[float]
 
 
-def _boot(seed: int):  # type: ignore[no-untyped-def]
+def _boot(seed: int) -> tuple[Device, InProcessHost]:
     from firmware_emulator.config import EmulatorConfig
     from firmware_emulator.simulate import _boot, _prepare
     from protocol import CmdStraight
