@@ -32,14 +32,11 @@ static void configure_pid(fw_t *fw)
 
 void fw_apply_param(fw_t *fw, int index)
 {
-    switch (index) {
-    case GP_PARAM_IDX_KP:
-    case GP_PARAM_IDX_TI:
-    case GP_PARAM_IDX_TD:
-    case GP_PARAM_IDX_DEAD_ZONE:
-    case GP_PARAM_IDX_MAX_DU:
+    if (fw_param_feeds_pid(index)) {
         configure_pid(fw);
-        break;
+        return;
+    }
+    switch (index) {
     case GP_PARAM_IDX_WHEEL_DIAMETER:
     case GP_PARAM_IDX_WHEELBASE:
     case GP_PARAM_IDX_ENCODER_CPR:

@@ -46,6 +46,21 @@ void fw_params_defaults(fw_t *fw);
 int32_t fw_param_store(fw_t *fw, int index, int32_t raw);
 int32_t fw_param_read(const fw_t *fw, int index);
 uint32_t fw_telemetry_divisor(int32_t rate_hz);
+/* kp, ti, td, dead_zone, max_du: what configure_pid() reads */
+static inline bool fw_param_feeds_pid(int index)
+{
+    switch (index) {
+    case GP_PARAM_IDX_KP:
+    case GP_PARAM_IDX_TI:
+    case GP_PARAM_IDX_TD:
+    case GP_PARAM_IDX_DEAD_ZONE:
+    case GP_PARAM_IDX_MAX_DU:
+        return true;
+    default:
+        return false;
+    }
+}
+/* may change while a move runs (SPEC section 8, check 5) */
 bool fw_param_live_tunable(int index);
 
 /* fw.c */

@@ -53,15 +53,5 @@ int32_t fw_param_read(const fw_t *fw, int index)
 
 bool fw_param_live_tunable(int index)
 {
-    switch (index) {
-    case GP_PARAM_IDX_KP:
-    case GP_PARAM_IDX_TI:
-    case GP_PARAM_IDX_TD:
-    case GP_PARAM_IDX_DEAD_ZONE:
-    case GP_PARAM_IDX_MAX_DU:
-    case GP_PARAM_IDX_TELEMETRY_RATE:
-        return true;
-    default:
-        return false;
-    }
+    return fw_param_feeds_pid(index) || index == (int)GP_PARAM_IDX_TELEMETRY_RATE;
 }
