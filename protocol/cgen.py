@@ -194,19 +194,13 @@ def _decode_stmt(off: int, f: WireField) -> str:
     return f"    {dst} = {get};" if t.startswith("u") else f"    {dst} = gp_s{bits}({get});"
 
 
-def _checks(f: WireField) -> list[tuple[str, int]]:
-    """(C condition, violated limit) of a numeric field's declared range narrower than its
-    type's, low side first (the limit ACK reports in ``detail``, SPEC §8)."""
-    if f.is_text:
-        return []
-    lo, hi = f.range
-    tlo, thi = f.type_range
-    out = []
-    if lo > tlo:
-        out.append((f"m->{f.name} < {_int_literal(lo)}", lo))
-    if hi < thi:
-        out.append((f"m->{f.name} > {_int_literal(hi)}", hi))
-    return out
+def _range_check(f: WireField) -> tuple[int, int] | None:
+    """The declared range of a numeric field where it is narrower than its type's: what
+    ``gp_validate_X`` checks (the violated bound is the limit ACK reports in ``detail``, SPEC
+    §8); ``None`` for text and for fields whose type is their range."""
+    if f.is_text or f.range == f.type_range:
+        return None
+    return f.range
 
 
 def _header(guard: str, body: list[str]) -> str:
@@ -312,7 +306,16 @@ def messages_c() -> str:
          '#include "../gp_string.h"', '#include "../gp_wire.h"', "",
          "void gp_text_normalise(char *text, size_t n)",
          "{", "    size_t i = 0;", "    while (i < n && text[i] != 0) {", "        i++;", "    }",
-         "    while (i < n) {", "        text[i++] = 0;", "    }", "}"]
+         "    while (i < n) {", "        text[i++] = 0;", "    }", "}", "",
+         "/* What a decoder reads: p itself, or an older sender's shorter payload copied into",
+         " * buf (size bytes) with the missing trailing bytes zero (SPEC section 4 step 9). */",
+         "static const uint8_t *gp_padded(const uint8_t *p, size_t n, uint8_t *buf, size_t size)",
+         "{", "    if (n >= size) {", "        return p;", "    }", "    memset(buf, 0, size);",
+         "    if (n != 0u) {", "        memcpy(buf, p, n);", "    }", "    return buf;", "}", "",
+         "/* True if v lies outside [lo, hi], with *limit the bound it crossed. */",
+         "static bool gp_outside(int64_t v, int64_t lo, int64_t hi, int64_t *limit)",
+         "{", "    if (v < lo || v > hi) {", "        *limit = v < lo ? lo : hi;",
+         "        return true;", "    }", "    return false;", "}"]
     for d in defs:
         n = _lower(d)
         size = f"GP_{d.name}_SIZE"
@@ -325,23 +328,16 @@ def messages_c() -> str:
         else:
             o += [f"void gp_decode_{n}(gp_{n}_t *m, const uint8_t *p, size_t n)", "{",
                   f"    uint8_t padded[{size}];",
-                  f"    if (n < {size}) {{ /* an older sender: zero-fill the missing trailing "
-                  "bytes */",
-                  "        memset(padded, 0, sizeof padded);",
-                  "        if (n != 0u) {",
-                  "            memcpy(padded, p, n);",
-                  "        }",
-                  "        p = padded;",
-                  "    }"]
+                  "    p = gp_padded(p, n, padded, sizeof padded);"]
             o += [_decode_stmt(off, f) for off, f in _offsets(d)]
             o += ["}", ""]
         o += [f"int gp_validate_{n}(const gp_{n}_t *m, int64_t *limit)", "{"]
-        checks = [(i, c) for i, f in enumerate(d.fields) for c in _checks(f)]
+        checks = [(i, f, r) for i, f in enumerate(d.fields) if (r := _range_check(f))]
         if not checks:
             o += ["    (void)m;", "    (void)limit;"]
-        for i, (cond, lim) in checks:
-            o += [f"    if ({cond}) {{", f"        *limit = {_int_literal(lim)};",
-                  f"        return {i};", "    }"]
+        for i, f, (lo, hi) in checks:
+            o += [f"    if (gp_outside(m->{f.name}, {_int_literal(lo)}, {_int_literal(hi)}, "
+                  "limit)) {", f"        return {i};", "    }"]
         o += ["    return -1;", "}"]
     # descriptors
     for d in defs:

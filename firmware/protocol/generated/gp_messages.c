@@ -18,6 +18,30 @@ void gp_text_normalise(char *text, size_t n)
     }
 }
 
+/* What a decoder reads: p itself, or an older sender's shorter payload copied into
+ * buf (size bytes) with the missing trailing bytes zero (SPEC section 4 step 9). */
+static const uint8_t *gp_padded(const uint8_t *p, size_t n, uint8_t *buf, size_t size)
+{
+    if (n >= size) {
+        return p;
+    }
+    memset(buf, 0, size);
+    if (n != 0u) {
+        memcpy(buf, p, n);
+    }
+    return buf;
+}
+
+/* True if v lies outside [lo, hi], with *limit the bound it crossed. */
+static bool gp_outside(int64_t v, int64_t lo, int64_t hi, int64_t *limit)
+{
+    if (v < lo || v > hi) {
+        *limit = v < lo ? lo : hi;
+        return true;
+    }
+    return false;
+}
+
 size_t gp_encode_hello(const gp_hello_t *m, uint8_t *out)
 {
     out[0] = m->proto_major;
@@ -30,13 +54,7 @@ size_t gp_encode_hello(const gp_hello_t *m, uint8_t *out)
 void gp_decode_hello(gp_hello_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_HELLO_SIZE];
-    if (n < GP_HELLO_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->proto_major = p[0];
     m->proto_minor = p[1];
     m->schema_hash = gp_get_u32(p + 2);
@@ -70,13 +88,7 @@ size_t gp_encode_device_info(const gp_device_info_t *m, uint8_t *out)
 void gp_decode_device_info(gp_device_info_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_DEVICE_INFO_SIZE];
-    if (n < GP_DEVICE_INFO_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->proto_major = p[0];
     m->proto_minor = p[1];
     m->schema_hash = gp_get_u32(p + 2);
@@ -94,12 +106,7 @@ void gp_decode_device_info(gp_device_info_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_device_info(const gp_device_info_t *m, int64_t *limit)
 {
-    if (m->servo_period_us < 1000) {
-        *limit = 1000;
-        return 7;
-    }
-    if (m->servo_period_us > 50000L) {
-        *limit = 50000L;
+    if (gp_outside(m->servo_period_us, 1000, 50000L, limit)) {
         return 7;
     }
     return -1;
@@ -117,13 +124,7 @@ size_t gp_encode_heartbeat(const gp_heartbeat_t *m, uint8_t *out)
 void gp_decode_heartbeat(gp_heartbeat_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_HEARTBEAT_SIZE];
-    if (n < GP_HEARTBEAT_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->time_ms = gp_get_u32(p + 0);
     m->echo_time_ms = gp_get_u32(p + 4);
     m->state = p[8];
@@ -132,8 +133,7 @@ void gp_decode_heartbeat(gp_heartbeat_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_heartbeat(const gp_heartbeat_t *m, int64_t *limit)
 {
-    if (m->state > 7) {
-        *limit = 7;
+    if (gp_outside(m->state, 0, 7, limit)) {
         return 2;
     }
     return -1;
@@ -150,13 +150,7 @@ size_t gp_encode_cmd_straight(const gp_cmd_straight_t *m, uint8_t *out)
 void gp_decode_cmd_straight(gp_cmd_straight_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_CMD_STRAIGHT_SIZE];
-    if (n < GP_CMD_STRAIGHT_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
     m->distance_mm = gp_s32(gp_get_u32(p + 2));
     m->speed_mm_s = gp_get_u16(p + 6);
@@ -164,24 +158,13 @@ void gp_decode_cmd_straight(gp_cmd_straight_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_cmd_straight(const gp_cmd_straight_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
-    if (m->distance_mm < -100000L) {
-        *limit = -100000L;
+    if (gp_outside(m->distance_mm, -100000L, 100000L, limit)) {
         return 1;
     }
-    if (m->distance_mm > 100000L) {
-        *limit = 100000L;
-        return 1;
-    }
-    if (m->speed_mm_s < 1) {
-        *limit = 1;
-        return 2;
-    }
-    if (m->speed_mm_s > 2000) {
-        *limit = 2000;
+    if (gp_outside(m->speed_mm_s, 1, 2000, limit)) {
         return 2;
     }
     return -1;
@@ -198,13 +181,7 @@ size_t gp_encode_cmd_turn(const gp_cmd_turn_t *m, uint8_t *out)
 void gp_decode_cmd_turn(gp_cmd_turn_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_CMD_TURN_SIZE];
-    if (n < GP_CMD_TURN_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
     m->angle_mdeg = gp_s32(gp_get_u32(p + 2));
     m->speed_mm_s = gp_get_u16(p + 6);
@@ -212,24 +189,13 @@ void gp_decode_cmd_turn(gp_cmd_turn_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_cmd_turn(const gp_cmd_turn_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
-    if (m->angle_mdeg < -3600000L) {
-        *limit = -3600000L;
+    if (gp_outside(m->angle_mdeg, -3600000L, 3600000L, limit)) {
         return 1;
     }
-    if (m->angle_mdeg > 3600000L) {
-        *limit = 3600000L;
-        return 1;
-    }
-    if (m->speed_mm_s < 1) {
-        *limit = 1;
-        return 2;
-    }
-    if (m->speed_mm_s > 2000) {
-        *limit = 2000;
+    if (gp_outside(m->speed_mm_s, 1, 2000, limit)) {
         return 2;
     }
     return -1;
@@ -249,13 +215,7 @@ size_t gp_encode_cmd_polygon(const gp_cmd_polygon_t *m, uint8_t *out)
 void gp_decode_cmd_polygon(gp_cmd_polygon_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_CMD_POLYGON_SIZE];
-    if (n < GP_CMD_POLYGON_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
     m->sides = p[2];
     m->side_mm = gp_get_u32(p + 3);
@@ -266,40 +226,22 @@ void gp_decode_cmd_polygon(gp_cmd_polygon_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_cmd_polygon(const gp_cmd_polygon_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
-    if (m->sides < 3) {
-        *limit = 3;
+    if (gp_outside(m->sides, 3, 24, limit)) {
         return 1;
     }
-    if (m->sides > 24) {
-        *limit = 24;
-        return 1;
-    }
-    if (m->side_mm < 100) {
-        *limit = 100;
+    if (gp_outside(m->side_mm, 100, 100000L, limit)) {
         return 2;
     }
-    if (m->side_mm > 100000L) {
-        *limit = 100000L;
-        return 2;
-    }
-    if (m->speed_mm_s < 1) {
-        *limit = 1;
+    if (gp_outside(m->speed_mm_s, 1, 2000, limit)) {
         return 3;
     }
-    if (m->speed_mm_s > 2000) {
-        *limit = 2000;
-        return 3;
-    }
-    if (m->closure > 1) {
-        *limit = 1;
+    if (gp_outside(m->closure, 0, 1, limit)) {
         return 4;
     }
-    if (m->clockwise > 1) {
-        *limit = 1;
+    if (gp_outside(m->clockwise, 0, 1, limit)) {
         return 5;
     }
     return -1;
@@ -314,20 +256,13 @@ size_t gp_encode_cmd_stop(const gp_cmd_stop_t *m, uint8_t *out)
 void gp_decode_cmd_stop(gp_cmd_stop_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_CMD_STOP_SIZE];
-    if (n < GP_CMD_STOP_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
 }
 
 int gp_validate_cmd_stop(const gp_cmd_stop_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
     return -1;
@@ -342,20 +277,13 @@ size_t gp_encode_cmd_estop(const gp_cmd_estop_t *m, uint8_t *out)
 void gp_decode_cmd_estop(gp_cmd_estop_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_CMD_ESTOP_SIZE];
-    if (n < GP_CMD_ESTOP_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
 }
 
 int gp_validate_cmd_estop(const gp_cmd_estop_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
     return -1;
@@ -370,20 +298,13 @@ size_t gp_encode_cmd_clear_estop(const gp_cmd_clear_estop_t *m, uint8_t *out)
 void gp_decode_cmd_clear_estop(gp_cmd_clear_estop_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_CMD_CLEAR_ESTOP_SIZE];
-    if (n < GP_CMD_CLEAR_ESTOP_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
 }
 
 int gp_validate_cmd_clear_estop(const gp_cmd_clear_estop_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
     return -1;
@@ -399,29 +320,17 @@ size_t gp_encode_cmd_calibrate(const gp_cmd_calibrate_t *m, uint8_t *out)
 void gp_decode_cmd_calibrate(gp_cmd_calibrate_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_CMD_CALIBRATE_SIZE];
-    if (n < GP_CMD_CALIBRATE_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
     m->duration_ms = gp_get_u16(p + 2);
 }
 
 int gp_validate_cmd_calibrate(const gp_cmd_calibrate_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
-    if (m->duration_ms < 100) {
-        *limit = 100;
-        return 1;
-    }
-    if (m->duration_ms > 60000L) {
-        *limit = 60000L;
+    if (gp_outside(m->duration_ms, 100, 60000L, limit)) {
         return 1;
     }
     return -1;
@@ -437,25 +346,17 @@ size_t gp_encode_cmd_set_telemetry_rate(const gp_cmd_set_telemetry_rate_t *m, ui
 void gp_decode_cmd_set_telemetry_rate(gp_cmd_set_telemetry_rate_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_CMD_SET_TELEMETRY_RATE_SIZE];
-    if (n < GP_CMD_SET_TELEMETRY_RATE_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
     m->rate_hz = gp_get_u16(p + 2);
 }
 
 int gp_validate_cmd_set_telemetry_rate(const gp_cmd_set_telemetry_rate_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
-    if (m->rate_hz > 100) {
-        *limit = 100;
+    if (gp_outside(m->rate_hz, 0, 100, limit)) {
         return 1;
     }
     return -1;
@@ -470,20 +371,13 @@ size_t gp_encode_cmd_reset_pose(const gp_cmd_reset_pose_t *m, uint8_t *out)
 void gp_decode_cmd_reset_pose(gp_cmd_reset_pose_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_CMD_RESET_POSE_SIZE];
-    if (n < GP_CMD_RESET_POSE_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
 }
 
 int gp_validate_cmd_reset_pose(const gp_cmd_reset_pose_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
     return -1;
@@ -498,20 +392,13 @@ size_t gp_encode_param_list(const gp_param_list_t *m, uint8_t *out)
 void gp_decode_param_list(gp_param_list_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_PARAM_LIST_SIZE];
-    if (n < GP_PARAM_LIST_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
 }
 
 int gp_validate_param_list(const gp_param_list_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
     return -1;
@@ -527,25 +414,17 @@ size_t gp_encode_param_get(const gp_param_get_t *m, uint8_t *out)
 void gp_decode_param_get(gp_param_get_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_PARAM_GET_SIZE];
-    if (n < GP_PARAM_GET_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
     m->param_id = p[2];
 }
 
 int gp_validate_param_get(const gp_param_get_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
-    if (m->param_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->param_id, 1, 255, limit)) {
         return 1;
     }
     return -1;
@@ -562,13 +441,7 @@ size_t gp_encode_param_set(const gp_param_set_t *m, uint8_t *out)
 void gp_decode_param_set(gp_param_set_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_PARAM_SET_SIZE];
-    if (n < GP_PARAM_SET_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
     m->param_id = p[2];
     m->value = gp_s32(gp_get_u32(p + 3));
@@ -576,12 +449,10 @@ void gp_decode_param_set(gp_param_set_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_param_set(const gp_param_set_t *m, int64_t *limit)
 {
-    if (m->request_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->request_id, 1, 65535L, limit)) {
         return 0;
     }
-    if (m->param_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->param_id, 1, 255, limit)) {
         return 1;
     }
     return -1;
@@ -607,13 +478,7 @@ size_t gp_encode_param_value(const gp_param_value_t *m, uint8_t *out)
 void gp_decode_param_value(gp_param_value_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_PARAM_VALUE_SIZE];
-    if (n < GP_PARAM_VALUE_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
     m->param_id = p[2];
     m->index = p[3];
@@ -632,24 +497,16 @@ void gp_decode_param_value(gp_param_value_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_param_value(const gp_param_value_t *m, int64_t *limit)
 {
-    if (m->param_id < 1) {
-        *limit = 1;
+    if (gp_outside(m->param_id, 1, 255, limit)) {
         return 1;
     }
-    if (m->type > 2) {
-        *limit = 2;
+    if (gp_outside(m->type, 0, 2, limit)) {
         return 4;
     }
-    if (m->scale_exp < -9) {
-        *limit = -9;
+    if (gp_outside(m->scale_exp, -9, 9, limit)) {
         return 5;
     }
-    if (m->scale_exp > 9) {
-        *limit = 9;
-        return 5;
-    }
-    if (m->read_only > 1) {
-        *limit = 1;
+    if (gp_outside(m->read_only, 0, 1, limit)) {
         return 6;
     }
     return -1;
@@ -670,13 +527,7 @@ size_t gp_encode_ack(const gp_ack_t *m, uint8_t *out)
 void gp_decode_ack(gp_ack_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_ACK_SIZE];
-    if (n < GP_ACK_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
     m->command_id = p[2];
     m->result = p[3];
@@ -688,12 +539,10 @@ void gp_decode_ack(gp_ack_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_ack(const gp_ack_t *m, int64_t *limit)
 {
-    if (m->result > 14) {
-        *limit = 14;
+    if (gp_outside(m->result, 0, 14, limit)) {
         return 2;
     }
-    if (m->progress > 100) {
-        *limit = 100;
+    if (gp_outside(m->progress, 0, 100, limit)) {
         return 3;
     }
     return -1;
@@ -721,13 +570,7 @@ size_t gp_encode_telemetry(const gp_telemetry_t *m, uint8_t *out)
 void gp_decode_telemetry(gp_telemetry_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_TELEMETRY_SIZE];
-    if (n < GP_TELEMETRY_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->time_ms = gp_get_u32(p + 0);
     m->yaw_mdeg = gp_s32(gp_get_u32(p + 4));
     m->yaw_rate_mdeg_s = gp_s32(gp_get_u32(p + 8));
@@ -746,8 +589,7 @@ void gp_decode_telemetry(gp_telemetry_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_telemetry(const gp_telemetry_t *m, int64_t *limit)
 {
-    if (m->state > 7) {
-        *limit = 7;
+    if (gp_outside(m->state, 0, 7, limit)) {
         return 12;
     }
     return -1;
@@ -768,13 +610,7 @@ size_t gp_encode_move_progress(const gp_move_progress_t *m, uint8_t *out)
 void gp_decode_move_progress(gp_move_progress_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_MOVE_PROGRESS_SIZE];
-    if (n < GP_MOVE_PROGRESS_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
     m->kind = p[2];
     m->segment = p[3];
@@ -786,12 +622,10 @@ void gp_decode_move_progress(gp_move_progress_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_move_progress(const gp_move_progress_t *m, int64_t *limit)
 {
-    if (m->kind > 4) {
-        *limit = 4;
+    if (gp_outside(m->kind, 0, 4, limit)) {
         return 1;
     }
-    if (m->progress_permille > 1000) {
-        *limit = 1000;
+    if (gp_outside(m->progress_permille, 0, 1000, limit)) {
         return 4;
     }
     return -1;
@@ -816,13 +650,7 @@ size_t gp_encode_move_result(const gp_move_result_t *m, uint8_t *out)
 void gp_decode_move_result(gp_move_result_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_MOVE_RESULT_SIZE];
-    if (n < GP_MOVE_RESULT_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->request_id = gp_get_u16(p + 0);
     m->kind = p[2];
     m->result = p[3];
@@ -838,12 +666,10 @@ void gp_decode_move_result(gp_move_result_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_move_result(const gp_move_result_t *m, int64_t *limit)
 {
-    if (m->kind > 4) {
-        *limit = 4;
+    if (gp_outside(m->kind, 0, 4, limit)) {
         return 1;
     }
-    if (m->result > 14) {
-        *limit = 14;
+    if (gp_outside(m->result, 0, 14, limit)) {
         return 2;
     }
     return -1;
@@ -875,13 +701,7 @@ size_t gp_encode_device_status(const gp_device_status_t *m, uint8_t *out)
 void gp_decode_device_status(gp_device_status_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_DEVICE_STATUS_SIZE];
-    if (n < GP_DEVICE_STATUS_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->time_ms = gp_get_u32(p + 0);
     m->state = p[4];
     m->flags = p[5];
@@ -904,8 +724,7 @@ void gp_decode_device_status(gp_device_status_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_device_status(const gp_device_status_t *m, int64_t *limit)
 {
-    if (m->state > 7) {
-        *limit = 7;
+    if (gp_outside(m->state, 0, 7, limit)) {
         return 1;
     }
     return -1;
@@ -924,13 +743,7 @@ size_t gp_encode_event(const gp_event_t *m, uint8_t *out)
 void gp_decode_event(gp_event_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_EVENT_SIZE];
-    if (n < GP_EVENT_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->time_ms = gp_get_u32(p + 0);
     m->severity = p[4];
     m->code = gp_get_u16(p + 5);
@@ -941,8 +754,7 @@ void gp_decode_event(gp_event_t *m, const uint8_t *p, size_t n)
 
 int gp_validate_event(const gp_event_t *m, int64_t *limit)
 {
-    if (m->severity > 3) {
-        *limit = 3;
+    if (gp_outside(m->severity, 0, 3, limit)) {
         return 1;
     }
     return -1;
@@ -964,13 +776,7 @@ size_t gp_encode_sim_truth(const gp_sim_truth_t *m, uint8_t *out)
 void gp_decode_sim_truth(gp_sim_truth_t *m, const uint8_t *p, size_t n)
 {
     uint8_t padded[GP_SIM_TRUTH_SIZE];
-    if (n < GP_SIM_TRUTH_SIZE) { /* an older sender: zero-fill the missing trailing bytes */
-        memset(padded, 0, sizeof padded);
-        if (n != 0u) {
-            memcpy(padded, p, n);
-        }
-        p = padded;
-    }
+    p = gp_padded(p, n, padded, sizeof padded);
     m->time_ms = gp_get_u32(p + 0);
     m->x_um = gp_s32(gp_get_u32(p + 4));
     m->y_um = gp_s32(gp_get_u32(p + 8));
