@@ -39,7 +39,9 @@ typedef struct fw_config {
     uint16_t tx_buffer_bytes;         /* software TX buffer, 64 .. FW_TX_BUFFER_MAX */
 } fw_config_t;
 
+#ifndef FW_STATE_PROVIDED /* defined by the LPC2294 board's test core, which has its own */
 #include "fw_state.h" /* struct fw: the state, so a board can allocate it statically */
+#endif
 
 typedef struct fw fw_t;
 
