@@ -171,7 +171,7 @@ static void param_set(fw_t *fw, const gp_param_set_t *m)
     }
     bool changed = apply_param(fw, i, m->value, false);
     fw_send_param_value(fw, m->request_id, i);
-    fw_ack(fw, m->request_id, GP_MSG_PARAM_SET, GP_RESULT_COMPLETED, 100, FW_NO_FIELD, 0);
+    fw_ack_completed(fw, m->request_id, GP_MSG_PARAM_SET);
     if (changed)
         announce_param(fw, i);
 }
@@ -192,7 +192,7 @@ static void param_list(fw_t *fw, uint16_t request_id)
 
 /* ---- dispatch ------------------------------------------------------------------------------ */
 
-static void run(fw_t *fw, uint8_t id, const gp_message_t *u)
+static void run(fw_t *fw, uint8_t id, uint16_t request_id, const gp_message_t *u)
 {
     switch (id) {
     case GP_MSG_CMD_STRAIGHT: {
@@ -224,47 +224,37 @@ static void run(fw_t *fw, uint8_t id, const gp_message_t *u)
         fw_begin_calibration(fw);
         break;
     }
-    case GP_MSG_CMD_STOP: {
-        const gp_cmd_stop_t m = u->cmd_stop;
-        fw_ack(fw, m.request_id, id, GP_RESULT_COMPLETED, 100, FW_NO_FIELD, 0);
+    case GP_MSG_CMD_STOP:
+        fw_ack_completed(fw, request_id, id);
         if (fw->has_move)
             move_request_stop(&fw->move); /* ends ABORTED_STOP once at rest */
         if (fw->has_cal)
             fw_finish_calibration(fw, GP_RESULT_ABORTED_STOP); /* at rest already */
         break;
-    }
-    case GP_MSG_CMD_ESTOP: {
-        const gp_cmd_estop_t m = u->cmd_estop;
+    case GP_MSG_CMD_ESTOP:
         fw_latch_estop(fw);
-        fw_ack(fw, m.request_id, id, GP_RESULT_COMPLETED, 100, FW_NO_FIELD, 0);
+        fw_ack_completed(fw, request_id, id);
         break;
-    }
-    case GP_MSG_CMD_CLEAR_ESTOP: {
-        const gp_cmd_clear_estop_t m = u->cmd_clear_estop;
+    case GP_MSG_CMD_CLEAR_ESTOP:
         if (fw->estop) {
             fw->estop = false;
             fw_event(fw, GP_EVENT_ESTOP_CLEARED, GP_SEVERITY_INFO, 0, "emergency stop released");
         }
-        fw_ack(fw, m.request_id, id, GP_RESULT_COMPLETED, 100, FW_NO_FIELD, 0);
+        fw_ack_completed(fw, request_id, id);
         break;
-    }
-    case GP_MSG_CMD_RESET_POSE: {
-        const gp_cmd_reset_pose_t m = u->cmd_reset_pose;
+    case GP_MSG_CMD_RESET_POSE:
         fw_reset_pose(fw);
-        fw_ack(fw, m.request_id, id, GP_RESULT_COMPLETED, 100, FW_NO_FIELD, 0);
+        fw_ack_completed(fw, request_id, id);
         break;
-    }
     case GP_MSG_CMD_SET_TELEMETRY_RATE: {
         const gp_cmd_set_telemetry_rate_t m = u->cmd_set_telemetry_rate;
         apply_param(fw, GP_PARAM_IDX_TELEMETRY_RATE, m.rate_hz, true);
-        fw_ack(fw, m.request_id, id, GP_RESULT_COMPLETED, 100, FW_NO_FIELD, 0);
+        fw_ack_completed(fw, m.request_id, id);
         break;
     }
-    case GP_MSG_PARAM_LIST: {
-        const gp_param_list_t m = u->param_list;
-        param_list(fw, m.request_id);
+    case GP_MSG_PARAM_LIST:
+        param_list(fw, request_id);
         break;
-    }
     case GP_MSG_PARAM_GET: {
         const gp_param_get_t m = u->param_get;
         int i = fw_param_index_of_id(m.param_id);
@@ -273,7 +263,7 @@ static void run(fw_t *fw, uint8_t id, const gp_message_t *u)
             break;
         }
         fw_send_param_value(fw, m.request_id, i);
-        fw_ack(fw, m.request_id, id, GP_RESULT_COMPLETED, 100, FW_NO_FIELD, 0);
+        fw_ack_completed(fw, m.request_id, id);
         break;
     }
     case GP_MSG_PARAM_SET: {
@@ -307,5 +297,5 @@ void fw_handle_command(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_
         fw_ack(fw, request_id, msg_id, r.code, 0, r.field, r.detail);
         return;
     }
-    run(fw, msg_id, &m);
+    run(fw, msg_id, request_id, &m);
 }

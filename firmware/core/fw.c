@@ -678,6 +678,11 @@ void fw_ack(fw_t *fw, uint16_t request_id, uint8_t command_id, uint8_t result, u
     dedup_update(&fw->dedup, &a);
 }
 
+void fw_ack_completed(fw_t *fw, uint16_t request_id, uint8_t command_id)
+{
+    fw_ack(fw, request_id, command_id, GP_RESULT_COMPLETED, 100, FW_NO_FIELD, 0);
+}
+
 /* An answer re-sent from the duplicate memory (SPEC section 8): 1.1 flags it RETRANSMIT and
  * re-stamps an ACK with this period's device time; 1.0 sends it as it was. */
 void fw_resend_from_memory(fw_t *fw, const dedup_entry_t *e)

@@ -75,6 +75,8 @@ void fw_finish_calibration(fw_t *fw, uint8_t code);
 void fw_reset_pose(fw_t *fw);
 void fw_ack(fw_t *fw, uint16_t request_id, uint8_t command_id, uint8_t result, uint8_t progress,
             uint8_t field, int32_t detail);
+/* ACK COMPLETED, progress 100: a command done (at once, or a PARAM_LIST's last value) */
+void fw_ack_completed(fw_t *fw, uint16_t request_id, uint8_t command_id);
 void fw_resend_from_memory(fw_t *fw, const dedup_entry_t *e);
 bool fw_event(fw_t *fw, uint16_t code, uint8_t severity, int32_t value, const char *text);
 uint8_t *fw_out_area(fw_t *fw);

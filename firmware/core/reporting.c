@@ -139,7 +139,7 @@ static void send_param_values(fw_t *fw)
     if (index >= (int)GP_PARAM_COUNT) {
         fw->job_first = (uint8_t)((fw->job_first + 1) % FW_PARAM_JOBS);
         fw->job_count--;
-        fw_ack(fw, request_id, GP_MSG_PARAM_LIST, GP_RESULT_COMPLETED, 100, FW_NO_FIELD, 0);
+        fw_ack_completed(fw, request_id, GP_MSG_PARAM_LIST);
     }
 }
 
