@@ -32,14 +32,11 @@ static void configure_pid(fw_t *fw)
 
 void fw_apply_param(fw_t *fw, int index)
 {
-    switch (index) {
-    case GP_PARAM_IDX_KP:
-    case GP_PARAM_IDX_TI:
-    case GP_PARAM_IDX_TD:
-    case GP_PARAM_IDX_DEAD_ZONE:
-    case GP_PARAM_IDX_MAX_DU:
+    if (fw_param_feeds_pid(index)) {
         configure_pid(fw);
-        break;
+        return;
+    }
+    switch (index) {
     case GP_PARAM_IDX_WHEEL_DIAMETER:
     case GP_PARAM_IDX_WHEELBASE:
     case GP_PARAM_IDX_ENCODER_CPR:
@@ -679,6 +676,11 @@ void fw_ack(fw_t *fw, uint16_t request_id, uint8_t command_id, uint8_t result, u
     FW_SEND(fw, ack, ACK, &m);
     dedup_ack_t a = {request_id, command_id, result, progress, field, detail, fw->time_ms};
     dedup_update(&fw->dedup, &a);
+}
+
+void fw_ack_completed(fw_t *fw, uint16_t request_id, uint8_t command_id)
+{
+    fw_ack(fw, request_id, command_id, GP_RESULT_COMPLETED, 100, FW_NO_FIELD, 0);
 }
 
 /* An answer re-sent from the duplicate memory (SPEC section 8): 1.1 flags it RETRANSMIT and

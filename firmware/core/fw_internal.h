@@ -46,6 +46,21 @@ void fw_params_defaults(fw_t *fw);
 int32_t fw_param_store(fw_t *fw, int index, int32_t raw);
 int32_t fw_param_read(const fw_t *fw, int index);
 uint32_t fw_telemetry_divisor(int32_t rate_hz);
+/* kp, ti, td, dead_zone, max_du: what configure_pid() reads */
+static inline bool fw_param_feeds_pid(int index)
+{
+    switch (index) {
+    case GP_PARAM_IDX_KP:
+    case GP_PARAM_IDX_TI:
+    case GP_PARAM_IDX_TD:
+    case GP_PARAM_IDX_DEAD_ZONE:
+    case GP_PARAM_IDX_MAX_DU:
+        return true;
+    default:
+        return false;
+    }
+}
+/* may change while a move runs (SPEC section 8, check 5) */
 bool fw_param_live_tunable(int index);
 
 /* fw.c */
@@ -60,6 +75,8 @@ void fw_finish_calibration(fw_t *fw, uint8_t code);
 void fw_reset_pose(fw_t *fw);
 void fw_ack(fw_t *fw, uint16_t request_id, uint8_t command_id, uint8_t result, uint8_t progress,
             uint8_t field, int32_t detail);
+/* ACK COMPLETED, progress 100: a command done (at once, or a PARAM_LIST's last value) */
+void fw_ack_completed(fw_t *fw, uint16_t request_id, uint8_t command_id);
 void fw_resend_from_memory(fw_t *fw, const dedup_entry_t *e);
 bool fw_event(fw_t *fw, uint16_t code, uint8_t severity, int32_t value, const char *text);
 uint8_t *fw_out_area(fw_t *fw);
