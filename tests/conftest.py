@@ -1,15 +1,34 @@
-"""Shared test configuration: make tests/support importable (helpers, strategies, fakes), and
-hand the slow tests out first."""
+"""Shared test configuration: make tests/support importable (helpers, strategies, fakes), let
+Python cache compiled modules, and hand the slow tests out first."""
 
 from __future__ import annotations
 
+import compileall
+import os
 import sys
 from pathlib import Path
 
 import pytest
 
+ROOT = Path(__file__).resolve().parent.parent
 # tests/ itself must not go on sys.path: tests/protocol would shadow the protocol package.
-sys.path.insert(0, str(Path(__file__).parent / "support"))
+sys.path.insert(0, str(ROOT / "tests" / "support"))
+
+# Cache compiled modules even where the environment says not to (this machine's does; `make
+# test` unexports it too): else every xdist worker, and every emulator or CLI process a test
+# starts, compiles the tree again (the quick suite's start-up: 6 CPU s a worker, not 2-3).
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Compile the tree once, here, before xdist starts its workers: on a fresh clone the
+    four would otherwise each compile the same modules at once (about 14 CPU s); a tree
+    already compiled costs only the checks of the files' times."""
+    if hasattr(config, "workerinput"):  # an xdist worker: the controller has done it
+        return
+    for name in ("protocol", "groundstation", "firmware_emulator", "benchmarks", "tests/support"):
+        compileall.compile_dir(ROOT / name, quiet=1, workers=1)
 
 
 @pytest.hookimpl(trylast=True)  # after pytest's own reordering (by parametrised fixtures)
