@@ -101,13 +101,19 @@ def test_polygon_and_failsafe_during_a_move() -> None:
 
 
 @pytest.mark.slow
-def test_the_papers_10_m_straight_at_0_48_m_s_deviates_as_on_native() -> None:
-    """The paper's headline run (10 m at 0.48 m/s, calibrated 1 s): the same move result and
-    the same ground truth at the end, so the same deviation from the line, as native."""
-    script = [(0, HELLO), (2, p.CmdCalibrate(1, 1000)), (110, p.CmdStraight(2, 10_000, 480))]
-    native, arm = assert_same_as_native(script, 2350, config=EmulatorConfig(seed=1))
+def test_a_calibrated_2_m_straight_at_0_48_m_s_ends_where_natives_does() -> None:
+    """A straight at the paper's speed, calibrated 1 s as its headline run: the same move
+    result and the same ground truth at the end, so the same deviation from the line, as
+    native. 2 m, not the paper's 10: what the chip could change, its timing (the command in
+    its period's first tick, UART0's FIFO, the interrupts) and the C on a 32-bit target, is
+    the same in each of a straight's periods, and the start, the ramps, the stop and the rest
+    after it are all here; what grows with the distance (the pose in um, the encoder counts,
+    the yaw accumulator) is the model's exact-integer arithmetic in the C over the whole 10 m
+    (tests/differential/test_fixed_scripts.py), at a seventh of the chip's cost."""
+    script = [(0, HELLO), (2, p.CmdCalibrate(1, 1000)), (110, p.CmdStraight(2, 2_000, 480))]
+    native, arm = assert_same_as_native(script, 800, config=EmulatorConfig(seed=1))
     done = _move_result(native, 2)
-    assert done.result == R.COMPLETED and abs(done.distance_mm - 10_000) < 20
+    assert done.result == R.COMPLETED and abs(done.distance_mm - 2_000) < 20
     assert _move_result(arm, 2) == done
 
     def truth_after(trace: object) -> p.SimTruth:  # the ground truth once the move is over
@@ -116,7 +122,7 @@ def test_the_papers_10_m_straight_at_0_48_m_s_deviates_as_on_native() -> None:
 
     end = truth_after(native)
     assert truth_after(arm) == end
-    assert 5_000 < abs(end.y_um) < 200_000  # tens of mm off the line, as the paper's 55 mm
+    assert end.y_um != 0 and end.left_mm_s == end.right_mm_s == 0  # off the line, at rest
 
 
 def test_a_difference_is_named_with_its_period_frame_and_field() -> None:

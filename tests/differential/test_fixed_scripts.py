@@ -67,6 +67,21 @@ def test_polygon(polygon: p.CmdPolygon, periods: int, seed: int) -> None:
     assert res.result == R.COMPLETED and res.segments_done == 2 * polygon.sides
 
 
+@pytest.mark.slow
+def test_the_papers_10_m_straight_at_0_48_m_s() -> None:
+    """The paper's headline run (10 m at 0.48 m/s, calibrated 1 s) over its whole length: the
+    pose in um, the encoder counts and the yaw accumulator reach their largest values of any
+    script here, where an overflow would part the C from the model's exact integers (the
+    chip's run of it, tests/arm, is shorter and leans on this one for the length)."""
+    script = [(0, HELLO), (2, p.CmdCalibrate(1, 1000)), (110, p.CmdStraight(2, 10_000, 480))]
+    msgs = messages(assert_same(script, 2350, config=EmulatorConfig(seed=1)))
+    done = _move_result(msgs, 2)
+    assert done.result == R.COMPLETED and abs(done.distance_mm - 10_000) < 20
+    end = next(m for m in msgs if isinstance(m, p.SimTruth)
+               and m.time_ms > done.duration_ms + 1200)  # the ground truth once it is over
+    assert 5_000 < abs(end.y_um) < 200_000  # tens of mm off the line, as the paper's 55 mm
+
+
 def test_calibration_good_and_moved() -> None:
     t = assert_same(BOOT, 120, config=EmulatorConfig(seed=6))
     assert _results(messages(t), 1) == [R.ACCEPTED, R.COMPLETED]
