@@ -30,7 +30,9 @@ demo: $(STAMP) cframe
 
 # The C firmware (firmware/Makefile): the host library, the C vector test and fuzz harnesses,
 # and the LPC2294 image with its size report. The toolchain is the ziglang package in the venv.
-FIRMWARE_MAKE = $(MAKE) -C firmware PY=$(abspath $(PY))
+# Two compiles at a time (the machine's two cores): a fresh build, part of a first `make test`,
+# took 9 s one at a time.
+FIRMWARE_MAKE = $(MAKE) -j2 -C firmware PY=$(abspath $(PY))
 
 firmware: $(STAMP)
 	$(FIRMWARE_MAKE) all
