@@ -262,9 +262,11 @@ def derived_at_boot(config: Any) -> Device:
 
 
 def runs_free_at_start(config: Any) -> Device:
-    """Accelerated, advertising LOCKSTEP, but not held at t = 0: served at 10x with the
+    """Accelerated, advertising LOCKSTEP, but not held at t = 0: served at max with the
     runtime's lockstep off, it runs free before any host frame (issue 14's item 6: stale frames
-    flood the line for the host that opens the port)."""
+    flood the line for the host that opens the port). Max, not 10x: the check fails a clock
+    faster than 2x ours + 0.5 s, which a 10x device starved of CPU on a loaded machine stayed
+    under (+2.4 s in 1 s at a load average of 10); at max it needs a few % of a core to pass it."""
     return always_lockstep(config)
 
 
@@ -286,5 +288,5 @@ BROKEN.update({
 #: server options a broken device needs to show its fault (default: speedup max)
 SERVER_OPTIONS: dict[str, dict[str, Any]] = {
     "always-lockstep": {"speedup": 1.0},  # at 1x the rule is off, so LOCKSTEP is a lie
-    "runs-free-at-start": {"speedup": 10.0, "lockstep": False},  # no hold, but LOCKSTEP
+    "runs-free-at-start": {"speedup": "max", "lockstep": False},  # no hold, but LOCKSTEP
 }
