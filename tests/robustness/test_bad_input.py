@@ -13,6 +13,7 @@ import pytest
 from mcap.reader import make_reader
 from run_once import built_once
 
+from groundstation.cli.main import main
 from groundstation.recording.reader import Recording
 
 GS = [sys.executable, "-m", "groundstation.cli.main"]
@@ -39,17 +40,19 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 @pytest.mark.parametrize("content", [b"", b"not an mcap file at all\n" * 50])
 @pytest.mark.parametrize("command", ["info", "replay", "export", "recover"])
-def test_non_mcap_files_are_refused_clearly(tmp_path: Path, command: str,
-                                            content: bytes) -> None:
+def test_non_mcap_files_are_refused_clearly(tmp_path: Path, command: str, content: bytes,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    # the command's main() in this process (an exception escaping it fails the test), not a
+    # child: eight interpreters starting cost more than all else in this test (the process
+    # entry point has its own tests, gs() below and tests/groundstation/test_gs_cli.py)
     bad = tmp_path / "bad.mcap"
     bad.write_bytes(content)
     extra = {"export": ["--csv", str(tmp_path / "csv")], "recover": [str(tmp_path / "o.mcap")],
              "replay": ["--speed", "max"], "info": []}[command]
-    res = gs(command, str(bad), *extra)
-    assert res.returncode == 1
-    assert str(bad) in res.stderr and ("not an MCAP file" in res.stderr
-                                      or "empty file" in res.stderr)
-    assert "Traceback" not in res.stderr
+    assert main([command, str(bad), *extra]) == 1
+    err = capsys.readouterr().err
+    assert str(bad) in err and ("not an MCAP file" in err or "empty file" in err)
+    assert "Traceback" not in err
 
 
 @pytest.mark.slow
