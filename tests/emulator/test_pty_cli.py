@@ -13,6 +13,7 @@ from collections.abc import Iterator
 
 import pytest
 
+from firmware_emulator.cli import build_parser
 from protocol import DeviceStatus, Heartbeat
 
 CMD = [sys.executable, "-m", "firmware_emulator"]
@@ -184,11 +185,17 @@ def test_faults_are_logged_at_exit(proc, make_host) -> None:
     ["--baud", "fast"], ["--speedup", "0"], ["--fault-drop", "1.5"], ["--tcp", "70000"],
     ["--fault-cut-for", "-1"], ["--no-such-option"], ["--fault-dir", "up"],
 ])
-def test_bad_arguments_exit_2_with_usage(args: list[str]) -> None:
-    r = subprocess.run([*CMD, *args], capture_output=True, text=True, timeout=30)
-    assert r.returncode == 2
-    assert r.stderr.startswith("usage: firmware-emulator")
-    assert r.stdout == ""
+def test_bad_arguments_exit_2_with_usage(args: list[str],
+                                         capsys: pytest.CaptureFixture[str]) -> None:
+    # the emulator's own parser in this process: each is refused while parsing, before
+    # anything starts, and the exit status is its SystemExit's (a child interpreter apiece
+    # cost more than all else here; the other tests of this file start the process)
+    with pytest.raises(SystemExit) as exit_:
+        build_parser().parse_args(args)
+    assert exit_.value.code == 2
+    out, err = capsys.readouterr()
+    assert err.startswith("usage: firmware-emulator")
+    assert out == ""
 
 
 def test_cut_for_without_cut_at_exits_2() -> None:
