@@ -310,8 +310,9 @@ class DeviceStatus(Message):
     state: int = wire("u8", "", "MoveState.", enum=MoveState, max=7)
     flags: int = wire("u8", "", "StatusFlags.")
     frames_rx: int = wire("u32", "", "Valid frames received.")
-    frames_tx: int = wire("u32", "", "Frames sent: counted as each takes its sequence number, "
-                          "so it includes frames later dropped from the TX buffer.")
+    frames_tx: int = wire("u32", "", "Frames sent before this one: those that took a sequence "
+                          "number before it (§3, §10), so two of them differ by the frames "
+                          "between them on the line, received or lost.")
     bytes_rx: int = wire("u32", "", "Bytes received by the UART (after overruns).")
     bytes_tx: int = wire("u32", "", "Bytes sent.")
     crc_errors: int = wire("u32", "", "Frames dropped for a bad CRC.")
@@ -321,7 +322,7 @@ class DeviceStatus(Message):
     version_errors: int = wire("u32", "", "CRC-valid frames with another major version.")
     seq_gaps: int = wire("u32", "", "Frames missing according to the host's sequence numbers.")
     uart_overruns: int = wire("u32", "", "Bytes lost because the 16-byte RX FIFO was full.")
-    tx_overflows: int = wire("u32", "", "Frames not sent because the TX buffer was full.")
+    tx_overflows: int = wire("u32", "", "Frames not sent because the TX buffer was full (dropped or evicted: no sequence number).")
     duplicates: int = wire("u32", "", "Repeated commands answered without executing them.")
     failsafe_events: int = wire("u16", "", "Times failsafe was entered since boot.")
     gyro_null_counts: int = wire("i32", "counts", "Calibrated gyro null in ADC counts (0 if "

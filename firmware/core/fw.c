@@ -586,12 +586,13 @@ static void control(fw_t *fw)
 
 /* ---- the servo period ---------------------------------------------------------------------- */
 
-/* The wheel command first, the link's encoding after it: the frames sent while the commands
- * are handled (ACKs, events) are held as payloads and encoded (CRC, COBS: about 1,400
- * instructions a frame on the ARM7) once the command is out, in the order they were sent,
- * so the bytes on the line are the model's while the actuation latency on the chip is that
- * of the control work alone (firmware/README.md, "Interrupts"). */
-static bool encode_frame(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
+/* The wheel command first, the link's work after it: the frames sent while the commands are
+ * handled (ACKs, events) are held as payloads and queued once the command is out, in the order
+ * they were sent, so the bytes on the line are the model's while the actuation latency on the
+ * chip is that of the control work alone (firmware/README.md, "Interrupts"). The encoding
+ * itself (CRC, COBS: about 1,400 instructions a frame on the ARM7) happens in fw_take_tx, as
+ * each frame starts on the wire. */
+static bool queue_frame(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
                          uint8_t flags);
 
 static void release_tx(fw_t *fw)
@@ -600,7 +601,7 @@ static void release_tx(fw_t *fw)
     fw->tx_hold = false;
     while (at < fw->held_used) {
         const uint8_t *rec = &fw->held[at];
-        (void)encode_frame(fw, rec[0], &rec[3], rec[2], rec[1]);
+        (void)queue_frame(fw, rec[0], &rec[3], rec[2], rec[1]);
         at += 3u + rec[2];
     }
     fw->held_used = 0;
@@ -741,7 +742,7 @@ bool fw_send_payload(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t 
 {
     if (fw->tx_hold) {
         if (3u + n > FW_HELD_BYTES - fw->held_used) {
-            release_tx(fw); /* full: encode what is held, in order, and hold on after it */
+            release_tx(fw); /* full: queue what is held, in order, and hold on after it */
             fw->tx_hold = true;
         }
         if (3u + n <= FW_HELD_BYTES - fw->held_used) {
@@ -755,28 +756,23 @@ bool fw_send_payload(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t 
             return true;
         }
     }
-    return encode_frame(fw, msg_id, payload, n, flags);
+    return queue_frame(fw, msg_id, payload, n, flags);
 }
 
-static bool encode_frame(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
+static bool queue_frame(fw_t *fw, uint8_t msg_id, const uint8_t *payload, uint32_t n,
                          uint8_t flags)
 {
-    uint8_t frame[FW_MAX_WIRE];
     bool bulk = msg_id == GP_MSG_TELEMETRY || msg_id == GP_MSG_SIM_TRUTH;
     uint32_t known = fw_size_at(msg_id, fw->protocol_minor);
     if (n > known)
         n = known; /* an older minor version sends the prefix of fields it knows */
     if (gp_msg_sim_only(msg_id))
         flags |= GP_FLAG_SIM;
-    uint32_t size = (uint32_t)gp_frame_encode(msg_id, fw->seq, flags, payload, n, frame);
-    if (!txq_fits(&fw->tx, size, bulk)) {
+    if (!txq_fits(&fw->tx, n + TXQ_WIRE_OVERHEAD, bulk)) {
         fw->link.tx_overflows++;
         return false;
     }
-    /* Counted when the frame takes its sequence number, so frames_tx + the host's sequence
-     * gaps account for every frame, including bulk frames later evicted (tx_overflows). */
-    fw->link.tx_overflows += txq_push(&fw->tx, frame, size, bulk);
-    fw->link.frames_tx++;
-    fw->seq = (uint8_t)(fw->seq + 1u);
+    /* the sequence number, the CRC and COBS come when the frame starts on the wire */
+    fw->link.tx_overflows += txq_push(&fw->tx, msg_id, flags, payload, n, bulk);
     return true;
 }

@@ -49,7 +49,7 @@ typedef struct fw_cal_job {
 } fw_cal_job_t;
 
 typedef struct fw_link {
-    uint32_t frames_rx, frames_tx, bytes_tx, seq_gaps, uart_overruns, tx_overflows, duplicates;
+    uint32_t frames_rx, bytes_tx, seq_gaps, uart_overruns, tx_overflows, duplicates;
     int16_t last_seq; /* -1: none yet */
 } fw_link_t;
 
@@ -95,7 +95,6 @@ struct fw {
     uint8_t rx_count;
     fw_rx_frame_t rx[FW_RX_FRAMES];
     txqueue_t tx;
-    uint8_t seq;
     uint8_t scratch[GP_MAX_MSG_SIZE]; /* one payload being encoded */
     bool tx_hold;      /* frames are held, not encoded, until the wheel command is out */
     uint16_t held_used;

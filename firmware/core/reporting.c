@@ -70,7 +70,9 @@ static void send_status(fw_t *fw, uint8_t state, uint8_t flags)
     m.state = state;
     m.flags = flags;
     m.frames_rx = ln->frames_rx;
-    m.frames_tx = ln->frames_tx;
+    /* the frames sent before this one: those started and the control frames it queues behind
+     * (it goes ahead of the queued bulk frames), so that frames_tx and sequence numbers agree */
+    m.frames_tx = fw->tx.started + fw->tx.controls;
     m.bytes_rx = st.bytes;
     m.bytes_tx = ln->bytes_tx;
     m.crc_errors = st.crc_errors;

@@ -567,20 +567,26 @@ class Firmware(CommandHandlers, Reporting):
             self.link.frames_tx += 1
             self._seq = (self._seq + 1) & 0xFF
             return True
-        if self._v11:
-            data = p.encode_frame(msg, self._seq, flags)
-        else:
-            data = encode_frame_at(msg, self._seq, flags, self.protocol_minor)
         bulk = msg.MSG_ID in _BULK_IDS
         tx = self.tx
+        minor = None if self._v11 else self.protocol_minor
+        # Encoded now for its size, with the number it takes unless a control frame overtakes
+        # it or an eviction moves it up; then again when it starts on the wire.
+        guess = tx.next_seq(bulk)
+        data = (p.encode_frame(msg, guess, flags) if minor is None
+                else encode_frame_at(msg, guess, flags, minor))
         if not tx.fits(len(data), bulk):
             self.link.tx_overflows += 1
             return False
-        # Counted when the frame takes its sequence number, so frames_tx + the host's sequence
-        # gaps account for every frame, including bulk frames later evicted (tx_overflows).
-        self.link.tx_overflows += tx.push(data, bulk)
-        self.link.frames_tx += 1
-        self._seq = (self._seq + 1) & 0xFF
+
+        def encode(seq: int) -> bytes:
+            if seq == guess:
+                return data
+            if minor is None:
+                return p.encode_frame(msg, seq, flags)
+            return encode_frame_at(msg, seq, flags, minor)
+
+        self.link.tx_overflows += tx.push(encode, len(data), bulk)
         return True
 
     @property
@@ -592,7 +598,10 @@ class Firmware(CommandHandlers, Reporting):
         """Up to ``max_bytes`` bytes for the UART (wire transport)."""
         if max_bytes <= 0:
             return b""
-        data, _done = self.tx.take(max_bytes)
+        tx = self.tx
+        started = tx.started
+        data = tx.take(max_bytes)
+        self.link.frames_tx += tx.started - started  # counted as each takes its number
         self.link.bytes_tx += len(data)
         return data
 
@@ -600,4 +609,8 @@ class Firmware(CommandHandlers, Reporting):
         """Messages emitted since the last call (in-process transport)."""
         out = self._outbox
         self._outbox = []
+        # in the order the wire gives them: control frames ahead of bulk ones (SPEC section 10)
+        bulk = [m for m in out if m.MSG_ID in _BULK_IDS]
+        if bulk and len(bulk) < len(out):
+            out = [m for m in out if m.MSG_ID not in _BULK_IDS] + bulk
         return out

@@ -112,7 +112,10 @@ class Reporting:
         st = self.decoder.stats
         ln = self.link
         self._send(DeviceStatus(
-            now, sig[0], sig[1], ln.frames_rx & _U32, ln.frames_tx & _U32, st.bytes & _U32,
+            # frames_tx: the frames sent before this one, those started and the control frames
+            # it queues behind, so that it and the sequence numbers agree
+            now, sig[0], sig[1], ln.frames_rx & _U32, (ln.frames_tx + self.tx.controls) & _U32,
+            st.bytes & _U32,
             ln.bytes_tx & _U32, st.crc_errors & _U32, st.framing_errors & _U32,
             st.length_errors & _U32, st.unknown_ids & _U32, st.version_errors & _U32,
             ln.seq_gaps & _U32, ln.uart_overruns & _U32, ln.tx_overflows & _U32,

@@ -18,7 +18,13 @@ from __future__ import annotations
 from dataclasses import replace
 
 import pytest
-from arm_differential import arm_messages, assert_same_as_native, first_difference, run_arm
+from arm_differential import (
+    arm_messages,
+    assert_same_as_native,
+    by_kind,
+    first_difference,
+    run_arm,
+)
 from differential import run as run_device
 
 import protocol as p
@@ -128,10 +134,6 @@ def test_a_difference_is_named_with_its_period_frame_and_field() -> None:
     assert "period" in diff and "SIM_TRUTH." in diff, diff
 
 
-def _norm(m: object) -> object:
-    return m._replace(board="", serial_number=0) if isinstance(m, p.DeviceInfo) else m
-
-
 @pytest.mark.slow
 def test_temperature_compensation_reads_the_temp_pin_as_native() -> None:
     """gyro_tc corrects the null by the TEMP pin's change since the calibration. The board
@@ -167,4 +169,4 @@ def test_rest_between_activities_ends_where_natives_does() -> None:
     assert da.plant.gyro.drift_dps == dn.plant.gyro.drift_dps  # carried over no counted rest
     fn = [m for m in arm_messages(native) if getattr(m, "time_ms", 0) < 10_400]
     fa = [m for m in arm_messages(arm) if getattr(m, "time_ms", 0) < 10_400]
-    assert [_norm(m) for m in fn] == [_norm(m) for m in fa]
+    assert by_kind(fn) == by_kind(fa)

@@ -75,8 +75,9 @@ def test_the_harness_finds_and_names_a_difference() -> None:
     b = run("model", script, 80, config=EmulatorConfig(seed=2))  # another gyro unit
     diff = first_difference(a, b)
     assert diff is not None and diff.startswith("period ")
-    # the first frame that tells the two gyro units apart: the true bias in SIM_TRUTH
-    assert "frame 5: SIM_TRUTH.gyro_bias_mdeg_s: model " in diff, diff
+    # the first frame that tells the two gyro units apart: the true bias in SIM_TRUTH, after
+    # period 0's control frames (boot EVENTs, DEVICE_INFO, HEARTBEAT, DEVICE_STATUS)
+    assert "frame 7: SIM_TRUTH.gyro_bias_mdeg_s: model " in diff, diff
 
 
 @seed(11)

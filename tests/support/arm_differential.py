@@ -6,9 +6,13 @@ exactly as ``differential.run`` drives a Device (same host encoder, heartbeats, 
 records the host-line bytes and every wheel command and cut with its tick. The host line is
 compared as a stream of frames, not per period: UART0 sends at its own baud through a 16-byte
 FIFO, so a frame may reach the host a period later than the native firmware's, which hands its
-bytes over at once. DEVICE_INFO's board and serial_number (the build id) differ by design, and
-so does DEVICE_STATUS.bytes_tx, the bytes the firmware has handed to its UART so far: on the
-chip as the 16-byte TX FIFO empties at 115200 baud, natively all of them at once.
+bytes over at once. For the same reason the two interleave control and bulk frames differently:
+a control frame goes ahead of the bulk frames still queued (SPEC section 10), and on the chip
+more are still queued. So the control frames are compared as one stream and the bulk frames
+(TELEMETRY, SIM_TRUTH) as another, and the chip's line must still number its frames without a
+gap. DEVICE_INFO's board and serial_number (the build id) differ by design, and so do
+DEVICE_STATUS.bytes_tx and frames_tx, the bytes and frames the firmware has handed to its UART
+so far: on the chip as the 16-byte TX FIFO empties at 115200 baud, natively all at once.
 """
 
 from __future__ import annotations
@@ -23,10 +27,11 @@ from differential import run as run_device
 
 from firmware_emulator.arm import ArmDevice
 from firmware_emulator.config import EmulatorConfig
-from protocol import DeviceInfo, DeviceStatus, Message, StreamDecoder
+from protocol import DeviceInfo, DeviceStatus, Message, SimTruth, StreamDecoder, Telemetry
 from protocol import Frame as ProtoFrame
 
-BY_DESIGN = ("board", "serial_number", "bytes_tx")
+BY_DESIGN = ("board", "serial_number", "bytes_tx", "frames_tx")
+BULK = (Telemetry, SimTruth)
 DRAIN_PERIODS = 25
 """Enough for a full TX buffer (2048 bytes) to leave UART0 after the script."""
 
@@ -43,12 +48,22 @@ def run_arm(script: Iterable[tuple[int, Action]], periods: int, *,
                  heartbeat_every=heartbeat_every, silent=silent, drain_periods=drain)
 
 
-def _normalise(msg: Any) -> Any:
+def normalise(msg: Any) -> Any:
+    """``msg`` without the fields that differ by design (BY_DESIGN)."""
     if isinstance(msg, DeviceInfo):
         return msg._replace(board="", serial_number=0)
     if isinstance(msg, DeviceStatus):
-        return msg._replace(bytes_tx=0)
+        return msg._replace(bytes_tx=0, frames_tx=0)
     return msg
+
+
+def by_kind(msgs: Iterable[Any]) -> tuple[list[Any], list[Any]]:
+    """The control frames and the bulk frames, each in line order, normalised."""
+    control: list[Any] = []
+    bulk: list[Any] = []
+    for m in msgs:
+        (bulk if isinstance(m, BULK) else control).append(normalise(m))
+    return control, bulk
 
 
 def _timed_frames(trace: Trace) -> list[tuple[int, Any]]:
@@ -58,6 +73,7 @@ def _timed_frames(trace: Trace) -> list[tuple[int, Any]]:
     for k, chunk in enumerate(trace.host):
         out += [(k, item.msg if isinstance(item, ProtoFrame) else item)
                 for item in dec.feed(chunk)]
+    assert dec.stats.seq_gaps == 0 and dec.stats.seq_repeats == 0, (trace.firmware, dec.stats)
     return out
 
 
@@ -66,16 +82,19 @@ def first_difference(native: Trace, arm: Trace) -> str | None:
     the same wheel commands with the same ticks on the motor link; else the first difference:
     the frame (with the period each run sent it in) and field, or the motor event and its
     period."""
-    fn = _timed_frames(native)
-    fa = _timed_frames(arm)
-    # the arm run drained UART0 for a few periods more: its first len(fn) frames count
-    for i, ((kn, x), (ka, y)) in enumerate(zip(fn, fa, strict=False)):
-        if _normalise(x) != _normalise(y):
-            return (f"host line, frame {i} (native period {kn}, arm period {ka}): "
-                    f"{_field_diff(x, y, ('native', 'arm'))}\n"
-                    f"  native: {x!r}\n  arm:    {y!r}")
-    if len(fa) < len(fn):
-        return f"host line: arm sent {len(fa)} frames, native {len(fn)}"
+    tn = _timed_frames(native)
+    ta = _timed_frames(arm)
+    for kind, bulk in (("control", False), ("bulk", True)):
+        fn = [(k, m) for k, m in tn if isinstance(m, BULK) == bulk]
+        fa = [(k, m) for k, m in ta if isinstance(m, BULK) == bulk]
+        # the arm run drained UART0 for a few periods more: its first len(fn) frames count
+        for i, ((kn, x), (ka, y)) in enumerate(zip(fn, fa, strict=False)):
+            if normalise(x) != normalise(y):
+                return (f"host line, {kind} frame {i} (native period {kn}, arm period {ka}): "
+                        f"{_field_diff(x, y, ('native', 'arm'))}\n"
+                        f"  native: {x!r}\n  arm:    {y!r}")
+        if len(fa) < len(fn):
+            return f"host line: arm sent {len(fa)} {kind} frames, native {len(fn)}"
     mn = [(k, e) for k, period in enumerate(native.motor) for e in period]
     ma = [(k, e) for k, period in enumerate(arm.motor) for e in period]
     for i, ((kn, x), (ka, y)) in enumerate(zip(mn, ma, strict=False)):

@@ -141,6 +141,8 @@ def late_acks(config: Any) -> Device:
 
 
 class _UnpacedQueue(TxQueue):
+    __slots__ = ()  # the same layout: a queue can become one
+
     @property
     def pending(self) -> int:
         return 0  # the PARAM_LIST pacing never sees the queue fill
@@ -150,9 +152,7 @@ def unpaced_param_list(config: Any) -> Device:
     """1.0's PARAM_LIST: no ACCEPTED first, two values per period however full the buffer."""
     dev = _model(config)
     fw = dev.firmware
-    old = fw.tx
-    fw.tx = _UnpacedQueue(old.capacity)
-    fw.tx._frames, fw.tx.used = old._frames, old.used  # the boot EVENT already queued
+    fw.tx.__class__ = _UnpacedQueue  # keeps what is queued (the boot EVENT)
     ack = fw.ack
 
     def no_accepted(request_id: int, command_id: int, result: Any, *args: Any,

@@ -355,7 +355,7 @@ typedef struct gp_device_status {
     uint8_t state; /* MoveState. */
     uint8_t flags; /* StatusFlags. */
     uint32_t frames_rx; /* Valid frames received. */
-    uint32_t frames_tx; /* Frames sent: counted as each takes its sequence number, so it includes frames later dropped from the TX buffer. */
+    uint32_t frames_tx; /* Frames sent before this one: those that took a sequence number before it (§3, §10), so two of them differ by the frames between them on the line, received or lost. */
     uint32_t bytes_rx; /* Bytes received by the UART (after overruns). */
     uint32_t bytes_tx; /* Bytes sent. */
     uint32_t crc_errors; /* Frames dropped for a bad CRC. */
@@ -365,7 +365,7 @@ typedef struct gp_device_status {
     uint32_t version_errors; /* CRC-valid frames with another major version. */
     uint32_t seq_gaps; /* Frames missing according to the host's sequence numbers. */
     uint32_t uart_overruns; /* Bytes lost because the 16-byte RX FIFO was full. */
-    uint32_t tx_overflows; /* Frames not sent because the TX buffer was full. */
+    uint32_t tx_overflows; /* Frames not sent because the TX buffer was full (dropped or evicted: no sequence number). */
     uint32_t duplicates; /* Repeated commands answered without executing them. */
     uint16_t failsafe_events; /* Times failsafe was entered since boot. */
     int32_t gyro_null_counts; /* [counts] Calibrated gyro null in ADC counts (0 if not calibrated). */
