@@ -322,7 +322,8 @@ class DeviceStatus(Message):
     version_errors: int = wire("u32", "", "CRC-valid frames with another major version.")
     seq_gaps: int = wire("u32", "", "Frames missing according to the host's sequence numbers.")
     uart_overruns: int = wire("u32", "", "Bytes lost because the 16-byte RX FIFO was full.")
-    tx_overflows: int = wire("u32", "", "Frames not sent because the TX buffer was full (dropped or evicted: no sequence number).")
+    tx_overflows: int = wire("u32", "", "Frames not sent because the TX buffer was full "
+                             "(dropped or evicted: no sequence number).")
     duplicates: int = wire("u32", "", "Repeated commands answered without executing them.")
     failsafe_events: int = wire("u16", "", "Times failsafe was entered since boot.")
     gyro_null_counts: int = wire("i32", "counts", "Calibrated gyro null in ADC counts (0 if "
