@@ -9,6 +9,7 @@ exercise, so a script that silently stopped reaching its case would fail.
 from __future__ import annotations
 
 from dataclasses import replace
+from itertools import pairwise
 
 import pytest
 from differential import Overruns, assert_same, messages
@@ -191,8 +192,17 @@ def test_tx_overflow_with_a_small_buffer_and_a_slow_line() -> None:
     script = [*BOOT, (60, p.ParamList(2)), (61, p.ParamList(3)), (62, p.CmdTurn(4, 30_000, 200))]
     cfg = EmulatorConfig(seed=13, tx_buffer_bytes=300)
     t = assert_same(script, 300, config=cfg, drain=40)
-    st = [m for m in messages(t) if isinstance(m, p.DeviceStatus)][-1]
+    msgs = messages(t)
+    st = [m for m in msgs if isinstance(m, p.DeviceStatus)][-1]
     assert st.tx_overflows > 0
+    # dropped and evicted frames never took a sequence number: the line shows no gap
+    dec = p.StreamDecoder()
+    dec.feed(b"".join(t.host))
+    assert dec.stats.seq_gaps == 0 and dec.stats.seq_repeats == 0
+    # answers overtook telemetry queued before them (SPEC section 10)
+    overtaken = [(a, b) for a, b in pairwise(msgs)
+                 if isinstance(a, p.Ack) and isinstance(b, p.Telemetry) and b.time_ms < a.time_ms]
+    assert overtaken
 
 
 def test_a_device_without_gyro_or_closure_and_a_saturated_gyro() -> None:
