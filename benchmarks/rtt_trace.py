@@ -12,8 +12,8 @@ servo period, as the link benchmark does) it splits the time into:
 - ``read_to_parse``: that read until the servo period that parsed it started (0-10 ms by
   design: a board parses at the period boundary after the bytes arrived), plus lateness;
 - ``queue_ms``: device time from that period's start until the ACK's last byte is due at the
-  host (its own and PARAM_VALUE's wire time, behind what was queued before it: TELEMETRY,
-  SIM_TRUTH);
+  host (its own and PARAM_VALUE's wire time, behind the frame already on the wire: control
+  frames go ahead of queued TELEMETRY and SIM_TRUTH, SPEC section 10);
 - ``parse_to_write``: wall time from the period's start to the port write with the ACK's last
   byte (``queue_ms`` plus the emulator's write scheduling);
 - ``write_to_host``: that write until the host's reader thread had the chunk (the tty work and

@@ -374,6 +374,11 @@ CLOCK_MESSAGES: frozenset[type[Message]] = frozenset(
 ``echo_time_ms`` echoes). ACK.time_ms is not among them: a 1.0 device leaves it 0."""
 
 
+BULK_MESSAGES: frozenset[type[Message]] = frozenset({Telemetry, SimTruth})
+"""The device's bulk frames: every other message goes ahead of those queued (SPEC §10), so a
+host sees each kind in the order sent, but a bulk frame may follow newer control frames."""
+
+
 def clock_ms(msg: Message) -> int | None:
     """The sender's clock carried by ``msg``, or None if it carries none."""
     return msg.time_ms if type(msg) in CLOCK_MESSAGES else None

@@ -61,7 +61,7 @@ from protocol.host.handshake import (
 )
 from protocol.host.heartbeat import HEARTBEAT_PERIOD_S, LOCKSTEP_STEP_MS, HeartbeatService
 from protocol.host.stats import LinkStats
-from protocol.messages import clock_ms
+from protocol.messages import BULK_MESSAGES, clock_ms
 from protocol.timing import LINK_LOST_MS
 
 LINK_LOST_S = LINK_LOST_MS / 1000
@@ -205,7 +205,8 @@ class HostSession:
         self._rebase_on_answer = False
         self._rebase = False
         self._synced = False  # the first run after opening may be the tail of a frame
-        self._device_time: int | None = None
+        self._device_time: int | None = None  # the latest device time seen
+        self._kind_time: list[int | None] = [None, None]  # the last, of control and bulk frames
         self._last_valid = now
         self._lost_since = now
         self._next_rates = now
@@ -389,7 +390,7 @@ class HostSession:
                 count_rx(msg.DEF.name)
                 time_ms = clock_ms(msg)  # the device clock (not ACK.time_ms: 0 from 1.0)
                 if time_ms is not None:
-                    self._device_clock(time_ms)
+                    self._device_clock(time_ms, type(msg) in BULK_MESSAGES)
                 self._route(msg)
             elif isinstance(item, VersionError):
                 answer = answer_of_version_error(item)
@@ -409,7 +410,7 @@ class HostSession:
             self.stats.count_rx(msg.DEF.name)
             time_ms = clock_ms(msg)
             if time_ms is not None:
-                self._device_clock(time_ms)
+                self._device_clock(time_ms, type(msg) in BULK_MESSAGES)
             self._route(msg)
             out += self._take_events()
             out.append(Frame(msg, 0, 0, b""))
@@ -461,13 +462,22 @@ class HostSession:
             elif self.state in (LinkState.CONNECTED, LinkState.LOST):
                 self.device_info = msg
 
-    def _device_clock(self, time_ms: int) -> None:
-        prev = self._device_time
+    def _device_clock(self, time_ms: int, bulk: bool) -> None:
+        # Bulk frames may arrive after newer control frames (SPEC §10), so the clock goes back
+        # (a reboot) only within one kind, and the clock seen is the latest of both.
+        prev = self._kind_time[bulk]
+        self._kind_time[bulk] = time_ms
         if prev is not None:
             back = u32_diff(prev, time_ms)
             if (back > REBOOT_MARGIN_MS and u32_after(prev, time_ms) and self.heartbeat.enabled
                     and self.state in (LinkState.CONNECTED, LinkState.LOST)):
                 self._rebooted(prev, time_ms)
+                self._kind_time = [None, None]
+                self._kind_time[bulk] = time_ms
+                self._device_time = None
+        latest = self._device_time
+        if latest is not None and u32_after(latest, time_ms):
+            return  # a bulk frame queued before the control frames seen: not news
         self._device_time = time_ms
         self.heartbeat.device_time(time_ms)
         self.commands.device_time_ms = time_ms

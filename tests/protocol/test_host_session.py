@@ -182,6 +182,24 @@ def test_a_device_clock_going_back_is_a_reboot_and_repeats_the_handshake() -> No
     assert session.state == LinkState.CONNECTED
 
 
+def test_telemetry_overtaken_by_newer_control_frames_is_no_reboot() -> None:
+    """A device sends control frames ahead of its queued bulk frames (SPEC section 10): the
+    TELEMETRY that follows a newer HEARTBEAT is no reboot and does not set the clock back, while
+    the clock going back within one kind still is a reboot."""
+    session, device = _connected(0.0)
+    session.feed(device.frames(Telemetry(time_ms=49_600)), 0.1)
+    session.feed(device.frames(Heartbeat(50_000, 0, 0, 0)), 0.1)
+    events = session.feed(device.frames(Telemetry(time_ms=49_610), Telemetry(time_ms=49_620)),
+                          0.11)  # 390 ms older than the HEARTBEAT: queued before it
+    assert not _kinds(events, hs.Rebooted) and session.stats.reboots == 0
+    assert session.device_time_ms == 50_000
+    session.feed(device.frames(Telemetry(time_ms=50_010)), 0.12)
+    assert session.device_time_ms == 50_010
+    events = session.feed(device.frames(Telemetry(time_ms=20)), 0.2)
+    assert [(e.previous_ms, e.time_ms) for e in _kinds(events, hs.Rebooted)] == [(50_010, 20)]
+    assert session.device_time_ms == 20
+
+
 def test_lost_link_after_500_ms_of_silence_and_restored_by_frames() -> None:
     session, device = _connected(0.0)
     session.feed(device.frames(Telemetry(time_ms=100)), 1.0)
