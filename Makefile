@@ -42,8 +42,10 @@ fuzz: firmware
 
 # The frame encoder and the decoder's loop in C (protocol/_cframe.c over firmware/protocol/),
 # built in place by ziglang's clang; without it protocol.framing runs its pure-Python path.
+# Also the arm emulator's C fast path (firmware_emulator/arm/_fastmmio.c; optional the same way).
 cframe: $(STAMP)
 	$(PY) -m protocol.cbuild
+	$(PY) -c 'import sys; from firmware_emulator.arm.cbuild import main; sys.exit(main())'
 
 test: $(STAMP) firmware cframe
 	$(PY) -m ruff check .
@@ -69,4 +71,4 @@ bench: $(BENCH_STAMP) cframe
 	$(PY) -m benchmarks
 
 clean:
-	rm -rf $(VENV) .pytest_cache firmware/build protocol/_cframe*.so
+	rm -rf $(VENV) .pytest_cache firmware/build protocol/_cframe*.so firmware_emulator/arm/_fastmmio.so

@@ -28,6 +28,7 @@ from unicorn.unicorn_py3.unicorn import (
     uclib,
 )
 
+from . import cbuild
 from .memmap import PERIPH_PAGE
 
 
@@ -61,10 +62,36 @@ def _check(status: int) -> None:
         raise UcError(status)
 
 
+FAST_SPI_STATUS, FAST_SPI_DATA = 2, 3
+"""Read kinds answered by the C library (``_fastmmio.c``): S0SPSR (notes the status read),
+S0SPDR (clears SPIF after a status read); the values are the model's, in the page's words."""
+FAST_IDLE = 1
+"""Write kind: PCON with IDL alone (the flag word set, the slice ended)."""
+_MIRROR = 1
+
+
+class _FastPage(ctypes.Structure):
+    """fm_page_t of _fastmmio.c (the same layout)."""
+
+    _fields_ = (("words", ctypes.c_uint32 * (PERIPH_PAGE // 4)),
+                ("read_kind", ctypes.c_uint8 * (PERIPH_PAGE // 4)),
+                ("write_kind", ctypes.c_uint8 * (PERIPH_PAGE // 4)),
+                ("slow_read", ctypes.c_void_p),
+                ("slow_write", ctypes.c_void_p),
+                ("stop", ctypes.c_void_p),
+                ("flag_w", ctypes.c_uint32),
+                ("pad", ctypes.c_uint32),
+                ("fast_accesses", ctypes.c_uint64))
+
+
 class Bus:
     def __init__(self, uc: Uc, time_s: Callable[[], float],
                  on_fault: Callable[[str, str], None]) -> None:
         self._uc = uc
+        self._fast = cbuild.load()
+        self.fast = self._fast is not None
+        """True when the mirrored pages are MMIO read by the C library: no memory hook then
+        (the CPU checks its stack guard after each slice instead of hooking it)."""
         self._time_s = time_s
         self._on_fault = on_fault
         self.trace: IO[str] | None = None
@@ -86,14 +113,26 @@ class Bus:
         self._mirror_now: dict[int, int] = {}  # every mirror's value, for replays
         self._mirror_snap: dict[int, int] = {}
         self._mirror_after: dict[int, int] = {}
+        self._fast_pages: dict[int, _FastPage] = {}
+        self._live: list[tuple[int, Any, int]] = []  # (address, words, index) C may change
+        self._live_snap: list[int] = []
+        self._live_after: list[int] = []
 
     def map(self, base: int, dev: Peripheral, size: int = PERIPH_PAGE,
-            mirrors: tuple[int, ...] = ()) -> None:
+            mirrors: tuple[int, ...] = (), fast_reads: dict[int, int] | None = None,
+            fast_writes: dict[int, int] | None = None, flag: int = 0) -> None:
         """Map ``dev`` at ``base``. Without ``mirrors`` every access is a callback (unicorn
-        MMIO). With them the page is RAM: the registers at the ``mirrors`` offsets are read
-        straight from it, with no callback, and the model keeps them current through
-        :meth:`poke` (the status registers a driver spins on); reads of the other registers
-        and all writes are memory hooks that call the model."""
+        MMIO). With them the registers at the ``mirrors`` offsets are read with no callback,
+        from words the model keeps current through :meth:`mirror` or :meth:`poke` (the status
+        registers a driver spins on); reads of the other registers and all writes call the
+        model. With the C library the page is MMIO whose reads are C (:meth:`_map_fast`);
+        without it (the pure-Python path) the page is RAM, the mirrors its words, and the
+        other accesses memory hooks.
+
+        ``fast_reads`` / ``fast_writes`` (offset: kind) are the registers the C library
+        answers from the page's words, which the model then keeps (:meth:`shared`), with
+        word ``flag`` as the C side's note (FAST_SPI_STATUS, FAST_IDLE); without the library,
+        or with ``--trace-mmio`` (every access logged), they are the model's callbacks."""
         name = dev.NAME
         self.counts.setdefault(name, 0)
         read = self._reader(base, dev)
@@ -101,6 +140,12 @@ class Bus:
         counts = self.counts
         log = self.reads_log
         dev_read, dev_write = dev.read, dev.write
+        if self._fast is not None and self.trace is not None:
+            fast_reads = fast_writes = None
+        if self._fast is not None and (mirrors or fast_reads or fast_writes):
+            self._map_fast(base, dev, size, mirrors, fast_reads or {}, fast_writes or {}, flag,
+                           read, write)
+            return
         if not mirrors:
             # as read()/write(), the common case inline (SPI0 alone is nine callbacks a tick)
             def rd(_h: object, off: int, sz: int, _ud: object) -> int:
@@ -194,6 +239,103 @@ class Bus:
         self._hook(UC_HOOK_MEM_READ, hrd, base + lo, base + size - 1)
         self._hook(UC_HOOK_MEM_WRITE, hwr, base, base + size - 1)
         self._bufs[base] = buf
+
+    def _map_fast(self, base: int, dev: Peripheral, size: int, mirrors: tuple[int, ...],
+                  fast_reads: dict[int, int], fast_writes: dict[int, int], flag: int,
+                  read: Callable[[int, int], int], write: Callable[[int, int], None]) -> None:
+        """The page as MMIO with the C library's callbacks: the mirrored and fast registers
+        answered from the page's words, the others by the model (a read as the RAM page's
+        hooks give it: the word's bytes a narrower load asks for). No memory hook: unicorn
+        keeps its fast path for every other access."""
+        name = dev.NAME
+        counts = self.counts
+        log = self.reads_log
+        dev_read, dev_write = dev.read, dev.write
+        page = _FastPage()
+        for m in mirrors:
+            page.read_kind[m >> 2] = _MIRROR
+        for off, kind in fast_reads.items():
+            page.read_kind[off >> 2] = kind
+        for off, kind in fast_writes.items():
+            page.write_kind[off >> 2] = kind
+        page.flag_w = flag >> 2
+
+        def rd(_h: object, off: int, sz: int, _ud: object) -> int:
+            shift = 8 * (off & 3)
+            off &= ~3
+            if self.replaying or self.trace is not None:
+                v = read(off, 4)
+            else:
+                self.slice_accesses += 1
+                counts[name] += 1
+                try:
+                    v = dev_read(off)
+                except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
+                    self._fail(exc)
+                    return 0
+                if v < 0:
+                    self._unmodelled(name, base, off)
+                    v = 0
+                log.append(v)
+            return (v >> shift) & _MASKS[sz]
+
+        def wr(_h: object, off: int, sz: int, value: int, _ud: object) -> None:
+            value &= _MASKS[sz]
+            if self.replaying or self.trace is not None:
+                write(off, value)
+                return
+            self.slice_accesses += 1
+            counts[name] += 1
+            try:
+                ok = dev_write(off, value)
+            except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
+                self._fail(exc)
+                return
+            if not ok:
+                self._unmodelled(name, base, off, value)
+
+        rd_c, wr_c = MMIO_READ_CFUNC(rd), MMIO_WRITE_CFUNC(wr)
+        page.slow_read = ctypes.cast(rd_c, ctypes.c_void_p).value
+        page.slow_write = ctypes.cast(wr_c, ctypes.c_void_p).value
+        page.stop = ctypes.cast(uclib.uc_emu_stop, ctypes.c_void_p).value
+        self._keep += [rd_c, wr_c, page]
+        ud = ctypes.c_void_p(ctypes.addressof(page))
+        lib = self._fast
+        _check(uclib.uc_mmio_map(self._uc._uch, base, size,  # noqa: SLF001
+                                 ctypes.cast(lib.fm_read, ctypes.c_void_p), ud,
+                                 ctypes.cast(lib.fm_write, ctypes.c_void_p), ud))
+        words = self._words[base] = _words(page.words)
+        self._bufs[base] = page.words
+        self._fast_pages[base] = page
+        if fast_reads or fast_writes:  # words the C side changes: a replay restores them
+            self._live += [(base + 4 * i, words, i)
+                           for i in sorted({off >> 2 for off in fast_reads} | {flag >> 2})]
+
+    def shared(self, base: int) -> tuple[Any, Callable[[int, int], None]] | None:
+        """The fast page's words (what the C side answers from) and a setter for the model
+        (word index, value) that a replay repeats at the same access; None without the C
+        path (the model keeps its own words)."""
+        if base not in self._fast_pages:
+            return None
+        words = self._words[base]
+        pokes = self._pokes
+
+        def set_word(index: int, value: int) -> None:
+            words[index] = value
+            if not self.replaying:
+                pokes.append((self.slice_accesses, base + 4 * index, value))
+
+        return words, set_word
+
+    def flag(self, base: int) -> tuple[Any, int] | None:
+        """The fast page's flag word (words, index), None without the C path."""
+        page = self._fast_pages.get(base)
+        return None if page is None else (self._words[base], page.flag_w)
+
+    @property
+    def fast_accesses(self) -> int:
+        """Accesses the C library answered (no Python callback)."""
+        return sum(p.fast_accesses for p in self._fast_pages.values())
 
     def _hook(self, kind: int, fn: Callable[..., None], begin: int, end: int) -> None:
         """A memory hook straight on the C API: the binding's own hook_add wraps each call in
@@ -312,6 +454,8 @@ class Bus:
         self.fault_access = None
         self._pokes.clear()
         self._mirror_snap = dict(self._mirror_now)
+        if self._live:
+            self._live_snap = [w[i] for _, w, i in self._live]
 
     def note_fault_access(self) -> None:
         """An MMIO access of this slice raised a fault: the replay stops there too."""
@@ -340,10 +484,17 @@ class Bus:
         self._poke_pos = 0
         self._mirror_after = dict(self._mirror_now)
         self._write_mirrors(self._mirror_snap)
+        self._live_after = [w[i] for _, w, i in self._live]
+        self._write_live(self._live_snap)
 
     def stop_replay(self) -> None:
         self.replaying = False
         self._write_mirrors(self._mirror_after)
+        self._write_live(self._live_after)
+
+    def _write_live(self, values: list[int]) -> None:
+        for (_, w, i), v in zip(self._live, values, strict=False):
+            w[i] = v
 
     def _write_mirrors(self, values: dict[int, int]) -> None:
         for addr, value in values.items():

@@ -28,6 +28,7 @@ from __future__ import annotations
 import ctypes
 from collections import deque
 from collections.abc import Callable
+from typing import Any
 
 from unicorn import (
     UC_ARCH_ARM,
@@ -66,6 +67,7 @@ from unicorn.arm_const import (
 )
 from unicorn.unicorn_py3.unicorn import UcContext, uclib
 
+from . import cbuild
 from .bus import Bus
 from .faults import FaultReport, TraceLine, disassemble
 from .image import Image
@@ -146,6 +148,7 @@ class Cpu:
         # SRAM lives in a buffer of ours: a slice's snapshot is one memcpy, not a mem_read
         self._sram = ctypes.create_string_buffer(SRAM_SIZE)
         uc.mem_map_ptr(SRAM_BASE, SRAM_SIZE, UC_PROT_ALL, ctypes.addressof(self._sram))
+        self._sram_snap = ctypes.create_string_buffer(SRAM_SIZE)
         self.uc = uc
         self.bus = Bus(uc, reset_time_s or time_s, self.fault)
         self.pending: FaultReport | None = None
@@ -154,7 +157,6 @@ class Cpu:
         self._stopped = False
         self._idle_ok: dict[int, bool] = {}
         self._ctx: UcContext | None = None
-        self._sram_snap = ctypes.create_string_buffer(SRAM_SIZE)
         self._tracing: deque[int] | None = None
         self.instructions = 0
         self.slices = 0
@@ -165,6 +167,9 @@ class Cpu:
         self._irq_entry = _RegBatch(uc, (UC_ARM_REG_CPSR, UC_ARM_REG_SPSR, UC_ARM_REG_LR,
                                          UC_ARM_REG_PC))
         self._resume: tuple[int, int] | None = None  # (PC, CPSR) after an idle slice
+        self.idle_flag: tuple[Any, int] | None = None
+        """(words, index) the C fast path sets on PCON's idle request, None: the model calls
+        :meth:`request_idle` instead."""
         self._h = ctypes.c_void_p(uc._uch.value)  # noqa: SLF001 - the C API's handle
         self._begin = 0  # the running slice's start address (a replay starts there)
         self._ctx_ptr: object | None = None
@@ -172,9 +177,23 @@ class Cpu:
         uc.hook_add(UC_HOOK_INTR, self._on_intr)
         guard = (image.symbol("__stack_guard_start"), image.symbol("__stack_guard_end"))
         self.guard = guard if None not in guard else None
+        self._guard_check: tuple[int, int, int] | None = None  # (now, before, words)
+        self._guard_searching = False
         if self.guard is not None:
             lo, hi = self.guard
-            uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=lo, end=hi - 1)
+            lib = cbuild.load() if self.bus.fast else None
+            if lib is not None and SRAM_BASE <= lo < hi <= SRAM_BASE + SRAM_SIZE:
+                # no memory hook (unicorn's fast path stays on): the guard is compared with
+                # the slice's snapshot after each slice, and a slice that changed it is run
+                # again with the hook to find the write (_find_guard_write)
+                off = lo - SRAM_BASE
+                self._guard_hit = lib.fm_guard_hit
+                self._guard_hit.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
+                                            ctypes.c_uint32)
+                self._guard_check = (ctypes.addressof(self._sram) + off,
+                                     ctypes.addressof(self._sram_snap) + off, (hi - lo) // 4)
+            else:
+                uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=lo, end=hi - 1)
         self._invalid: tuple[int, int, int] | None = None
         uc.reg_write(UC_ARM_REG_CPSR, 0xD3)  # reset: SVC mode, IRQ and FIQ masked, ARM
         uc.reg_write(UC_ARM_REG_PC, 0)
@@ -244,7 +263,7 @@ class Cpu:
                   _ud: object) -> None:
         if size == 4 and value & 0xFFFF_FFFF == STACK_GUARD_WORD:
             return  # the start-up code filling the guard
-        if self._pending_kind is None and not self.bus.replaying:
+        if self._pending_kind is None and (self._guard_searching or not self.bus.replaying):
             sp = int(uc.reg_read(UC_ARM_REG_SP))
             self._pending_kind = (
                 "stack overflow",
@@ -303,6 +322,10 @@ class Cpu:
         # their exceptions in _hook_exception
         uc._hook_exception = None  # noqa: SLF001
         status = _c_emu_start(self._h, begin, _NEVER, 0, n)
+        flag = self.idle_flag
+        if flag is not None and flag[0][flag[1]]:  # PCON.IDL, answered by the C fast path
+            flag[0][flag[1]] = 0
+            self._idle = True
         if status:
             err = UcError(status)
         elif uc._hook_exception is not None:  # noqa: SLF001
@@ -311,6 +334,16 @@ class Cpu:
             exc2 = self.bus.error
             self.bus.error = None
             raise exc2
+        if self._guard_check is not None and self._guard_hit(*self._guard_check, STACK_GUARD_WORD):
+            # the guard's write came first, whatever stopped the slice (an overflow runs on
+            # into unmapped memory): the hook would have stopped there
+            saved = (err, self._pending_kind)
+            self._pending_kind = None
+            self._find_guard_write(n)
+            if self._pending_kind is not None:
+                err = None
+            else:
+                err, self._pending_kind = saved
         if err is not None or self._pending_kind is not None:
             self.pending = self._report(err, n)
             return 0
@@ -322,6 +355,33 @@ class Cpu:
             return 0
         self.instructions += n
         return n
+
+    def _find_guard_write(self, n: int) -> None:
+        """The slice changed the stack guard: run it again from its snapshot (the peripherals
+        answering from the log) with the guard's write hook, which stops at the write and
+        names it, as the hook does on the pure-Python path; the core is left there. No
+        write found (cannot happen: the change was a write) leaves _pending_kind None."""
+        uc = self.uc
+        lo, hi = self.guard or (0, 0)
+        uc.context_restore(self._ctx)
+        ctypes.memmove(self._sram, self._sram_snap, SRAM_SIZE)
+        hook = uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=lo, end=hi - 1)
+        self._guard_searching = True
+        self.bus.start_replay()
+        try:
+            uc.emu_start(self._begin, _NEVER, 0, n)
+        except UcError:
+            pass
+        finally:
+            self.bus.stop_replay()
+            self._guard_searching = False
+            uc.hook_del(hook)
+            self._clear_idle_flag()
+
+    def _clear_idle_flag(self) -> None:
+        """A replay's idle request is not the core's (as request_idle ignores it then)."""
+        if self.idle_flag is not None:
+            self.idle_flag[0][self.idle_flag[1]] = 0
 
     def _skip_idle_store(self) -> None:
         pc, cpsr = self._pc_cpsr.read()
@@ -395,7 +455,10 @@ class Cpu:
         uc.mem_write(SRAM_BASE, self._sram_snap.raw)
         begin = self._begin  # the slice's start (unicorn's PC after an idle slice is not it)
         self._tracing = deque(maxlen=TRACE_DEPTH)
-        hook = uc.hook_add(UC_HOOK_CODE, self._on_code)
+        hooks = [uc.hook_add(UC_HOOK_CODE, self._on_code)]
+        if self._guard_check is not None and self.guard is not None:  # stop where the run did
+            hooks.append(uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=self.guard[0],
+                                     end=self.guard[1] - 1))
         self.bus.start_replay()
         try:
             uc.emu_start(begin, _NEVER, 0, n)
@@ -403,7 +466,9 @@ class Cpu:
             pass
         finally:
             self.bus.stop_replay()
-            uc.hook_del(hook)
+            for hook in hooks:
+                uc.hook_del(hook)
+            self._clear_idle_flag()
         addrs = list(self._tracing)
         self._tracing = None
         uc.context_restore(now_ctx)

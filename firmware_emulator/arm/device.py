@@ -39,10 +39,11 @@ epochs, pose resets and, after each fw_period, the core's state, where an activi
 
 from __future__ import annotations
 
-import copy
+import pickle
 import struct
 from collections.abc import Callable
 from pathlib import Path
+from types import FunctionType
 from typing import IO, Any
 
 from unicorn import UC_HOOK_CODE
@@ -55,6 +56,7 @@ from ..device import BUSY_STATES, PlantSide
 from ..errors import DeviceError
 from ..hardware import Plant, PlantBlock, PlantTruth
 from .ads1256 import Ads1256
+from .bus import FAST_IDLE, FAST_SPI_DATA, FAST_SPI_STATUS
 from .clock import CPI_DEN, CPI_NUM, UNITS_PER_S, UNITS_PER_TICK, units_per_instruction
 from .cpu import Cpu
 from .errors import ArmFault, ImageError
@@ -74,8 +76,10 @@ from .memmap import (
 from .motorlink import CONTROLLER_FRAME, MotorLink, status_frame
 from .pins import Gpio, PinSel
 from .simport import SIM_PORT_BASE, SimPort, boot_block
+from .spi import FLAG as SPI_FLAG
 from .spi import Spi
-from .syscon import SysCon
+from .syscon import FLAG as SYSCON_FLAG
+from .syscon import PCON, SysCon
 from .timer import Timer
 from .uart import Uart
 from .vic import CH_SPI0, CH_TIMER0, CH_UART0, CH_UART1, Vic
@@ -120,7 +124,9 @@ class ArmDevice(PlantSide):
         self._boundary_truth: PlantTruth | None = None
         self._boundary_slow = (self.plant.gyro.drift_dps, self.plant.thermal_tick)
         self._period_busy = False  # in the servo period's work (fw_period entered, no idle)
-        self._spec: dict[str, Any] | None = None
+        # the plant's state before a speculative block: pickled, and its function-valued
+        # attributes (instance-level wrappers) as they are, as deepcopy would keep them
+        self._spec: tuple[bytes, dict[str, Any]] | None = None
         self._spec_events: list[tuple[Any, ...]] = []
         self.rewinds = 0
         self.tick = 0
@@ -175,17 +181,24 @@ class ArmDevice(PlantSide):
                             CH_UART1: self.uart1.irq, CH_SPI0: self.spi.irq}
         bus = cpu.bus
         # the status registers the drivers spin on are mirrored: read without a callback
-        for base, dev in ((TIMER0_BASE, self.timer), (PINSEL_BASE, self.pinsel),
-                          (SYSCON_BASE, self.syscon)):
+        for base, dev in ((TIMER0_BASE, self.timer), (PINSEL_BASE, self.pinsel)):
             bus.map(base, dev)
+        # PCON's idle request (every tick) is the C fast path's where it is built: a flag
+        # the core looks at after the slice
+        bus.map(SYSCON_BASE, self.syscon, fast_writes={PCON: FAST_IDLE}, flag=SYSCON_FLAG)
+        cpu.idle_flag = bus.flag(SYSCON_BASE)
         # VICVectAddr is mirrored too: the IRQ vector's load of it is answered at IRQ entry
         bus.map(VIC_BASE, self.vic, mirrors=(0x030,))
         self._vect = bus.mirror(VIC_BASE + 0x030)
         bus.map(UART0_BASE, self.uart0, mirrors=(0x14,))
         bus.map(UART1_BASE, self.uart1, mirrors=(0x14,))
-        # SPI0 as MMIO: each byte is three callbacks (S0SPDR write, S0SPSR read, S0SPDR read)
-        # either way, and unicorn's MMIO callbacks cost a third of a RAM page's memory hooks
-        bus.map(SPI0_BASE, self.spi)
+        # SPI0 as MMIO: each byte is an S0SPDR write (the model's), an S0SPSR poll and an
+        # S0SPDR read (the C fast path's, from the model's words, where it is built)
+        bus.map(SPI0_BASE, self.spi, fast_reads={0x04: FAST_SPI_STATUS, 0x08: FAST_SPI_DATA},
+                flag=SPI_FLAG)
+        shared = bus.shared(SPI0_BASE)
+        if shared is not None:
+            self.spi.bind(*shared)
         bus.map(GPIO_BASE, self.gpio, mirrors=(0x00,))
         self.uart0.mirror = bus.mirror(UART0_BASE + 0x14)
         self.uart1.mirror = bus.mirror(UART1_BASE + 0x14)
@@ -353,7 +366,12 @@ class ArmDevice(PlantSide):
         while plant.tick < tick:
             start = plant.tick
             if self._period_busy and start == self.tick and self._spec is None:
-                self._spec = copy.deepcopy(plant.__dict__)
+                # pickled, not deep-copied: the same objects back, in a third of the time
+                # (it is taken in most periods, used only by a rewind)
+                state = plant.__dict__
+                kept = {k: v for k, v in state.items() if isinstance(v, FunctionType)}
+                self._spec = (pickle.dumps({k: v for k, v in state.items() if k not in kept},
+                                           pickle.HIGHEST_PROTOCOL), kept)
                 self._spec_events = []
             self._blocks[start] = plant.step(TICKS_PER_PERIOD)
 
@@ -365,7 +383,8 @@ class ArmDevice(PlantSide):
             return False
         plant = self.plant
         plant.__dict__.clear()
-        plant.__dict__.update(copy.deepcopy(self._spec))
+        plant.__dict__.update(pickle.loads(self._spec[0]))
+        plant.__dict__.update(self._spec[1])
         for old in self._spec_events:
             self._apply(old, replay=True)
         self._spec_events.append(event)

@@ -5,14 +5,23 @@ bit 7, WCOL bit 6, MODF bit 4), S0SPDR 0x08, S0SPCCR 0x0C (even, >= 8), S0SPINT 
 of S0SPDR in master mode exchanges one byte with the slave; the transfer is complete (SPIF
 set) when the firmware next looks, since the emulator has no time inside an instruction slice
 (on the chip it takes 8 SCLK periods). SPIF clears when S0SPSR has been read and S0SPDR is
-then accessed. A transfer the slave cannot follow (SCLK too fast, wrong clock mode, bit order)
-exchanges garbage, as on the board, and is counted.
+then accessed. SPIF, the received byte and the status read are kept in words
+(:attr:`Spi.words`) that the emulator's C fast path answers S0SPSR and S0SPDR reads from
+(:meth:`Spi.bind`) as :meth:`Spi.read` does. A transfer the slave cannot follow (SCLK too
+fast, wrong clock mode, bit order) exchanges garbage, as on the board, and is counted.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Protocol
+from typing import Any, Protocol
+
+SPSR_W, SPDR_W = 0x04 >> 2, 0x08 >> 2
+"""The words of :attr:`Spi.words` that hold S0SPSR (SPIF) and S0SPDR (the received byte)."""
+FLAG = 0x20
+"""Offset of the word that says S0SPSR was read since the last transfer (no register: a
+firmware access there is not modelled)."""
+FLAG_W = FLAG >> 2
 
 
 class SpiSlave(Protocol):
@@ -34,19 +43,26 @@ class Spi:
         self.spcr = 0
         self.spccr = 0
         self.spint = 0
-        self._spif = False
-        self._status_read = False
-        self._rx = 0
+        self.words: Any = [0] * (FLAG_W + 1)
+        self._set: Callable[[int, int], None] = self.words.__setitem__
         self.stats = {"transfers": 0, "garbled": 0}
-        self.mirror: Callable[[int], None] | None = None
-        """Set when S0SPSR is a mirrored register: the firmware's poll of SPIF then costs no
-        callback (and counts as the status read that lets an S0SPDR access clear SPIF)."""
         self.on_transfer: Callable[[], None] | None = None
         self._mode_key: tuple[int, int, int] | None = None
         self._mode_ok = False
 
+    def bind(self, words: Any, set_word: Callable[[int, int], None]) -> None:
+        """Keep SPIF, the received byte and the status read in ``words`` (a C fast page's),
+        changed through ``set_word(index, value)``."""
+        for i in (SPSR_W, SPDR_W, FLAG_W):
+            set_word(i, self.words[i])
+        self.words, self._set = words, set_word
+
+    @property
+    def spif(self) -> bool:
+        return bool(self.words[SPSR_W])
+
     def irq(self) -> bool:
-        return bool(self.spcr & 0x80 and self._spif)
+        return bool(self.spcr & 0x80 and self.words[SPSR_W])
 
     def _transfer(self, mosi: int) -> None:
         spcr = self.spcr
@@ -64,33 +80,31 @@ class Spi:
             self._mode_ok = self._slave.accepts(pclk / spccr, (spcr >> 4) & 1,
                                                 (spcr >> 3) & 1, bool(spcr & 0x40))
         if not (self._connected() and self._selected()):
-            self._rx = 0xFF  # MISO floats high: nobody drives it
+            rx = 0xFF  # MISO floats high: nobody drives it
         elif not self._mode_ok:
             self._slave.exchange(0xFF)  # the slave clocks in junk (and out its data)
-            self._rx = 0xFF
+            rx = 0xFF
             self.stats["garbled"] += 1
         else:
-            self._rx = self._slave.exchange(mosi)
-        self._spif = True
-        mirror = self.mirror
-        self._status_read = mirror is not None
-        if mirror is not None:
-            mirror(0x80)
+            rx = self._slave.exchange(mosi)
+        set_word = self._set
+        set_word(SPDR_W, rx)
+        set_word(SPSR_W, 0x80)  # SPIF
+        set_word(FLAG_W, 0)  # no status read since
         if self.on_transfer is not None:
             self.on_transfer()
 
     def read(self, off: int) -> int:
-        if off == 0x08:  # S0SPDR first: three reads a tick
-            if self._status_read:
-                self._spif = False
-                if self.mirror is not None:
-                    self.mirror(0)
-            return self._rx
+        words = self.words
+        if off == 0x08:  # S0SPDR first (what _fastmmio.c's FM_SPI_DATA does)
+            if words[FLAG_W]:
+                self._set(SPSR_W, 0)
+            return words[SPDR_W]
         if off == 0x00:
             return self.spcr
-        if off == 0x04:
-            self._status_read = True
-            return 0x80 if self._spif else 0
+        if off == 0x04:  # (FM_SPI_STATUS)
+            self._set(FLAG_W, 1)
+            return words[SPSR_W]
         if off == 0x0C:
             return self.spccr
         if off == 0x1C:
@@ -99,8 +113,8 @@ class Spi:
 
     def write(self, off: int, value: int) -> bool:
         if off == 0x08:  # S0SPDR first: three writes a tick
-            if self._status_read:
-                self._spif = False
+            if self.words[FLAG_W]:
+                self._set(SPSR_W, 0)
             self._transfer(value & 0xFF)
         elif off == 0x00:
             self.spcr = value & 0xF8

@@ -17,6 +17,10 @@ from .clock import UNITS_PER_TICK, XTAL_HZ
 PLL_LOCK_UNITS = UNITS_PER_TICK
 """ASSUMPTION: the PLL locks 100 us after it is enabled (the manual gives no figure)."""
 MAX_CCLK_HZ = 60_000_000
+PCON = 0x0C0
+FLAG = 0xFFC
+"""Offset of the word the emulator's C fast path sets for PCON's idle request (no register:
+a firmware access there is not modelled)."""
 
 
 class SysCon:
@@ -108,7 +112,7 @@ class SysCon:
         return -1
 
     def write(self, off: int, value: int) -> bool:
-        if off == 0x0C0:  # PCON first: the main loop idles every tick
+        if off == PCON:  # PCON first: the main loop idles every tick
             if value & 2:
                 self._on_fault("PCON power-down: the emulator has no wake-up source for it")
             elif value & 1:

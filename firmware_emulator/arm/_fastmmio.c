@@ -1,0 +1,96 @@
+/* The emulated LPC2294's polled registers answered in C (firmware_emulator/arm/bus.py).
+ *
+ * A peripheral page with registers a driver spins on is unicorn MMIO with fm_read and
+ * fm_write as its callbacks. The Python model owns the semantics: it keeps each such
+ * register's value in the page's words[] (pushed whenever it may change), and the C side
+ * answers only what needs no model: a mirrored register's read (UART LSR, IOPIN,
+ * VICVectAddr), SPI0's status and data reads (the SPIF handshake: reading S0SPSR, then
+ * S0SPDR, clears SPIF, UM10114), and PCON's idle request (the slice ends, the model sees the
+ * flag after it). Anything else goes to the model's Python callbacks. The pages are MMIO,
+ * not RAM with memory hooks, because stock unicorn 2.1 sends every guest load and store
+ * through its slow path as soon as one UC_HOOK_MEM_READ or WRITE exists. */
+#include <stddef.h>
+#include <stdint.h>
+
+#define FM_PAGE_WORDS 1024u /* a 4 KiB peripheral page */
+
+typedef uint64_t (*fm_read_fn)(void *uc, uint64_t offset, unsigned size, void *user_data);
+typedef void (*fm_write_fn)(void *uc, uint64_t offset, unsigned size, uint64_t value,
+                            void *user_data);
+typedef int (*fm_stop_fn)(void *uc);
+
+/* What a word's read or write does (read_kind[], write_kind[]). */
+enum { FM_SLOW = 0, FM_MIRROR = 1, FM_SPI_STATUS = 2, FM_SPI_DATA = 3 };
+enum { FM_W_SLOW = 0, FM_W_IDLE = 1 };
+
+#define FM_SPSR_W 1u /* S0SPSR's word: SPIF (bit 7) */
+
+/* Shared with Python (ctypes.Structure in bus.py, same layout). */
+typedef struct {
+    uint32_t words[FM_PAGE_WORDS];     /* the registers' values the model pushed */
+    uint8_t read_kind[FM_PAGE_WORDS];
+    uint8_t write_kind[FM_PAGE_WORDS];
+    fm_read_fn slow_read;              /* the model's callbacks for everything else */
+    fm_write_fn slow_write;
+    fm_stop_fn stop;                   /* uc_emu_stop */
+    uint32_t flag_w;                   /* SPI0: S0SPSR read since the transfer; SYSCON: idle */
+    uint32_t pad;
+    uint64_t fast_accesses;            /* accesses answered here */
+} fm_page_t;
+
+uint64_t fm_read(void *uc, uint64_t offset, unsigned size, void *user_data);
+void fm_write(void *uc, uint64_t offset, unsigned size, uint64_t value, void *user_data);
+int fm_guard_hit(const uint32_t *now, const uint32_t *before, size_t n_words, uint32_t fill);
+
+uint64_t fm_read(void *uc, uint64_t offset, unsigned size, void *user_data)
+{
+    fm_page_t *page = (fm_page_t *)user_data;
+    uint64_t w = offset >> 2;
+    if (w >= FM_PAGE_WORDS) {
+        return page->slow_read(uc, offset, size, NULL);
+    }
+    switch (page->read_kind[w]) {
+    case FM_MIRROR:
+        break;
+    case FM_SPI_STATUS:
+        page->words[page->flag_w] = 1u;
+        break;
+    case FM_SPI_DATA:
+        if (page->words[page->flag_w] != 0u) {
+            page->words[FM_SPSR_W] = 0u;
+        }
+        break;
+    default:
+        return page->slow_read(uc, offset, size, NULL);
+    }
+    page->fast_accesses++;
+    /* the bytes of the word a narrower load asks for (the chip is little-endian) */
+    uint32_t v = page->words[w] >> (8u * (unsigned)(offset & 3u));
+    return size >= 4u ? v : v & ((1u << (8u * size)) - 1u);
+}
+
+void fm_write(void *uc, uint64_t offset, unsigned size, uint64_t value, void *user_data)
+{
+    fm_page_t *page = (fm_page_t *)user_data;
+    uint64_t w = offset >> 2;
+    if (w < FM_PAGE_WORDS && page->write_kind[w] == FM_W_IDLE && (offset & 3u) == 0u
+        && (value & 3u) == 1u) {
+        page->words[page->flag_w] = 1u; /* PCON.IDL alone: the core sleeps */
+        page->fast_accesses++;
+        (void)page->stop(uc);
+        return;
+    }
+    page->slow_write(uc, offset, size, value, NULL);
+}
+
+/* The stack guard after a slice: nonzero when a word of it changed since the slice's
+ * snapshot to anything but the start-up code's fill. */
+int fm_guard_hit(const uint32_t *now, const uint32_t *before, size_t n_words, uint32_t fill)
+{
+    for (size_t i = 0; i < n_words; ++i) {
+        if (now[i] != before[i] && now[i] != fill) {
+            return 1;
+        }
+    }
+    return 0;
+}
