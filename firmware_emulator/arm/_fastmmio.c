@@ -5,8 +5,9 @@
  * register's value in the page's words[] (pushed whenever it may change), and the C side
  * answers only what needs no model: a mirrored register's read (UART LSR, IOPIN,
  * VICVectAddr), SPI0's status and data reads (the SPIF handshake: reading S0SPSR, then
- * S0SPDR, clears SPIF, UM10114), and PCON's idle request (the slice ends, the model sees the
- * flag after it). Anything else goes to the model's Python callbacks. The pages are MMIO,
+ * S0SPDR, clears SPIF, UM10114), PCON's idle request (the slice ends, the model sees the
+ * flag after it), T0IR's write-one-to-clear, and VICVectAddr's end of interrupt (counted in
+ * the flag word: the model pops its priority stack that many times). Anything else goes to the model's Python callbacks. The pages are MMIO,
  * not RAM with memory hooks, because stock unicorn 2.1 sends every guest load and store
  * through its slow path as soon as one UC_HOOK_MEM_READ or WRITE exists. */
 #include <stddef.h>
@@ -21,7 +22,7 @@ typedef int (*fm_stop_fn)(void *uc);
 
 /* What a word's read or write does (read_kind[], write_kind[]). */
 enum { FM_SLOW = 0, FM_MIRROR = 1, FM_SPI_STATUS = 2, FM_SPI_DATA = 3 };
-enum { FM_W_SLOW = 0, FM_W_IDLE = 1 };
+enum { FM_W_SLOW = 0, FM_W_IDLE = 1, FM_W_CLEAR = 2, FM_W_COUNT = 3 };
 
 #define FM_SPSR_W 1u /* S0SPSR's word: SPIF (bit 7) */
 
@@ -33,7 +34,8 @@ typedef struct {
     fm_read_fn slow_read;              /* the model's callbacks for everything else */
     fm_write_fn slow_write;
     fm_stop_fn stop;                   /* uc_emu_stop */
-    uint32_t flag_w;                   /* SPI0: S0SPSR read since the transfer; SYSCON: idle */
+    uint32_t flag_w;                   /* SPI0: S0SPSR read since the transfer; SYSCON:
+                                        * idle requested; VIC: ends of interrupt */
     uint32_t pad;
     uint64_t fast_accesses;            /* accesses answered here */
 } fm_page_t;
@@ -73,12 +75,27 @@ void fm_write(void *uc, uint64_t offset, unsigned size, uint64_t value, void *us
 {
     fm_page_t *page = (fm_page_t *)user_data;
     uint64_t w = offset >> 2;
-    if (w < FM_PAGE_WORDS && page->write_kind[w] == FM_W_IDLE && (offset & 3u) == 0u
-        && (value & 3u) == 1u) {
-        page->words[page->flag_w] = 1u; /* PCON.IDL alone: the core sleeps */
-        page->fast_accesses++;
-        (void)page->stop(uc);
-        return;
+    if (w < FM_PAGE_WORDS && (offset & 3u) == 0u) {
+        switch (page->write_kind[w]) {
+        case FM_W_IDLE:
+            if ((value & 3u) == 1u) { /* PCON.IDL alone: the core sleeps */
+                page->words[page->flag_w] = 1u;
+                page->fast_accesses++;
+                (void)page->stop(uc);
+                return;
+            }
+            break;
+        case FM_W_CLEAR:
+            page->words[w] &= ~(uint32_t)value;
+            page->fast_accesses++;
+            return;
+        case FM_W_COUNT:
+            page->words[page->flag_w]++;
+            page->fast_accesses++;
+            return;
+        default:
+            break;
+        }
     }
     page->slow_write(uc, offset, size, value, NULL);
 }

@@ -65,8 +65,9 @@ def _check(status: int) -> None:
 FAST_SPI_STATUS, FAST_SPI_DATA = 2, 3
 """Read kinds answered by the C library (``_fastmmio.c``): S0SPSR (notes the status read),
 S0SPDR (clears SPIF after a status read); the values are the model's, in the page's words."""
-FAST_IDLE = 1
-"""Write kind: PCON with IDL alone (the flag word set, the slice ended)."""
+FAST_IDLE, FAST_CLEAR, FAST_COUNT = 1, 2, 3
+"""Write kinds: PCON with IDL alone (the flag word set, the slice ended); write one to clear
+(the register's word); a count in the flag word (VICVectAddr's end of interrupt)."""
 _MIRROR = 1
 
 
@@ -107,7 +108,9 @@ class Bus:
         self._pages: list[tuple[int, Any]] = []  # RAM-backed pages (base, buffer)
         self._bufs: dict[int, Any] = {}
         self._words: dict[int, Any] = {}  # the RAM-backed pages as 32-bit words
-        self._pokes: list[tuple[int, int, int]] = []  # (access index, address, value)
+        # (access index, address, value) of a mirror, or (access index, page, the values of
+        # its live words) after a fast page's callback
+        self._pokes: list[tuple[int, int, Any]] = []
         self._stale: set[int] = set()  # mirrors a store of the firmware overwrote
         self._poke_pos = 0
         self._mirror_now: dict[int, int] = {}  # every mirror's value, for replays
@@ -117,6 +120,7 @@ class Bus:
         self._live: list[tuple[int, Any, int]] = []  # (address, words, index) C may change
         self._live_snap: list[int] = []
         self._live_after: list[int] = []
+        self._live_index: dict[int, tuple[int, ...]] = {}  # fast page -> its live words
 
     def map(self, base: int, dev: Peripheral, size: int = PERIPH_PAGE,
             mirrors: tuple[int, ...] = (), fast_reads: dict[int, int] | None = None,
@@ -259,6 +263,12 @@ class Bus:
         for off, kind in fast_writes.items():
             page.write_kind[off >> 2] = kind
         page.flag_w = flag >> 2
+        words = self._words[base] = _words(page.words)
+        pokes = self._pokes
+        # the words the C side changes (and the model, in its callbacks): the page's live
+        # state, logged after each callback for a replay and restored with the mirrors
+        live = tuple(sorted({off >> 2 for off in (*fast_reads, *fast_writes)} | {flag >> 2})) \
+            if fast_reads or fast_writes else ()
 
         def rd(_h: object, off: int, sz: int, _ud: object) -> int:
             shift = 8 * (off & 3)
@@ -277,6 +287,8 @@ class Bus:
                     self._unmodelled(name, base, off)
                     v = 0
                 log.append(v)
+                if live:
+                    pokes.append((self.slice_accesses, base, [words[i] for i in live]))
             return (v >> shift) & _MASKS[sz]
 
         def wr(_h: object, off: int, sz: int, value: int, _ud: object) -> None:
@@ -293,6 +305,8 @@ class Bus:
                 return
             if not ok:
                 self._unmodelled(name, base, off, value)
+            if live:
+                pokes.append((self.slice_accesses, base, [words[i] for i in live]))
 
         rd_c, wr_c = MMIO_READ_CFUNC(rd), MMIO_WRITE_CFUNC(wr)
         page.slow_read = ctypes.cast(rd_c, ctypes.c_void_p).value
@@ -304,28 +318,15 @@ class Bus:
         _check(uclib.uc_mmio_map(self._uc._uch, base, size,  # noqa: SLF001
                                  ctypes.cast(lib.fm_read, ctypes.c_void_p), ud,
                                  ctypes.cast(lib.fm_write, ctypes.c_void_p), ud))
-        words = self._words[base] = _words(page.words)
         self._bufs[base] = page.words
         self._fast_pages[base] = page
-        if fast_reads or fast_writes:  # words the C side changes: a replay restores them
-            self._live += [(base + 4 * i, words, i)
-                           for i in sorted({off >> 2 for off in fast_reads} | {flag >> 2})]
+        self._live += [(base + 4 * i, words, i) for i in live]
+        self._live_index[base] = live
 
-    def shared(self, base: int) -> tuple[Any, Callable[[int, int], None]] | None:
-        """The fast page's words (what the C side answers from) and a setter for the model
-        (word index, value) that a replay repeats at the same access; None without the C
-        path (the model keeps its own words)."""
-        if base not in self._fast_pages:
-            return None
-        words = self._words[base]
-        pokes = self._pokes
-
-        def set_word(index: int, value: int) -> None:
-            words[index] = value
-            if not self.replaying:
-                pokes.append((self.slice_accesses, base + 4 * index, value))
-
-        return words, set_word
+    def shared(self, base: int) -> Any:
+        """The fast page's words (what the C side answers from, the model keeps), None
+        without the C path (the model keeps its own words)."""
+        return self._words[base] if base in self._fast_pages else None
 
     def flag(self, base: int) -> tuple[Any, int] | None:
         """The fast page's flag word (words, index), None without the C path."""
@@ -471,7 +472,12 @@ class Bus:
         while self._poke_pos < len(self._pokes) and self._pokes[self._poke_pos][0] <= n:
             _, addr, value = self._pokes[self._poke_pos]
             base = addr & ~0xFFF
-            struct.pack_into("<I", self._bufs[base], addr - base, value & 0xFFFF_FFFF)
+            if isinstance(value, list):  # a fast page's live words
+                words = self._words[base]
+                for i, v in zip(self._live_index[base], value, strict=True):
+                    words[i] = v
+            else:
+                struct.pack_into("<I", self._bufs[base], addr - base, value & 0xFFFF_FFFF)
             self._poke_pos += 1
         if self._replay_stop is not None and n >= self._replay_stop:
             self._uc.emu_stop()

@@ -56,7 +56,7 @@ from ..device import BUSY_STATES, PlantSide
 from ..errors import DeviceError
 from ..hardware import Plant, PlantBlock, PlantTruth
 from .ads1256 import Ads1256
-from .bus import FAST_IDLE, FAST_SPI_DATA, FAST_SPI_STATUS
+from .bus import FAST_CLEAR, FAST_COUNT, FAST_IDLE, FAST_SPI_DATA, FAST_SPI_STATUS
 from .clock import CPI_DEN, CPI_NUM, UNITS_PER_S, UNITS_PER_TICK, units_per_instruction
 from .cpu import Cpu
 from .errors import ArmFault, ImageError
@@ -82,7 +82,7 @@ from .syscon import FLAG as SYSCON_FLAG
 from .syscon import PCON, SysCon
 from .timer import Timer
 from .uart import Uart
-from .vic import CH_SPI0, CH_TIMER0, CH_UART0, CH_UART1, Vic
+from .vic import CH_SPI0, CH_TIMER0, CH_UART0, CH_UART1, EOI_FLAG, Vic
 
 TICKS_PER_PERIOD = 100
 UNITS_PER_PERIOD = UNITS_PER_TICK * TICKS_PER_PERIOD
@@ -181,14 +181,21 @@ class ArmDevice(PlantSide):
                             CH_UART1: self.uart1.irq, CH_SPI0: self.spi.irq}
         bus = cpu.bus
         # the status registers the drivers spin on are mirrored: read without a callback
-        for base, dev in ((TIMER0_BASE, self.timer), (PINSEL_BASE, self.pinsel)):
-            bus.map(base, dev)
+        bus.map(PINSEL_BASE, self.pinsel)
+        # the C fast path (where it is built) answers the ISR's clear of T0IR and its end of
+        # interrupt, the PCON idle request, SPI0's polls and the mirrored status registers
+        bus.map(TIMER0_BASE, self.timer, fast_writes={0x00: FAST_CLEAR})
         # PCON's idle request (every tick) is the C fast path's where it is built: a flag
         # the core looks at after the slice
         bus.map(SYSCON_BASE, self.syscon, fast_writes={PCON: FAST_IDLE}, flag=SYSCON_FLAG)
         cpu.idle_flag = bus.flag(SYSCON_BASE)
         # VICVectAddr is mirrored too: the IRQ vector's load of it is answered at IRQ entry
-        bus.map(VIC_BASE, self.vic, mirrors=(0x030,))
+        bus.map(VIC_BASE, self.vic, mirrors=(0x030,), fast_writes={0x030: FAST_COUNT},
+                flag=EOI_FLAG)
+        for dev, base in ((self.timer, TIMER0_BASE), (self.vic, VIC_BASE)):
+            shared = bus.shared(base)
+            if shared is not None:
+                dev.bind(shared)
         self._vect = bus.mirror(VIC_BASE + 0x030)
         bus.map(UART0_BASE, self.uart0, mirrors=(0x14,))
         bus.map(UART1_BASE, self.uart1, mirrors=(0x14,))
@@ -198,7 +205,7 @@ class ArmDevice(PlantSide):
                 flag=SPI_FLAG)
         shared = bus.shared(SPI0_BASE)
         if shared is not None:
-            self.spi.bind(*shared)
+            self.spi.bind(shared)
         bus.map(GPIO_BASE, self.gpio, mirrors=(0x00,))
         self.uart0.mirror = bus.mirror(UART0_BASE + 0x14)
         self.uart1.mirror = bus.mirror(UART1_BASE + 0x14)

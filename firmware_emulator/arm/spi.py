@@ -44,18 +44,17 @@ class Spi:
         self.spccr = 0
         self.spint = 0
         self.words: Any = [0] * (FLAG_W + 1)
-        self._set: Callable[[int, int], None] = self.words.__setitem__
         self.stats = {"transfers": 0, "garbled": 0}
         self.on_transfer: Callable[[], None] | None = None
         self._mode_key: tuple[int, int, int] | None = None
         self._mode_ok = False
 
-    def bind(self, words: Any, set_word: Callable[[int, int], None]) -> None:
-        """Keep SPIF, the received byte and the status read in ``words`` (a C fast page's),
-        changed through ``set_word(index, value)``."""
+    def bind(self, words: Any) -> None:
+        """Keep SPIF, the received byte and the status read in ``words`` (a C fast page's,
+        whose S0SPSR and S0SPDR reads are answered from them)."""
         for i in (SPSR_W, SPDR_W, FLAG_W):
-            set_word(i, self.words[i])
-        self.words, self._set = words, set_word
+            words[i] = self.words[i]
+        self.words = words
 
     @property
     def spif(self) -> bool:
@@ -87,10 +86,10 @@ class Spi:
             self.stats["garbled"] += 1
         else:
             rx = self._slave.exchange(mosi)
-        set_word = self._set
-        set_word(SPDR_W, rx)
-        set_word(SPSR_W, 0x80)  # SPIF
-        set_word(FLAG_W, 0)  # no status read since
+        words = self.words
+        words[SPDR_W] = rx
+        words[SPSR_W] = 0x80  # SPIF
+        words[FLAG_W] = 0  # no status read since
         if self.on_transfer is not None:
             self.on_transfer()
 
@@ -98,12 +97,12 @@ class Spi:
         words = self.words
         if off == 0x08:  # S0SPDR first (what _fastmmio.c's FM_SPI_DATA does)
             if words[FLAG_W]:
-                self._set(SPSR_W, 0)
+                words[SPSR_W] = 0
             return words[SPDR_W]
         if off == 0x00:
             return self.spcr
         if off == 0x04:  # (FM_SPI_STATUS)
-            self._set(FLAG_W, 1)
+            words[FLAG_W] = 1
             return words[SPSR_W]
         if off == 0x0C:
             return self.spccr
@@ -114,7 +113,7 @@ class Spi:
     def write(self, off: int, value: int) -> bool:
         if off == 0x08:  # S0SPDR first: three writes a tick
             if self.words[FLAG_W]:
-                self._set(SPSR_W, 0)
+                self.words[SPSR_W] = 0
             self._transfer(value & 0xFF)
         elif off == 0x00:
             self.spcr = value & 0xF8

@@ -11,6 +11,7 @@ enables their interrupts, resets or stops gets a clear fault)."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from .clock import UNITS_PER_S
 
@@ -25,7 +26,7 @@ class Timer:
         self._now = now
         self._pclk_hz = pclk_hz
         self._on_fault = on_fault
-        self.ir = 0
+        self.words: Any = [0]  # T0IR (a C fast page's word when bound)
         self.tcr = 0
         self.pr = 0
         self.mcr = 0
@@ -43,6 +44,20 @@ class Timer:
         """Called when the counter starts: the emulator ends the CPU's slice there."""
         self._upc_key = (0, 0)  # (PCLK, PR) _upc was computed for
         self._upc = 1
+
+    def bind(self, words: Any) -> None:
+        """Keep T0IR in word 0 of ``words`` (a C fast page's: the firmware's clear of IR,
+        every tick, is answered there)."""
+        words[0] = self.words[0]
+        self.words = words
+
+    @property
+    def ir(self) -> int:
+        return int(self.words[0])
+
+    @ir.setter
+    def ir(self, value: int) -> None:
+        self.words[0] = value & 0xFFFF_FFFF
 
     # ---- counting -----------------------------------------------------------------------
 
@@ -127,7 +142,7 @@ class Timer:
 
     @property
     def irq(self) -> bool:
-        return bool(self.ir & 0xFF)
+        return bool(self.words[0] & 0xFF)
 
     def read(self, off: int) -> int:
         if off == 0x00:

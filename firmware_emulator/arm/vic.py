@@ -14,11 +14,17 @@ that reads VICVectAddr elsewhere sees the last IRQ's vector.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 CH_TIMER0 = 4
 CH_UART0 = 6
 CH_UART1 = 7
 CH_SPI0 = 10
+EOI_FLAG = 0xFFC
+"""Offset of the word in which the emulator's C fast path counts ends of interrupt (writes
+of VICVectAddr) not yet applied to the priority stack (no register: a firmware access there
+is not modelled)."""
+_EOI_W = EOI_FLAG >> 2
 
 
 class Vic:
@@ -38,6 +44,20 @@ class Vic:
         self._slot = 16  # the slot irq_pending() found, for take()
         self._enabled: tuple[tuple[int, int, int], list[tuple[int, Callable[[], bool]]]] = \
             ((-1, 0, 0), [])
+        self._eoi: Any = None  # the C fast page's words, when bound
+
+    def bind(self, words: Any) -> None:
+        """Ends of interrupt are counted by the C fast path in ``words`` (word EOI_FLAG / 4)
+        and applied to the priority stack before the stack is next used."""
+        self._eoi = words
+
+    def _apply_eois(self) -> None:
+        words = self._eoi
+        if words is not None and words[_EOI_W]:
+            for _ in range(words[_EOI_W]):
+                if self._active:
+                    self._active.pop()
+            words[_EOI_W] = 0
 
     def raw(self) -> int:
         bits = self.soft
@@ -50,6 +70,7 @@ class Vic:
         return self.raw() & self.enable & ~self.select
 
     def _ceiling(self) -> int:
+        self._apply_eois()
         return self._active[-1] if self._active else 17
 
     def irq_pending(self) -> bool:
@@ -80,6 +101,7 @@ class Vic:
         """The core takes the IRQ irq_pending() just found: what a read of VICVectAddr gives
         then (the slot goes in service), without evaluating the sources again."""
         slot = self._slot
+        self._apply_eois()
         self._active.append(slot)
         return self.vect_addr[slot] if slot < 16 else self.def_vect
 
@@ -106,6 +128,7 @@ class Vic:
         if off == 0x020:
             return self.protection
         if off == 0x030:
+            self._apply_eois()
             status = self.irq_status()
             slot = self._best(status) if status else 16
             if slot < self._ceiling():
@@ -134,6 +157,7 @@ class Vic:
         elif off == 0x020:
             self.protection = value & 1
         elif off == 0x030:
+            self._apply_eois()
             if self._active:
                 self._active.pop()
         elif off == 0x034:
