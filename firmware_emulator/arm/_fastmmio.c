@@ -5,7 +5,9 @@
  * register's value in the page's words[] (pushed whenever it may change), and the C side
  * answers only what needs no model: a mirrored register's read (UART LSR, IOPIN,
  * VICVectAddr), SPI0's status and data reads (the SPIF handshake: reading S0SPSR, then
- * S0SPDR, clears SPIF, UM10114), PCON's idle request (the slice ends, the model sees the
+ * S0SPDR, clears SPIF, UM10114) and the S0SPDR writes whose received bytes the model queued
+ * because they do not depend on what is sent (the rest of an RDATAC conversion), PCON's
+ * idle request (the slice ends, the model sees the
  * flag after it), T0IR's write-one-to-clear, and VICVectAddr's end of interrupt (counted in
  * the flag word: the model pops its priority stack that many times). Anything else goes to the model's Python callbacks. The pages are MMIO,
  * not RAM with memory hooks, because stock unicorn 2.1 sends every guest load and store
@@ -22,9 +24,14 @@ typedef int (*fm_stop_fn)(void *uc);
 
 /* What a word's read or write does (read_kind[], write_kind[]). */
 enum { FM_SLOW = 0, FM_MIRROR = 1, FM_SPI_STATUS = 2, FM_SPI_DATA = 3 };
-enum { FM_W_SLOW = 0, FM_W_IDLE = 1, FM_W_CLEAR = 2, FM_W_COUNT = 3 };
+enum { FM_W_SLOW = 0, FM_W_IDLE = 1, FM_W_CLEAR = 2, FM_W_COUNT = 3, FM_W_SPI_DATA = 4 };
 
-#define FM_SPSR_W 1u /* S0SPSR's word: SPIF (bit 7) */
+/* SPI0's words (firmware_emulator/arm/spi.py, the same indexes) */
+#define FM_SPSR_W 1u  /* S0SPSR: SPIF (bit 7) */
+#define FM_SPDR_W 2u  /* S0SPDR: the byte received */
+#define FM_QPOS_W 9u  /* the queued bytes: the next one's index, */
+#define FM_QEND_W 10u /* their count, */
+#define FM_QBUF_W 11u /* and the bytes, one a word */
 
 /* Shared with Python (ctypes.Structure in bus.py, same layout). */
 typedef struct {
@@ -93,6 +100,18 @@ void fm_write(void *uc, uint64_t offset, unsigned size, uint64_t value, void *us
             page->words[page->flag_w]++;
             page->fast_accesses++;
             return;
+        case FM_W_SPI_DATA: {
+            uint32_t pos = page->words[FM_QPOS_W];
+            if (pos < page->words[FM_QEND_W]) { /* a transfer: the queued byte comes in */
+                page->words[FM_SPDR_W] = page->words[FM_QBUF_W + pos];
+                page->words[FM_QPOS_W] = pos + 1u;
+                page->words[FM_SPSR_W] = 0x80u;
+                page->words[page->flag_w] = 0u;
+                page->fast_accesses++;
+                return;
+            }
+            break;
+        }
         default:
             break;
         }

@@ -152,6 +152,13 @@ class Ads1256:
         """SPI mode 1 (CPOL 0, CPHA 1), MSB first, SCLK at most fCLKIN / 4 (SBAS288)."""
         return cpol == 0 and cpha == 1 and not lsb_first and sclk_hz <= CLKIN_HZ / 4
 
+    def clocked_out(self) -> list[int] | None:
+        """In RDATAC the rest of a conversion shifts out whatever is sent (SpiSlave)."""
+        return self._out if self.continuous and self._out else None
+
+    def drop_out(self, n: int) -> None:
+        del self._out[:n]
+
     def exchange(self, mosi: int) -> int:
         if self.continuous:
             if not self._out:

@@ -65,9 +65,10 @@ def _check(status: int) -> None:
 FAST_SPI_STATUS, FAST_SPI_DATA = 2, 3
 """Read kinds answered by the C library (``_fastmmio.c``): S0SPSR (notes the status read),
 S0SPDR (clears SPIF after a status read); the values are the model's, in the page's words."""
-FAST_IDLE, FAST_CLEAR, FAST_COUNT = 1, 2, 3
+FAST_IDLE, FAST_CLEAR, FAST_COUNT, FAST_SPI_WRITE = 1, 2, 3, 4
 """Write kinds: PCON with IDL alone (the flag word set, the slice ended); write one to clear
-(the register's word); a count in the flag word (VICVectAddr's end of interrupt)."""
+(the register's word); a count in the flag word (VICVectAddr's end of interrupt); S0SPDR
+while the model has queued what it receives (see spi.py)."""
 _MIRROR = 1
 
 
@@ -90,6 +91,9 @@ class Bus:
                  on_fault: Callable[[str, str], None]) -> None:
         self._uc = uc
         self._fast = cbuild.load()
+        self.settle: Callable[[], None] | None = None
+        """Called before each model callback (C path): model state the C side ran ahead of
+        (SPI0's queued transfers) catches up first."""
         self.fast = self._fast is not None
         """True when the mirrored pages are MMIO read by the C library: no memory hook then
         (the CPU checks its stack guard after each slice instead of hooking it)."""
@@ -124,7 +128,8 @@ class Bus:
 
     def map(self, base: int, dev: Peripheral, size: int = PERIPH_PAGE,
             mirrors: tuple[int, ...] = (), fast_reads: dict[int, int] | None = None,
-            fast_writes: dict[int, int] | None = None, flag: int = 0) -> None:
+            fast_writes: dict[int, int] | None = None, flag: int = 0,
+            shared: tuple[int, ...] = ()) -> None:
         """Map ``dev`` at ``base``. Without ``mirrors`` every access is a callback (unicorn
         MMIO). With them the registers at the ``mirrors`` offsets are read with no callback,
         from words the model keeps current through :meth:`mirror` or :meth:`poke` (the status
@@ -135,8 +140,9 @@ class Bus:
 
         ``fast_reads`` / ``fast_writes`` (offset: kind) are the registers the C library
         answers from the page's words, which the model then keeps (:meth:`shared`), with
-        word ``flag`` as the C side's note (FAST_SPI_STATUS, FAST_IDLE); without the library,
-        or with ``--trace-mmio`` (every access logged), they are the model's callbacks."""
+        word ``flag`` as the C side's note (FAST_SPI_STATUS, FAST_IDLE) and the ``shared``
+        offsets as more words both sides change; without the library, or with
+        ``--trace-mmio`` (every access logged), they are the model's callbacks."""
         name = dev.NAME
         self.counts.setdefault(name, 0)
         read = self._reader(base, dev)
@@ -148,7 +154,7 @@ class Bus:
             fast_reads = fast_writes = None
         if self._fast is not None and (mirrors or fast_reads or fast_writes):
             self._map_fast(base, dev, size, mirrors, fast_reads or {}, fast_writes or {}, flag,
-                           read, write)
+                           shared, read, write)
             return
         if not mirrors:
             # as read()/write(), the common case inline (SPI0 alone is nine callbacks a tick)
@@ -156,6 +162,8 @@ class Bus:
                 if self.replaying or self.trace is not None:
                     return read(off, sz)
                 self.slice_accesses += 1
+                if self.settle is not None:
+                    self.settle()
                 counts[name] += 1
                 try:
                     v = dev_read(off)
@@ -175,6 +183,8 @@ class Bus:
                     write(off, value)
                     return
                 self.slice_accesses += 1
+                if self.settle is not None:
+                    self.settle()
                 counts[name] += 1
                 try:
                     ok = dev_write(off, value & 0xFFFF_FFFF)
@@ -246,7 +256,8 @@ class Bus:
 
     def _map_fast(self, base: int, dev: Peripheral, size: int, mirrors: tuple[int, ...],
                   fast_reads: dict[int, int], fast_writes: dict[int, int], flag: int,
-                  read: Callable[[int, int], int], write: Callable[[int, int], None]) -> None:
+                  shared: tuple[int, ...], read: Callable[[int, int], int],
+                  write: Callable[[int, int], None]) -> None:
         """The page as MMIO with the C library's callbacks: the mirrored and fast registers
         answered from the page's words, the others by the model (a read as the RAM page's
         hooks give it: the word's bytes a narrower load asks for). No memory hook: unicorn
@@ -267,7 +278,7 @@ class Bus:
         pokes = self._pokes
         # the words the C side changes (and the model, in its callbacks): the page's live
         # state, logged after each callback for a replay and restored with the mirrors
-        live = tuple(sorted({off >> 2 for off in (*fast_reads, *fast_writes)} | {flag >> 2})) \
+        live = tuple(sorted({off >> 2 for off in (*fast_reads, *fast_writes, *shared, flag)})) \
             if fast_reads or fast_writes else ()
 
         def rd(_h: object, off: int, sz: int, _ud: object) -> int:
@@ -277,6 +288,8 @@ class Bus:
                 v = read(off, 4)
             else:
                 self.slice_accesses += 1
+                if self.settle is not None:
+                    self.settle()
                 counts[name] += 1
                 try:
                     v = dev_read(off)
@@ -297,6 +310,8 @@ class Bus:
                 write(off, value)
                 return
             self.slice_accesses += 1
+            if self.settle is not None:
+                self.settle()
             counts[name] += 1
             try:
                 ok = dev_write(off, value)
@@ -327,6 +342,12 @@ class Bus:
         """The fast page's words (what the C side answers from, the model keeps), None
         without the C path (the model keeps its own words)."""
         return self._words[base] if base in self._fast_pages else None
+
+    def log_live(self, base: int) -> None:
+        """The fast page's live words changed at this access (a replay sets them there)."""
+        words = self._words[base]
+        self._pokes.append((self.slice_accesses, base,
+                            [words[i] for i in self._live_index[base]]))
 
     def flag(self, base: int) -> tuple[Any, int] | None:
         """The fast page's flag word (words, index), None without the C path."""

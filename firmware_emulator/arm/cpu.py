@@ -167,6 +167,8 @@ class Cpu:
         self._irq_entry = _RegBatch(uc, (UC_ARM_REG_CPSR, UC_ARM_REG_SPSR, UC_ARM_REG_LR,
                                          UC_ARM_REG_PC))
         self._resume: tuple[int, int] | None = None  # (PC, CPSR) after an idle slice
+        self.after_slice: Callable[[], object] | None = None
+        """Called after each slice (the models catch up with what the C fast path did)."""
         self.idle_flag: tuple[Any, int] | None = None
         """(words, index) the C fast path sets on PCON's idle request, None: the model calls
         :meth:`request_idle` instead."""
@@ -322,6 +324,8 @@ class Cpu:
         # their exceptions in _hook_exception
         uc._hook_exception = None  # noqa: SLF001
         status = _c_emu_start(self._h, begin, _NEVER, 0, n)
+        if self.after_slice is not None:
+            self.after_slice()
         flag = self.idle_flag
         if flag is not None and flag[0][flag[1]]:  # PCON.IDL, answered by the C fast path
             flag[0][flag[1]] = 0

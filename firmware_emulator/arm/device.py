@@ -56,7 +56,14 @@ from ..device import BUSY_STATES, PlantSide
 from ..errors import DeviceError
 from ..hardware import Plant, PlantBlock, PlantTruth
 from .ads1256 import Ads1256
-from .bus import FAST_CLEAR, FAST_COUNT, FAST_IDLE, FAST_SPI_DATA, FAST_SPI_STATUS
+from .bus import (
+    FAST_CLEAR,
+    FAST_COUNT,
+    FAST_IDLE,
+    FAST_SPI_DATA,
+    FAST_SPI_STATUS,
+    FAST_SPI_WRITE,
+)
 from .clock import CPI_DEN, CPI_NUM, UNITS_PER_S, UNITS_PER_TICK, units_per_instruction
 from .cpu import Cpu
 from .errors import ArmFault, ImageError
@@ -77,6 +84,7 @@ from .motorlink import CONTROLLER_FRAME, MotorLink, status_frame
 from .pins import Gpio, PinSel
 from .simport import SIM_PORT_BASE, SimPort, boot_block
 from .spi import FLAG as SPI_FLAG
+from .spi import QUEUE as SPI_QUEUE
 from .spi import Spi
 from .syscon import FLAG as SYSCON_FLAG
 from .syscon import PCON, SysCon
@@ -201,11 +209,20 @@ class ArmDevice(PlantSide):
         bus.map(UART1_BASE, self.uart1, mirrors=(0x14,))
         # SPI0 as MMIO: each byte is an S0SPDR write (the model's), an S0SPSR poll and an
         # S0SPDR read (the C fast path's, from the model's words, where it is built)
+        # S0SPDR writes too, for the rest of a conversion once the first byte queued it
         bus.map(SPI0_BASE, self.spi, fast_reads={0x04: FAST_SPI_STATUS, 0x08: FAST_SPI_DATA},
-                flag=SPI_FLAG)
+                fast_writes={0x08: FAST_SPI_WRITE}, flag=SPI_FLAG, shared=SPI_QUEUE)
         shared = bus.shared(SPI0_BASE)
         if shared is not None:
             self.spi.bind(shared)
+            spi_sync = self.spi.sync
+
+            def settle() -> None:  # the queue ends at the model's next callback
+                if spi_sync():
+                    bus.log_live(SPI0_BASE)
+
+            bus.settle = settle
+            cpu.after_slice = spi_sync
         bus.map(GPIO_BASE, self.gpio, mirrors=(0x00,))
         self.uart0.mirror = bus.mirror(UART0_BASE + 0x14)
         self.uart1.mirror = bus.mirror(UART1_BASE + 0x14)

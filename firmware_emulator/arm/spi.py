@@ -22,10 +22,18 @@ FLAG = 0x20
 """Offset of the word that says S0SPSR was read since the last transfer (no register: a
 firmware access there is not modelled)."""
 FLAG_W = FLAG >> 2
+Q_POS_W, Q_END_W, Q_BUF_W, Q_CAP = 9, 10, 11, 4
+"""The queue of bytes the C fast path may clock in for S0SPDR writes (words 0x24-0x38, no
+registers): the next one's index, their count, the bytes (as _fastmmio.c)."""
+QUEUE = tuple(4 * w for w in range(Q_POS_W, Q_BUF_W + Q_CAP))
 
 
 class SpiSlave(Protocol):
     def exchange(self, mosi: int) -> int: ...
+    def clocked_out(self) -> list[int] | None:
+        """The bytes the next transfers shift out whatever is sent, None if that matters."""
+    def drop_out(self, n: int) -> None:
+        """The first ``n`` of :meth:`clocked_out` were clocked out (by the fast path)."""
     def accepts(self, sclk_hz: float, cpol: int, cpha: int, lsb_first: bool) -> bool: ...
 
 
@@ -43,7 +51,8 @@ class Spi:
         self.spcr = 0
         self.spccr = 0
         self.spint = 0
-        self.words: Any = [0] * (FLAG_W + 1)
+        self.words: Any = [0] * (Q_BUF_W + Q_CAP)
+        self._fast_queue = False  # bound to a C fast page: queue what needs no model
         self.stats = {"transfers": 0, "garbled": 0}
         self.on_transfer: Callable[[], None] | None = None
         self._mode_key: tuple[int, int, int] | None = None
@@ -55,6 +64,21 @@ class Spi:
         for i in (SPSR_W, SPDR_W, FLAG_W):
             words[i] = self.words[i]
         self.words = words
+        self._fast_queue = True
+
+    def sync(self) -> bool:
+        """Take over the bytes the fast path clocked from the queue (the slave's and the
+        transfer count catch up) and empty it: before any other callback of the model, and
+        after each slice. True if there was a queue."""
+        words = self.words
+        if not self._fast_queue or not words[Q_END_W]:
+            return False
+        n = words[Q_POS_W]
+        if n:
+            self._slave.drop_out(n)
+            self.stats["transfers"] += n
+        words[Q_POS_W] = words[Q_END_W] = 0
+        return True
 
     @property
     def spif(self) -> bool:
@@ -86,6 +110,15 @@ class Spi:
             self.stats["garbled"] += 1
         else:
             rx = self._slave.exchange(mosi)
+            out = self._slave.clocked_out() if self._fast_queue else None
+            if out and len(out) <= Q_CAP and self.on_transfer is None:
+                # what the next transfers clock in, whatever is sent: the fast path's to
+                # answer until the next callback of the model (which syncs first)
+                words = self.words
+                for i, b in enumerate(out):
+                    words[Q_BUF_W + i] = b
+                words[Q_POS_W] = 0
+                words[Q_END_W] = len(out)
         words = self.words
         words[SPDR_W] = rx
         words[SPSR_W] = 0x80  # SPIF
