@@ -14,6 +14,7 @@
  * through its slow path as soon as one UC_HOOK_MEM_READ or WRITE exists. */
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #define FM_PAGE_WORDS 1024u /* a 4 KiB peripheral page */
 
@@ -50,6 +51,8 @@ typedef struct {
 uint64_t fm_read(void *uc, uint64_t offset, unsigned size, void *user_data);
 void fm_write(void *uc, uint64_t offset, unsigned size, uint64_t value, void *user_data);
 int fm_guard_hit(const uint32_t *now, const uint32_t *before, size_t n_words, uint32_t fill);
+int fm_slice_end(const void *sram, void *next_snapshot, size_t size, const uint32_t *guard_now,
+                 const uint32_t *guard_before, size_t guard_words, uint32_t fill);
 
 uint64_t fm_read(void *uc, uint64_t offset, unsigned size, void *user_data)
 {
@@ -128,5 +131,17 @@ int fm_guard_hit(const uint32_t *now, const uint32_t *before, size_t n_words, ui
             return 1;
         }
     }
+    return 0;
+}
+
+/* After a slice: the stack guard's check, and when it passed, SRAM copied as the next slice's
+ * starting state (for an exact replay should that one fault): one call instead of two. */
+int fm_slice_end(const void *sram, void *next_snapshot, size_t size, const uint32_t *guard_now,
+                 const uint32_t *guard_before, size_t guard_words, uint32_t fill)
+{
+    if (fm_guard_hit(guard_now, guard_before, guard_words, fill) != 0) {
+        return 1;
+    }
+    memcpy(next_snapshot, sram, size);
     return 0;
 }

@@ -91,7 +91,7 @@ class Ads1256:
         if now is None:
             return None
         t = (now - UNITS_PER_TICK // 2) // UNITS_PER_TICK
-        k = self._ticks_per_conversion()
+        k = self._tpc if self.regs[3] == self._drate else self._ticks_per_conversion()
         latest = (t // k) * k if t >= 0 else -1
         return latest if latest >= self._first else -1
 
@@ -111,10 +111,15 @@ class Ads1256:
             self.on_read()  # /DRDY is high until the first settled conversion
 
     def drdy_low(self) -> bool:
+        return not self.drdy_level()
+
+    def drdy_level(self) -> int:
+        """/DRDY's pin level, 0 (low) while a conversion newer than the last one read waits
+        (and before the origin): asked at every instruction slice."""
         latest = self._latest()
         if latest is None:
-            return True
-        return latest >= 0 and latest > self._last_read
+            return 0
+        return 0 if latest >= 0 and latest > self._last_read else 1
 
     def _code(self, tick: int, mux: int) -> int:
         if tick < 0:

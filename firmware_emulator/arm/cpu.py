@@ -148,7 +148,12 @@ class Cpu:
         # SRAM lives in a buffer of ours: a slice's snapshot is one memcpy, not a mem_read
         self._sram = ctypes.create_string_buffer(SRAM_SIZE)
         uc.mem_map_ptr(SRAM_BASE, SRAM_SIZE, UC_PROT_ALL, ctypes.addressof(self._sram))
-        self._sram_snap = ctypes.create_string_buffer(SRAM_SIZE)
+        # the slice's starting SRAM, and the next slice's (taken when a slice ends, with the
+        # guard's check, on the C path): the current one is _snaps[_cur]
+        self._snaps = (ctypes.create_string_buffer(SRAM_SIZE),
+                       ctypes.create_string_buffer(SRAM_SIZE))
+        self._cur = 0
+        self._next_ready = False
         self.uc = uc
         self.bus = Bus(uc, reset_time_s or time_s, self.fault)
         self.pending: FaultReport | None = None
@@ -179,7 +184,7 @@ class Cpu:
         uc.hook_add(UC_HOOK_INTR, self._on_intr)
         guard = (image.symbol("__stack_guard_start"), image.symbol("__stack_guard_end"))
         self.guard = guard if None not in guard else None
-        self._guard_check: tuple[int, int, int] | None = None  # (now, before, words)
+        self._guard_check = False  # the guard compared after each slice (no hook)
         self._guard_searching = False
         if self.guard is not None:
             lo, hi = self.guard
@@ -189,16 +194,25 @@ class Cpu:
                 # the slice's snapshot after each slice, and a slice that changed it is run
                 # again with the hook to find the write (_find_guard_write)
                 off = lo - SRAM_BASE
-                self._guard_hit = lib.fm_guard_hit
-                self._guard_hit.argtypes = (ctypes.c_void_p, ctypes.c_void_p, ctypes.c_size_t,
-                                            ctypes.c_uint32)
-                self._guard_check = (ctypes.addressof(self._sram) + off,
-                                     ctypes.addressof(self._sram_snap) + off, (hi - lo) // 4)
+                self._guard_check = True
+                self._slice_end = lib.fm_slice_end
+                sram = ctypes.addressof(self._sram)
+                snaps = [ctypes.addressof(b) for b in self._snaps]
+                v, z = ctypes.c_void_p, ctypes.c_size_t
+                # fm_slice_end's arguments while _snaps[cur] is the slice's start
+                self._end_args = tuple(
+                    (v(sram), v(snaps[1 - cur]), z(SRAM_SIZE), v(sram + off), v(snaps[cur] + off),
+                     z((hi - lo) // 4), ctypes.c_uint32(STACK_GUARD_WORD)) for cur in (0, 1))
             else:
                 uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=lo, end=hi - 1)
         self._invalid: tuple[int, int, int] | None = None
         uc.reg_write(UC_ARM_REG_CPSR, 0xD3)  # reset: SVC mode, IRQ and FIQ masked, ARM
         uc.reg_write(UC_ARM_REG_PC, 0)
+
+    @property
+    def _sram_snap(self) -> ctypes.Array[ctypes.c_char]:
+        """SRAM as the running (or last) slice began."""
+        return self._snaps[self._cur]
 
     # ---- registers ----------------------------------------------------------------------
 
@@ -314,7 +328,11 @@ class Cpu:
             self._ctx_ptr = self._ctx.context
         elif _c_context_save(self._h, self._ctx_ptr):
             uc.context_update(self._ctx)  # raises the error
-        ctypes.memmove(self._sram_snap, self._sram, SRAM_SIZE)
+        if self._next_ready:  # taken when the last slice ended (SRAM unchanged since)
+            self._cur ^= 1
+            self._next_ready = False
+        else:
+            ctypes.memmove(self._snaps[self._cur], self._sram, SRAM_SIZE)
         self.bus.start_slice()
         self._invalid = None
         err: UcError | None = None
@@ -338,7 +356,7 @@ class Cpu:
             exc2 = self.bus.error
             self.bus.error = None
             raise exc2
-        if self._guard_check is not None and self._guard_hit(*self._guard_check, STACK_GUARD_WORD):
+        if self._guard_check and self._slice_end(*self._end_args[self._cur]):
             # the guard's write came first, whatever stopped the slice (an overflow runs on
             # into unmapped memory): the hook would have stopped there
             saved = (err, self._pending_kind)
@@ -348,6 +366,8 @@ class Cpu:
                 err = None
             else:
                 err, self._pending_kind = saved
+        elif self._guard_check:
+            self._next_ready = True
         if err is not None or self._pending_kind is not None:
             self.pending = self._report(err, n)
             return 0
@@ -369,6 +389,7 @@ class Cpu:
         lo, hi = self.guard or (0, 0)
         uc.context_restore(self._ctx)
         ctypes.memmove(self._sram, self._sram_snap, SRAM_SIZE)
+        self._next_ready = False
         hook = uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=lo, end=hi - 1)
         self._guard_searching = True
         self.bus.start_replay()
@@ -460,7 +481,7 @@ class Cpu:
         begin = self._begin  # the slice's start (unicorn's PC after an idle slice is not it)
         self._tracing = deque(maxlen=TRACE_DEPTH)
         hooks = [uc.hook_add(UC_HOOK_CODE, self._on_code)]
-        if self._guard_check is not None and self.guard is not None:  # stop where the run did
+        if self._guard_check and self.guard is not None:  # stop where the run did
             hooks.append(uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=self.guard[0],
                                      end=self.guard[1] - 1))
         self.bus.start_replay()

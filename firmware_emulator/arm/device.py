@@ -69,7 +69,7 @@ from .cpu import Cpu
 from .errors import ArmFault, ImageError
 from .faults import FaultReport
 from .image import Image, load_image
-from .line import Frame, receive
+from .line import Frame, compatible, receive
 from .memmap import (
     GPIO_BASE,
     PINSEL_BASE,
@@ -143,6 +143,7 @@ class ArmDevice(PlantSide):
         self._host_frame = Frame(host_baud)
         self._host_out = bytearray()
         self._host_raw = bytearray()
+        self._host_compat: tuple[Frame | None, bool] = (None, False)
         self._echo_decoder = StreamDecoder()
         self._echo_next: int | None = None
         self._host_echo: int | None = None
@@ -182,7 +183,7 @@ class ArmDevice(PlantSide):
         self.spi = Spi(self.ads, pclk, lambda: self.pinsel.connected("SPI0"),
                        lambda: not (self.gpio.out >> PIN_ADS_CS) & 1
                        and (self.gpio.dir >> PIN_ADS_CS) & 1 == 1, model_fault)
-        self.gpio.inputs[PIN_ADS_DRDY] = lambda: 0 if self.ads.drdy_low() else 1
+        self.gpio.inputs[PIN_ADS_DRDY] = self.ads.drdy_level
         self.gpio.on_edge[PIN_MOTOR_CUT] = self._cut_edge
         self.vic = Vic(model_fault)
         self.vic.sources = {CH_TIMER0: lambda: self.timer.irq, CH_UART0: self.uart0.irq,
@@ -490,9 +491,16 @@ class ArmDevice(PlantSide):
 
     def _host_flush(self) -> None:
         """What the host's receiver (at the line's baud) makes of what UART0 sent."""
-        if self._host_raw:
-            self._host_out += receive(bytes(self._host_raw), self.uart0.frame, self._host_frame)
-            self._host_raw.clear()
+        raw = self._host_raw
+        if raw:
+            frame = self.uart0.frame
+            if frame is not self._host_compat[0]:  # asked every tick: once a frame
+                self._host_compat = (frame, compatible(frame, self._host_frame))
+            if self._host_compat[1]:  # the bytes as sent (what receive() gives then)
+                self._host_out += raw
+            else:
+                self._host_out += receive(bytes(raw), frame, self._host_frame)
+            raw.clear()
 
     def receive(self, data: bytes) -> None:
         """Host bytes (paced by the runtime's line model) into UART0's receiver."""
