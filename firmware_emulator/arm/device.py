@@ -578,10 +578,12 @@ class ArmDevice(PlantSide):
     # ---- figures ------------------------------------------------------------------------
 
     def stats(self) -> dict[str, Any]:
-        """What the chip model did: MMIO callbacks per peripheral, slices, instructions."""
+        """What the chip model did: MMIO callbacks per peripheral (Python), the accesses the C
+        fast path answered, slices, instructions."""
         return {
             "mmio_callbacks": dict(self.cpu.bus.counts),
             "mmio_total": self.cpu.bus.total,
+            "mmio_fast": self.cpu.bus.fast_accesses,
             "slices": self.cpu.slices,
             "instructions": self.cpu.instructions,
             "late_commands": self.late_commands,
