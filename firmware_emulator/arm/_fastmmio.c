@@ -61,7 +61,11 @@ uint64_t fm_read(void *uc, uint64_t offset, unsigned size, void *user_data)
     if (w >= FM_PAGE_WORDS) {
         return page->slow_read(uc, offset, size, NULL);
     }
-    switch (page->read_kind[w]) {
+    uint8_t kind = page->read_kind[w];
+    if (kind != FM_MIRROR && (offset & 3u) != 0u) {
+        kind = FM_SLOW; /* a register's other bytes: the model's (it has none there) */
+    }
+    switch (kind) {
     case FM_MIRROR:
         break;
     case FM_SPI_STATUS:

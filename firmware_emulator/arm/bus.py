@@ -157,43 +157,7 @@ class Bus:
                            shared, read, write)
             return
         if not mirrors:
-            # as read()/write(), the common case inline (SPI0 alone is nine callbacks a tick)
-            def rd(_h: object, off: int, sz: int, _ud: object) -> int:
-                if self.replaying or self.trace is not None:
-                    return read(off, sz)
-                self.slice_accesses += 1
-                if self.settle is not None:
-                    self.settle()
-                counts[name] += 1
-                try:
-                    v = dev_read(off)
-                except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
-                    self._fail(exc)
-                    return 0
-                if v < 0:
-                    self._unmodelled(name, base, off)
-                    v = 0
-                if sz < 4:
-                    v &= _MASKS[sz]
-                log.append(v)
-                return v
-
-            def wr(_h: object, off: int, sz: int, value: int, _ud: object) -> None:
-                if self.replaying or self.trace is not None:
-                    write(off, value)
-                    return
-                self.slice_accesses += 1
-                if self.settle is not None:
-                    self.settle()
-                counts[name] += 1
-                try:
-                    ok = dev_write(off, value & 0xFFFF_FFFF)
-                except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
-                    self._fail(exc)
-                    return
-                if not ok:
-                    self._unmodelled(name, base, off, value)
-
+            rd, wr = self._callbacks(base, dev, read, write, aligned=False)
             rd_c, wr_c = MMIO_READ_CFUNC(rd), MMIO_WRITE_CFUNC(wr)
             self._keep += [rd_c, wr_c]
             _check(uclib.uc_mmio_map(self._uc._uch, base, size, rd_c, None, wr_c, None))  # noqa: SLF001
@@ -254,38 +218,27 @@ class Bus:
         self._hook(UC_HOOK_MEM_WRITE, hwr, base, base + size - 1)
         self._bufs[base] = buf
 
-    def _map_fast(self, base: int, dev: Peripheral, size: int, mirrors: tuple[int, ...],
-                  fast_reads: dict[int, int], fast_writes: dict[int, int], flag: int,
-                  shared: tuple[int, ...], read: Callable[[int, int], int],
-                  write: Callable[[int, int], None]) -> None:
-        """The page as MMIO with the C library's callbacks: the mirrored and fast registers
-        answered from the page's words, the others by the model (a read as the RAM page's
-        hooks give it: the word's bytes a narrower load asks for). No memory hook: unicorn
-        keeps its fast path for every other access."""
+    def _callbacks(self, base: int, dev: Peripheral, read: Callable[[int, int], int],
+                   write: Callable[[int, int], None], aligned: bool, live: tuple[int, ...] = (),
+                   words: Any = None) -> tuple[Callable[..., int], Callable[..., None]]:
+        """The MMIO read and write callbacks of ``dev``'s page, as read()/write() with the
+        common case inline (no replay, no trace: they run several times a tick). ``aligned``:
+        a read asks the model for the word and answers the bytes the load wants (RAM's
+        answer), else the offset goes to the model as it is. ``live``: the words of ``words``
+        logged after each callback (a fast page's state for a replay)."""
         name = dev.NAME
         counts = self.counts
         log = self.reads_log
-        dev_read, dev_write = dev.read, dev.write
-        page = _FastPage()
-        for m in mirrors:
-            page.read_kind[m >> 2] = _MIRROR
-        for off, kind in fast_reads.items():
-            page.read_kind[off >> 2] = kind
-        for off, kind in fast_writes.items():
-            page.write_kind[off >> 2] = kind
-        page.flag_w = flag >> 2
-        words = self._words[base] = _words(page.words)
         pokes = self._pokes
-        # the words the C side changes (and the model, in its callbacks): the page's live
-        # state, logged after each callback for a replay and restored with the mirrors
-        live = tuple(sorted({off >> 2 for off in (*fast_reads, *fast_writes, *shared, flag)})) \
-            if fast_reads or fast_writes else ()
+        dev_read, dev_write = dev.read, dev.write
 
         def rd(_h: object, off: int, sz: int, _ud: object) -> int:
-            shift = 8 * (off & 3)
-            off &= ~3
+            shift = 0
+            if aligned:
+                shift = 8 * (off & 3)
+                off &= ~3
             if self.replaying or self.trace is not None:
-                v = read(off, 4)
+                v = read(off, 4 if aligned else sz)
             else:
                 self.slice_accesses += 1
                 if self.settle is not None:
@@ -299,13 +252,15 @@ class Bus:
                 if v < 0:
                     self._unmodelled(name, base, off)
                     v = 0
+                if not aligned and sz < 4:
+                    v &= _MASKS[sz]
                 log.append(v)
                 if live:
                     pokes.append((self.slice_accesses, base, [words[i] for i in live]))
             return (v >> shift) & _MASKS[sz]
 
         def wr(_h: object, off: int, sz: int, value: int, _ud: object) -> None:
-            value &= _MASKS[sz]
+            value &= _MASKS[sz] if aligned else 0xFFFF_FFFF
             if self.replaying or self.trace is not None:
                 write(off, value)
                 return
@@ -322,6 +277,35 @@ class Bus:
                 self._unmodelled(name, base, off, value)
             if live:
                 pokes.append((self.slice_accesses, base, [words[i] for i in live]))
+
+        return rd, wr
+
+    def _map_fast(self, base: int, dev: Peripheral, size: int, mirrors: tuple[int, ...],
+                  fast_reads: dict[int, int], fast_writes: dict[int, int], flag: int,
+                  shared: tuple[int, ...], read: Callable[[int, int], int],
+                  write: Callable[[int, int], None]) -> None:
+        """The page as MMIO with the C library's callbacks: the mirrored and fast registers
+        answered from the page's words, the others by the model (a read as the RAM page's
+        hooks give it: the word's bytes a narrower load asks for). No memory hook: unicorn
+        keeps its fast path for every other access."""
+        page = _FastPage()
+        for m in mirrors:
+            page.read_kind[m >> 2] = _MIRROR
+        for off, kind in fast_reads.items():
+            page.read_kind[off >> 2] = kind
+        for off, kind in fast_writes.items():
+            page.write_kind[off >> 2] = kind
+        page.flag_w = flag >> 2
+        words = self._words[base] = _words(page.words)
+        # the words the C side changes (and the model, in its callbacks): the page's live
+        # state, logged after each callback for a replay and restored with the mirrors
+        live = tuple(sorted({off >> 2 for off in (*fast_reads, *fast_writes, *shared, flag)})) \
+            if fast_reads or fast_writes else ()
+
+        # a page the pure-Python path keeps in RAM answers a narrower load with the word's
+        # bytes, as RAM does; an MMIO page hands the model the offset as it is
+        rd, wr = self._callbacks(base, dev, read, write, aligned=bool(mirrors), live=live,
+                                 words=words)
 
         rd_c, wr_c = MMIO_READ_CFUNC(rd), MMIO_WRITE_CFUNC(wr)
         page.slow_read = ctypes.cast(rd_c, ctypes.c_void_p).value
