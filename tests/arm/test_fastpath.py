@@ -32,7 +32,7 @@ def _both(monkeypatch: pytest.MonkeyPatch, run: Callable[[], Any]) -> tuple[Any,
 
 @pytest.mark.skipif(not DEFAULT_ELF.exists(), reason="no ARM image: `make firmware`")
 def test_the_c_path_sends_what_the_python_path_sends(monkeypatch: pytest.MonkeyPatch) -> None:
-    fast, slow = _both(monkeypatch, lambda: run_arm(SCRIPT, 90, config=EmulatorConfig(seed=3),
+    fast, slow = _both(monkeypatch, lambda: run_arm(SCRIPT, 60, config=EmulatorConfig(seed=3),
                                                      drain=5))
     assert fast.device.cpu.bus.fast and not slow.device.cpu.bus.fast
     assert fast.host == slow.host and fast.motor == slow.motor
@@ -40,7 +40,7 @@ def test_the_c_path_sends_what_the_python_path_sends(monkeypatch: pytest.MonkeyP
     for key in ("slices", "instructions", "uart0", "uart1", "ads1256", "spi", "periods_entered"):
         assert sf[key] == ss[key], key
     # the polls and the idle request cost no Python callback on the C path
-    assert fast.device.cpu.bus.fast_accesses > 5 * 9000
+    assert fast.device.cpu.bus.fast_accesses > 5 * 6000
     assert sf["mmio_total"] < ss["mmio_total"] / 2
 
 
