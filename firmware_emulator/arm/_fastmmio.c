@@ -50,9 +50,6 @@ typedef struct {
 
 uint64_t fm_read(void *uc, uint64_t offset, unsigned size, void *user_data);
 void fm_write(void *uc, uint64_t offset, unsigned size, uint64_t value, void *user_data);
-int fm_guard_hit(const uint32_t *now, const uint32_t *before, size_t n_words, uint32_t fill);
-int fm_slice_end(const void *sram, void *next_snapshot, size_t size, const uint32_t *guard_now,
-                 const uint32_t *guard_before, size_t guard_words, uint32_t fill);
 
 uint64_t fm_read(void *uc, uint64_t offset, unsigned size, void *user_data)
 {
@@ -126,26 +123,58 @@ void fm_write(void *uc, uint64_t offset, unsigned size, uint64_t value, void *us
     page->slow_write(uc, offset, size, value, NULL);
 }
 
-/* The stack guard after a slice: nonzero when a word of it changed since the slice's
- * snapshot to anything but the start-up code's fill. */
-int fm_guard_hit(const uint32_t *now, const uint32_t *before, size_t n_words, uint32_t fill)
+/* One instruction slice in one call (per slice from Python: a ctypes call costs about a
+ * microsecond): SRAM's snapshot (or the one taken when the last slice ended), the registers'
+ * (uc_context_save), uc_emu_start, then the stack guard's check and, when it passed, the next
+ * slice's snapshot. Shared with Python (cpu.py's _Run, same layout). */
+typedef int (*fm_ctx_save_fn)(void *uc, void *ctx);
+typedef int (*fm_emu_start_fn)(void *uc, uint64_t begin, uint64_t until, uint64_t timeout,
+                               size_t count);
+
+typedef struct {
+    void *uc;
+    void *ctx;
+    fm_ctx_save_fn context_save;
+    fm_emu_start_fn emu_start;
+    uint8_t *sram;
+    uint8_t *snap[2];    /* snap[cur]: SRAM as the slice began */
+    size_t sram_size;
+    size_t guard_off;    /* the stack guard in SRAM */
+    size_t guard_words;
+    uint32_t fill;       /* the start-up code's fill of it */
+    uint32_t cur;
+    uint32_t next_ready; /* snap[cur ^ 1] is SRAM now (taken when the last slice ended) */
+    uint32_t guard_hit;  /* the slice changed the guard */
+} fm_run_t;
+
+int fm_run(fm_run_t *r, uint64_t begin, uint64_t count);
+
+int fm_run(fm_run_t *r, uint64_t begin, uint64_t count)
 {
-    for (size_t i = 0; i < n_words; ++i) {
-        if (now[i] != before[i] && now[i] != fill) {
-            return 1;
+    if (r->next_ready != 0u) {
+        r->cur ^= 1u;
+        r->next_ready = 0u;
+    } else {
+        memcpy(r->snap[r->cur], r->sram, r->sram_size);
+    }
+    if (r->context_save(r->uc, r->ctx) != 0) {
+        return -1;
+    }
+    int status = r->emu_start(r->uc, begin, 0xFFFFFFFFu, 0u, (size_t)count);
+    uint32_t now[1];
+    r->guard_hit = 0u;
+    for (size_t i = 0; i < r->guard_words; ++i) {
+        uint32_t before;
+        memcpy(now, r->sram + r->guard_off + 4u * i, 4u);
+        memcpy(&before, r->snap[r->cur] + r->guard_off + 4u * i, 4u);
+        if (now[0] != before && now[0] != r->fill) {
+            r->guard_hit = 1u;
+            break;
         }
     }
-    return 0;
-}
-
-/* After a slice: the stack guard's check, and when it passed, SRAM copied as the next slice's
- * starting state (for an exact replay should that one fault): one call instead of two. */
-int fm_slice_end(const void *sram, void *next_snapshot, size_t size, const uint32_t *guard_now,
-                 const uint32_t *guard_before, size_t guard_words, uint32_t fill)
-{
-    if (fm_guard_hit(guard_now, guard_before, guard_words, fill) != 0) {
-        return 1;
+    if (r->guard_hit == 0u) {
+        memcpy(r->snap[r->cur ^ 1u], r->sram, r->sram_size);
+        r->next_ready = 1u;
     }
-    memcpy(next_snapshot, sram, size);
-    return 0;
+    return status;
 }

@@ -105,6 +105,18 @@ _c_reg_write_batch = _C.uc_reg_write_batch
 _c_context_save = _C.uc_context_save
 
 
+class _Run(ctypes.Structure):
+    """fm_run_t of _fastmmio.c (the same layout): one slice in one C call."""
+
+    _fields_ = (("uc", ctypes.c_void_p), ("ctx", ctypes.c_void_p),
+                ("context_save", ctypes.c_void_p), ("emu_start", ctypes.c_void_p),
+                ("sram", ctypes.c_void_p), ("snap0", ctypes.c_void_p), ("snap1", ctypes.c_void_p),
+                ("sram_size", ctypes.c_size_t), ("guard_off", ctypes.c_size_t),
+                ("guard_words", ctypes.c_size_t), ("fill", ctypes.c_uint32),
+                ("cur", ctypes.c_uint32), ("next_ready", ctypes.c_uint32),
+                ("guard_hit", ctypes.c_uint32))
+
+
 class _RegBatch:
     """uc_reg_read_batch / uc_reg_write_batch on fixed registers with arrays made once: the
     binding's batch calls build them (and look up each register's class) per call, which is
@@ -148,12 +160,10 @@ class Cpu:
         # SRAM lives in a buffer of ours: a slice's snapshot is one memcpy, not a mem_read
         self._sram = ctypes.create_string_buffer(SRAM_SIZE)
         uc.mem_map_ptr(SRAM_BASE, SRAM_SIZE, UC_PROT_ALL, ctypes.addressof(self._sram))
-        # the slice's starting SRAM, and the next slice's (taken when a slice ends, with the
-        # guard's check, on the C path): the current one is _snaps[_cur]
+        # the slice's starting SRAM, and on the C path the next slice's (taken when a slice
+        # ends, with the guard's check): the current one is _snaps[_run.cur]
         self._snaps = (ctypes.create_string_buffer(SRAM_SIZE),
                        ctypes.create_string_buffer(SRAM_SIZE))
-        self._cur = 0
-        self._next_ready = False
         self.uc = uc
         self.bus = Bus(uc, reset_time_s or time_s, self.fault)
         self.pending: FaultReport | None = None
@@ -185,6 +195,7 @@ class Cpu:
         guard = (image.symbol("__stack_guard_start"), image.symbol("__stack_guard_end"))
         self.guard = guard if None not in guard else None
         self._guard_check = False  # the guard compared after each slice (no hook)
+        self._run: _Run | None = None  # the C fast path's slice (fm_run), with the guard
         self._guard_searching = False
         if self.guard is not None:
             lo, hi = self.guard
@@ -193,16 +204,23 @@ class Cpu:
                 # no memory hook (unicorn's fast path stays on): the guard is compared with
                 # the slice's snapshot after each slice, and a slice that changed it is run
                 # again with the hook to find the write (_find_guard_write)
-                off = lo - SRAM_BASE
                 self._guard_check = True
-                self._slice_end = lib.fm_slice_end
-                sram = ctypes.addressof(self._sram)
-                snaps = [ctypes.addressof(b) for b in self._snaps]
-                v, z = ctypes.c_void_p, ctypes.c_size_t
-                # fm_slice_end's arguments while _snaps[cur] is the slice's start
-                self._end_args = tuple(
-                    (v(sram), v(snaps[1 - cur]), z(SRAM_SIZE), v(sram + off), v(snaps[cur] + off),
-                     z((hi - lo) // 4), ctypes.c_uint32(STACK_GUARD_WORD)) for cur in (0, 1))
+                self._ctx = uc.context_save()
+                self._ctx_ptr = self._ctx.context
+                run = self._run = _Run()
+                run.uc = uc._uch.value  # noqa: SLF001 - the C API's handle
+                run.ctx = ctypes.cast(self._ctx_ptr, ctypes.c_void_p).value
+                run.context_save = ctypes.cast(_C.uc_context_save, ctypes.c_void_p).value
+                run.emu_start = ctypes.cast(_C.uc_emu_start, ctypes.c_void_p).value
+                run.sram = ctypes.addressof(self._sram)
+                run.snap0, run.snap1 = (ctypes.addressof(b) for b in self._snaps)
+                run.sram_size = SRAM_SIZE
+                run.guard_off = lo - SRAM_BASE
+                run.guard_words = (hi - lo) // 4
+                run.fill = STACK_GUARD_WORD
+                self._fm_run = lib.fm_run
+                self._fm_run.argtypes = (ctypes.c_void_p, ctypes.c_uint64, ctypes.c_uint64)
+                self._run_ptr = ctypes.addressof(run)
             else:
                 uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=lo, end=hi - 1)
         self._invalid: tuple[int, int, int] | None = None
@@ -212,7 +230,7 @@ class Cpu:
     @property
     def _sram_snap(self) -> ctypes.Array[ctypes.c_char]:
         """SRAM as the running (or last) slice began."""
-        return self._snaps[self._cur]
+        return self._snaps[self._run.cur if self._run is not None else 0]
 
     # ---- registers ----------------------------------------------------------------------
 
@@ -321,18 +339,17 @@ class Cpu:
             begin = pc | (1 if cpsr & T_BIT else 0)
         self._resume = None
         self._begin = begin
-        # the slice's starting state, for an exact replay if it faults: the registers into a
-        # context reused from slice to slice, SRAM into a buffer of ours (one memcpy)
-        if self._ctx is None:
-            self._ctx = uc.context_save()
-            self._ctx_ptr = self._ctx.context
-        elif _c_context_save(self._h, self._ctx_ptr):
-            uc.context_update(self._ctx)  # raises the error
-        if self._next_ready:  # taken when the last slice ended (SRAM unchanged since)
-            self._cur ^= 1
-            self._next_ready = False
-        else:
-            ctypes.memmove(self._snaps[self._cur], self._sram, SRAM_SIZE)
+        run = self._run
+        if run is None:
+            # the slice's starting state, for an exact replay if it faults: the registers
+            # into a context reused from slice to slice, SRAM into a buffer (one memcpy);
+            # on the C path fm_run does it, with the guard's check after the slice
+            if self._ctx is None:
+                self._ctx = uc.context_save()
+                self._ctx_ptr = self._ctx.context
+            elif _c_context_save(self._h, self._ctx_ptr):
+                uc.context_update(self._ctx)  # raises the error
+            ctypes.memmove(self._snaps[0], self._sram, SRAM_SIZE)
         self.bus.start_slice()
         self._invalid = None
         err: UcError | None = None
@@ -341,7 +358,12 @@ class Cpu:
         # uc.emu_start's body on the C API: the binding's hooks (fw_period, faults) leave
         # their exceptions in _hook_exception
         uc._hook_exception = None  # noqa: SLF001
-        status = _c_emu_start(self._h, begin, _NEVER, 0, n)
+        if run is None:
+            status = _c_emu_start(self._h, begin, _NEVER, 0, n)
+        else:
+            status = self._fm_run(self._run_ptr, begin, n)
+            if status < 0:
+                uc.context_update(self._ctx)  # the context save's error, raised
         if self.after_slice is not None:
             self.after_slice()
         flag = self.idle_flag
@@ -356,7 +378,7 @@ class Cpu:
             exc2 = self.bus.error
             self.bus.error = None
             raise exc2
-        if self._guard_check and self._slice_end(*self._end_args[self._cur]):
+        if run is not None and run.guard_hit:
             # the guard's write came first, whatever stopped the slice (an overflow runs on
             # into unmapped memory): the hook would have stopped there
             saved = (err, self._pending_kind)
@@ -366,8 +388,6 @@ class Cpu:
                 err = None
             else:
                 err, self._pending_kind = saved
-        elif self._guard_check:
-            self._next_ready = True
         if err is not None or self._pending_kind is not None:
             self.pending = self._report(err, n)
             return 0
@@ -389,7 +409,8 @@ class Cpu:
         lo, hi = self.guard or (0, 0)
         uc.context_restore(self._ctx)
         ctypes.memmove(self._sram, self._sram_snap, SRAM_SIZE)
-        self._next_ready = False
+        if self._run is not None:
+            self._run.next_ready = 0
         hook = uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=lo, end=hi - 1)
         self._guard_searching = True
         self.bus.start_replay()
