@@ -124,10 +124,12 @@ void fm_write(void *uc, uint64_t offset, unsigned size, uint64_t value, void *us
 }
 
 /* One instruction slice in one call (per slice from Python: a ctypes call costs about a
- * microsecond): SRAM's snapshot (or the one taken when the last slice ended), the registers'
- * (uc_context_save), uc_emu_start, then the stack guard's check and, when it passed, the next
- * slice's snapshot. Shared with Python (cpu.py's _Run, same layout). */
+ * microsecond): the IRQ entry's registers if one is due, SRAM's snapshot (or the one taken
+ * when the last slice ended), the registers' (uc_context_save), uc_emu_start, PC and CPSR
+ * if the core went idle, then the stack guard's check and, when it passed, the next slice's
+ * snapshot. Shared with Python (cpu.py's _Run, same layout). */
 typedef int (*fm_ctx_save_fn)(void *uc, void *ctx);
+typedef int (*fm_batch_fn)(void *uc, int *regs, void **vals, int count);
 typedef int (*fm_emu_start_fn)(void *uc, uint64_t begin, uint64_t until, uint64_t timeout,
                                size_t count);
 
@@ -145,6 +147,15 @@ typedef struct {
     uint32_t cur;
     uint32_t next_ready; /* snap[cur ^ 1] is SRAM now (taken when the last slice ended) */
     uint32_t guard_hit;  /* the slice changed the guard */
+    fm_batch_fn reg_write_batch;
+    fm_batch_fn reg_read_batch;
+    int *irq_regs;       /* the IRQ entry's registers (CPSR, SPSR, LR, PC) and values */
+    void **irq_vals;
+    int *pc_regs;        /* PC and CPSR, read after an idle slice */
+    void **pc_vals;
+    const uint32_t *idle_flag; /* SYSCON's flag word: PCON.IDL was written */
+    uint32_t irq;        /* enter the IRQ before the slice */
+    uint32_t pc_read;    /* PC and CPSR were read after it */
 } fm_run_t;
 
 int fm_run(fm_run_t *r, uint64_t begin, uint64_t count);
@@ -157,10 +168,21 @@ int fm_run(fm_run_t *r, uint64_t begin, uint64_t count)
     } else {
         memcpy(r->snap[r->cur], r->sram, r->sram_size);
     }
+    if (r->irq != 0u) {
+        r->irq = 0u;
+        if (r->reg_write_batch(r->uc, r->irq_regs, r->irq_vals, 4) != 0) {
+            return -1;
+        }
+    }
     if (r->context_save(r->uc, r->ctx) != 0) {
         return -1;
     }
     int status = r->emu_start(r->uc, begin, 0xFFFFFFFFu, 0u, (size_t)count);
+    r->pc_read = 0u;
+    if (r->idle_flag != NULL && *r->idle_flag != 0u
+        && r->reg_read_batch(r->uc, r->pc_regs, r->pc_vals, 2) == 0) {
+        r->pc_read = 1u;
+    }
     uint32_t now[1];
     r->guard_hit = 0u;
     for (size_t i = 0; i < r->guard_words; ++i) {

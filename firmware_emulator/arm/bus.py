@@ -333,10 +333,12 @@ class Bus:
         self._pokes.append((self.slice_accesses, base,
                             [words[i] for i in self._live_index[base]]))
 
-    def flag(self, base: int) -> tuple[Any, int] | None:
-        """The fast page's flag word (words, index), None without the C path."""
+    def flag(self, base: int) -> tuple[Any, int, int] | None:
+        """The fast page's flag word (words, index, address), None without the C path."""
         page = self._fast_pages.get(base)
-        return None if page is None else (self._words[base], page.flag_w)
+        if page is None:
+            return None
+        return self._words[base], page.flag_w, ctypes.addressof(page) + 4 * page.flag_w
 
     @property
     def fast_accesses(self) -> int:

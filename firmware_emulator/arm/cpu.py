@@ -114,7 +114,11 @@ class _Run(ctypes.Structure):
                 ("sram_size", ctypes.c_size_t), ("guard_off", ctypes.c_size_t),
                 ("guard_words", ctypes.c_size_t), ("fill", ctypes.c_uint32),
                 ("cur", ctypes.c_uint32), ("next_ready", ctypes.c_uint32),
-                ("guard_hit", ctypes.c_uint32))
+                ("guard_hit", ctypes.c_uint32), ("reg_write_batch", ctypes.c_void_p),
+                ("reg_read_batch", ctypes.c_void_p), ("irq_regs", ctypes.c_void_p),
+                ("irq_vals", ctypes.c_void_p), ("pc_regs", ctypes.c_void_p),
+                ("pc_vals", ctypes.c_void_p), ("idle_flag", ctypes.c_void_p),
+                ("irq", ctypes.c_uint32), ("pc_read", ctypes.c_uint32))
 
 
 class _RegBatch:
@@ -140,6 +144,10 @@ class _RegBatch:
     def write(self, *values: int) -> None:
         self._vals[:] = [v & 0xFFFF_FFFF for v in values]
         self.commit()
+
+    def arrays(self) -> tuple[int, int]:
+        """The addresses of the register ids and of the value pointers (for fm_run)."""
+        return ctypes.addressof(self._ids), ctypes.addressof(self._ptrs)
 
     def commit(self) -> None:
         """Write the values already in :attr:`vals` (the IRQ entry sets them one by one)."""
@@ -184,9 +192,7 @@ class Cpu:
         self._resume: tuple[int, int] | None = None  # (PC, CPSR) after an idle slice
         self.after_slice: Callable[[], object] | None = None
         """Called after each slice (the models catch up with what the C fast path did)."""
-        self.idle_flag: tuple[Any, int] | None = None
-        """(words, index) the C fast path sets on PCON's idle request, None: the model calls
-        :meth:`request_idle` instead."""
+        self._idle_flag: tuple[Any, int, int] | None = None
         self._h = ctypes.c_void_p(uc._uch.value)  # noqa: SLF001 - the C API's handle
         self._begin = 0  # the running slice's start address (a replay starts there)
         self._ctx_ptr: object | None = None
@@ -218,6 +224,10 @@ class Cpu:
                 run.guard_off = lo - SRAM_BASE
                 run.guard_words = (hi - lo) // 4
                 run.fill = STACK_GUARD_WORD
+                run.reg_write_batch = ctypes.cast(_c_reg_write_batch, ctypes.c_void_p).value
+                run.reg_read_batch = ctypes.cast(_c_reg_read_batch, ctypes.c_void_p).value
+                run.irq_regs, run.irq_vals = self._irq_entry.arrays()
+                run.pc_regs, run.pc_vals = self._pc_cpsr.arrays()
                 self._fm_run = lib.fm_run
                 self._fm_run.argtypes = (ctypes.c_void_p, ctypes.c_uint64, ctypes.c_uint64)
                 self._run_ptr = ctypes.addressof(run)
@@ -226,6 +236,18 @@ class Cpu:
         self._invalid: tuple[int, int, int] | None = None
         uc.reg_write(UC_ARM_REG_CPSR, 0xD3)  # reset: SVC mode, IRQ and FIQ masked, ARM
         uc.reg_write(UC_ARM_REG_PC, 0)
+
+    @property
+    def idle_flag(self) -> tuple[Any, int, int] | None:
+        """(words, index, address) of the word the C fast path sets on PCON's idle request;
+        None: the model calls :meth:`request_idle` instead."""
+        return self._idle_flag
+
+    @idle_flag.setter
+    def idle_flag(self, flag: tuple[Any, int, int] | None) -> None:
+        self._idle_flag = flag
+        if self._run is not None:
+            self._run.idle_flag = flag[2] if flag is not None else None
 
     @property
     def _sram_snap(self) -> ctypes.Array[ctypes.c_char]:
@@ -253,8 +275,10 @@ class Cpu:
         pc, cpsr = self._pc_cpsr.read()
         return pc, cpsr
 
-    def enter_irq(self, pc: int | None = None, cpsr: int | None = None) -> None:
-        """Take the IRQ exception (the caller checked that CPSR.I is clear)."""
+    def enter_irq(self, pc: int | None = None, cpsr: int | None = None,
+                  deferred: bool = False) -> None:
+        """Take the IRQ exception (the caller checked that CPSR.I is clear). ``deferred``:
+        the registers are written by the next :meth:`run` (on the C path, in its call)."""
         if pc is None or cpsr is None:
             pc, cpsr = self.pc_cpsr()
         self._resume = None
@@ -264,7 +288,10 @@ class Cpu:
         vals[1] = cpsr
         vals[2] = pc + 4
         vals[3] = 0x18
-        entry.commit()
+        if deferred and self._run is not None:
+            self._run.irq = 1
+        else:
+            entry.commit()
 
     # ---- hooks --------------------------------------------------------------------------
 
@@ -366,7 +393,7 @@ class Cpu:
                 uc.context_update(self._ctx)  # the context save's error, raised
         if self.after_slice is not None:
             self.after_slice()
-        flag = self.idle_flag
+        flag = self._idle_flag
         if flag is not None and flag[0][flag[1]]:  # PCON.IDL, answered by the C fast path
             flag[0][flag[1]] = 0
             self._idle = True
@@ -426,11 +453,15 @@ class Cpu:
 
     def _clear_idle_flag(self) -> None:
         """A replay's idle request is not the core's (as request_idle ignores it then)."""
-        if self.idle_flag is not None:
-            self.idle_flag[0][self.idle_flag[1]] = 0
+        if self._idle_flag is not None:
+            self._idle_flag[0][self._idle_flag[1]] = 0
 
     def _skip_idle_store(self) -> None:
-        pc, cpsr = self._pc_cpsr.read()
+        if self._run is not None and self._run.pc_read:  # read by fm_run
+            vals = self._pc_cpsr.vals
+            pc, cpsr = vals[0], vals[1]
+        else:
+            pc, cpsr = self._pc_cpsr.read()
         ok = self._idle_ok.get(pc)
         if ok is None:
             code = bytes(self.uc.mem_read(pc, 4))

@@ -338,7 +338,7 @@ class ArmDevice(PlantSide):
                 pc, cpsr = cpu.pc_cpsr()
                 if not cpsr & 0x80:
                     self._vect(vic.take())  # what the vector's load will find
-                    cpu.enter_irq(pc, cpsr)
+                    cpu.enter_irq(pc, cpsr, deferred=True)  # the slice below writes it
                     begin = 0x18
             stop = end if m is None or m > end else m
             if cpu.idle:
