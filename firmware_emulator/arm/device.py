@@ -186,7 +186,7 @@ class ArmDevice(PlantSide):
         self.gpio.inputs[PIN_ADS_DRDY] = self.ads.drdy_level
         self.gpio.on_edge[PIN_MOTOR_CUT] = self._cut_edge
         self.vic = Vic(model_fault)
-        self.vic.sources = {CH_TIMER0: lambda: self.timer.irq, CH_UART0: self.uart0.irq,
+        self.vic.sources = {CH_TIMER0: self.timer.irq_requested, CH_UART0: self.uart0.irq,
                             CH_UART1: self.uart1.irq, CH_SPI0: self.spi.irq}
         bus = cpu.bus
         # the status registers the drivers spin on are mirrored: read without a callback

@@ -78,9 +78,10 @@ class Gpio:
             self.mirror(self._pin_level())
 
     def _pin_level(self) -> int:
-        value = (self.out & self.dir) | (self.pullups & ~self.dir)
+        d = self.dir  # asked at every instruction slice
+        value = (self.out & d) | (self.pullups & ~d)
         for pin, level in self.inputs.items():
-            if not (self.dir >> pin) & 1:
+            if not (d >> pin) & 1:
                 value = (value | (1 << pin)) if level() else (value & ~(1 << pin))
         return value & 0xFFFF_FFFF
 

@@ -142,6 +142,10 @@ class Timer:
 
     @property
     def irq(self) -> bool:
+        return self.irq_requested()
+
+    def irq_requested(self) -> bool:
+        """IR has a bit set: the VIC's channel 4 (a method: the VIC asks it each tick)."""
         return bool(self.words[0] & 0xFF)
 
     def read(self, off: int) -> int:
