@@ -17,6 +17,7 @@ import ctypes
 import struct
 import sys
 from collections.abc import Callable
+from operator import itemgetter
 from typing import IO, Any, Protocol
 
 from unicorn import UC_HOOK_MEM_READ, UC_HOOK_MEM_WRITE, UC_PROT_READ, UC_PROT_WRITE, Uc, UcError
@@ -55,6 +56,14 @@ class _BigEndianWords:
 
     def __setitem__(self, index: int, value: int) -> None:
         struct.pack_into("<I", self._buf, 4 * index, value)
+
+
+def _getter(index: tuple[int, ...]) -> Callable[[Any], tuple[int, ...]]:
+    """The values at ``index`` of a sequence, as a tuple, in one call (itemgetter's)."""
+    if len(index) == 1:
+        only = index[0]
+        return lambda seq: (seq[only],)
+    return itemgetter(*index) if index else lambda seq: ()
 
 
 def _check(status: int) -> None:
@@ -121,9 +130,11 @@ class Bus:
         self._mirror_snap: dict[int, int] = {}
         self._mirror_after: dict[int, int] = {}
         self._fast_pages: dict[int, _FastPage] = {}
-        self._live: list[tuple[int, Any, int]] = []  # (address, words, index) C may change
-        self._live_snap: list[int] = []
-        self._live_after: list[int] = []
+        # the fast pages' words the C side may change: (words, their indexes, a getter of
+        # their values as a tuple), and the values at the slice's start and after it
+        self._live: list[tuple[Any, tuple[int, ...], Callable[[Any], tuple[int, ...]]]] = []
+        self._live_snap: list[tuple[int, ...]] = []
+        self._live_after: list[tuple[int, ...]] = []
         self._live_index: dict[int, tuple[int, ...]] = {}  # fast page -> its live words
 
     def map(self, base: int, dev: Peripheral, size: int = PERIPH_PAGE,
@@ -231,6 +242,7 @@ class Bus:
         log = self.reads_log
         pokes = self._pokes
         dev_read, dev_write = dev.read, dev.write
+        get = _getter(live)
 
         def rd(_h: object, off: int, sz: int, _ud: object) -> int:
             shift = 0
@@ -256,7 +268,7 @@ class Bus:
                     v &= _MASKS[sz]
                 log.append(v)
                 if live:
-                    pokes.append((self.slice_accesses, base, [words[i] for i in live]))
+                    pokes.append((self.slice_accesses, base, get(words)))
             return (v >> shift) & _MASKS[sz]
 
         def wr(_h: object, off: int, sz: int, value: int, _ud: object) -> None:
@@ -276,7 +288,7 @@ class Bus:
             if not ok:
                 self._unmodelled(name, base, off, value)
             if live:
-                pokes.append((self.slice_accesses, base, [words[i] for i in live]))
+                pokes.append((self.slice_accesses, base, get(words)))
 
         return rd, wr
 
@@ -319,7 +331,8 @@ class Bus:
                                  ctypes.cast(lib.fm_write, ctypes.c_void_p), ud))
         self._bufs[base] = page.words
         self._fast_pages[base] = page
-        self._live += [(base + 4 * i, words, i) for i in live]
+        if live:
+            self._live.append((words, live, _getter(live)))
         self._live_index[base] = live
 
     def shared(self, base: int) -> Any:
@@ -331,7 +344,7 @@ class Bus:
         """The fast page's live words changed at this access (a replay sets them there)."""
         words = self._words[base]
         self._pokes.append((self.slice_accesses, base,
-                            [words[i] for i in self._live_index[base]]))
+                            tuple(words[i] for i in self._live_index[base])))
 
     def flag(self, base: int) -> tuple[Any, int, int] | None:
         """The fast page's flag word (words, index, address), None without the C path."""
@@ -463,7 +476,7 @@ class Bus:
         self._pokes.clear()
         self._mirror_snap = dict(self._mirror_now)
         if self._live:
-            self._live_snap = [w[i] for _, w, i in self._live]
+            self._live_snap = [get(w) for w, _, get in self._live]
 
     def note_fault_access(self) -> None:
         """An MMIO access of this slice raised a fault: the replay stops there too."""
@@ -479,7 +492,7 @@ class Bus:
         while self._poke_pos < len(self._pokes) and self._pokes[self._poke_pos][0] <= n:
             _, addr, value = self._pokes[self._poke_pos]
             base = addr & ~0xFFF
-            if isinstance(value, list):  # a fast page's live words
+            if isinstance(value, tuple):  # a fast page's live words
                 words = self._words[base]
                 for i, v in zip(self._live_index[base], value, strict=True):
                     words[i] = v
@@ -497,7 +510,7 @@ class Bus:
         self._poke_pos = 0
         self._mirror_after = dict(self._mirror_now)
         self._write_mirrors(self._mirror_snap)
-        self._live_after = [w[i] for _, w, i in self._live]
+        self._live_after = [get(w) for w, _, get in self._live]
         self._write_live(self._live_snap)
 
     def stop_replay(self) -> None:
@@ -505,9 +518,10 @@ class Bus:
         self._write_mirrors(self._mirror_after)
         self._write_live(self._live_after)
 
-    def _write_live(self, values: list[int]) -> None:
-        for (_, w, i), v in zip(self._live, values, strict=False):
-            w[i] = v
+    def _write_live(self, values: list[tuple[int, ...]]) -> None:
+        for (w, idx, _), vals in zip(self._live, values, strict=False):
+            for i, v in zip(idx, vals, strict=True):
+                w[i] = v
 
     def _write_mirrors(self, values: dict[int, int]) -> None:
         for addr, value in values.items():
