@@ -128,14 +128,19 @@ class Timer:
 
     def fire_match(self) -> bool:
         """MR0 matches now: apply MCR. Returns True when an interrupt was requested."""
+        nm = self._nm
         self._nm = _UNKNOWN
-        self._last_fired = self._now()
+        now = self._last_fired = self._now()
         irq = bool(self.mcr & 1)
         if irq:
             self.ir |= 1
         if self.mcr & 4:
             self._rebase()
             self.tcr &= ~1
+        elif nm == now and self.mcr & 2 and self.running:
+            # the periodic match at its time (every tick): the next is a period on, what
+            # _next_match() gives then
+            self._nm = now + (self.mr[0] + 1) * self._units_per_count()
         return irq
 
     # ---- registers ----------------------------------------------------------------------
