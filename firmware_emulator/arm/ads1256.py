@@ -91,7 +91,7 @@ class Ads1256:
         if now is None:
             return None
         t = (now - UNITS_PER_TICK // 2) // UNITS_PER_TICK
-        k = self._ticks_per_conversion()
+        k = self._tpc if self.regs[3] == self._drate else self._ticks_per_conversion()
         latest = (t // k) * k if t >= 0 else -1
         return latest if latest >= self._first else -1
 
@@ -111,10 +111,15 @@ class Ads1256:
             self.on_read()  # /DRDY is high until the first settled conversion
 
     def drdy_low(self) -> bool:
+        return not self.drdy_level()
+
+    def drdy_level(self) -> int:
+        """/DRDY's pin level, 0 (low) while a conversion newer than the last one read waits
+        (and before the origin): asked at every instruction slice."""
         latest = self._latest()
         if latest is None:
-            return True
-        return latest >= 0 and latest > self._last_read
+            return 0
+        return 0 if latest >= 0 and latest > self._last_read else 1
 
     def _code(self, tick: int, mux: int) -> int:
         if tick < 0:
@@ -151,6 +156,13 @@ class Ads1256:
     def accepts(self, sclk_hz: float, cpol: int, cpha: int, lsb_first: bool) -> bool:
         """SPI mode 1 (CPOL 0, CPHA 1), MSB first, SCLK at most fCLKIN / 4 (SBAS288)."""
         return cpol == 0 and cpha == 1 and not lsb_first and sclk_hz <= CLKIN_HZ / 4
+
+    def clocked_out(self) -> list[int] | None:
+        """In RDATAC the rest of a conversion shifts out whatever is sent (SpiSlave)."""
+        return self._out if self.continuous and self._out else None
+
+    def drop_out(self, n: int) -> None:
+        del self._out[:n]
 
     def exchange(self, mosi: int) -> int:
         if self.continuous:

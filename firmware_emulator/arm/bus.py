@@ -17,6 +17,7 @@ import ctypes
 import struct
 import sys
 from collections.abc import Callable
+from operator import itemgetter
 from typing import IO, Any, Protocol
 
 from unicorn import UC_HOOK_MEM_READ, UC_HOOK_MEM_WRITE, UC_PROT_READ, UC_PROT_WRITE, Uc, UcError
@@ -28,6 +29,7 @@ from unicorn.unicorn_py3.unicorn import (
     uclib,
 )
 
+from . import cbuild
 from .memmap import PERIPH_PAGE
 
 
@@ -56,15 +58,54 @@ class _BigEndianWords:
         struct.pack_into("<I", self._buf, 4 * index, value)
 
 
+def _getter(index: tuple[int, ...]) -> Callable[[Any], tuple[int, ...]]:
+    """The values at ``index`` of a sequence, as a tuple, in one call (itemgetter's)."""
+    if len(index) == 1:
+        only = index[0]
+        return lambda seq: (seq[only],)
+    return itemgetter(*index) if index else lambda seq: ()
+
+
 def _check(status: int) -> None:
     if status != 0:
         raise UcError(status)
+
+
+FAST_SPI_STATUS, FAST_SPI_DATA = 2, 3
+"""Read kinds answered by the C library (``_fastmmio.c``): S0SPSR (notes the status read),
+S0SPDR (clears SPIF after a status read); the values are the model's, in the page's words."""
+FAST_IDLE, FAST_CLEAR, FAST_COUNT, FAST_SPI_WRITE = 1, 2, 3, 4
+"""Write kinds: PCON with IDL alone (the flag word set, the slice ended); write one to clear
+(the register's word); a count in the flag word (VICVectAddr's end of interrupt); S0SPDR
+while the model has queued what it receives (see spi.py)."""
+_MIRROR = 1
+
+
+class _FastPage(ctypes.Structure):
+    """fm_page_t of _fastmmio.c (the same layout)."""
+
+    _fields_ = (("words", ctypes.c_uint32 * (PERIPH_PAGE // 4)),
+                ("read_kind", ctypes.c_uint8 * (PERIPH_PAGE // 4)),
+                ("write_kind", ctypes.c_uint8 * (PERIPH_PAGE // 4)),
+                ("slow_read", ctypes.c_void_p),
+                ("slow_write", ctypes.c_void_p),
+                ("stop", ctypes.c_void_p),
+                ("flag_w", ctypes.c_uint32),
+                ("pad", ctypes.c_uint32),
+                ("fast_accesses", ctypes.c_uint64))
 
 
 class Bus:
     def __init__(self, uc: Uc, time_s: Callable[[], float],
                  on_fault: Callable[[str, str], None]) -> None:
         self._uc = uc
+        self._fast = cbuild.load()
+        self.settle: Callable[[], None] | None = None
+        """Called before each model callback (C path): model state the C side ran ahead of
+        (SPI0's queued transfers) catches up first."""
+        self.fast = self._fast is not None
+        """True when the mirrored pages are MMIO read by the C library: no memory hook then
+        (the CPU checks its stack guard after each slice instead of hooking it)."""
         self._time_s = time_s
         self._on_fault = on_fault
         self.trace: IO[str] | None = None
@@ -80,20 +121,39 @@ class Bus:
         self._pages: list[tuple[int, Any]] = []  # RAM-backed pages (base, buffer)
         self._bufs: dict[int, Any] = {}
         self._words: dict[int, Any] = {}  # the RAM-backed pages as 32-bit words
-        self._pokes: list[tuple[int, int, int]] = []  # (access index, address, value)
+        # (access index, address, value) of a mirror, or (access index, page, the values of
+        # its live words) after a fast page's callback
+        self._pokes: list[tuple[int, int, Any]] = []
         self._stale: set[int] = set()  # mirrors a store of the firmware overwrote
         self._poke_pos = 0
         self._mirror_now: dict[int, int] = {}  # every mirror's value, for replays
         self._mirror_snap: dict[int, int] = {}
         self._mirror_after: dict[int, int] = {}
+        self._fast_pages: dict[int, _FastPage] = {}
+        # the fast pages' words the C side may change: (words, their indexes, a getter of
+        # their values as a tuple), and the values at the slice's start and after it
+        self._live: list[tuple[Any, tuple[int, ...], Callable[[Any], tuple[int, ...]]]] = []
+        self._live_snap: list[tuple[int, ...]] = []
+        self._live_after: list[tuple[int, ...]] = []
+        self._live_index: dict[int, tuple[int, ...]] = {}  # fast page -> its live words
 
     def map(self, base: int, dev: Peripheral, size: int = PERIPH_PAGE,
-            mirrors: tuple[int, ...] = ()) -> None:
+            mirrors: tuple[int, ...] = (), fast_reads: dict[int, int] | None = None,
+            fast_writes: dict[int, int] | None = None, flag: int = 0,
+            shared: tuple[int, ...] = ()) -> None:
         """Map ``dev`` at ``base``. Without ``mirrors`` every access is a callback (unicorn
-        MMIO). With them the page is RAM: the registers at the ``mirrors`` offsets are read
-        straight from it, with no callback, and the model keeps them current through
-        :meth:`poke` (the status registers a driver spins on); reads of the other registers
-        and all writes are memory hooks that call the model."""
+        MMIO). With them the registers at the ``mirrors`` offsets are read with no callback,
+        from words the model keeps current through :meth:`mirror` or :meth:`poke` (the status
+        registers a driver spins on); reads of the other registers and all writes call the
+        model. With the C library the page is MMIO whose reads are C (:meth:`_map_fast`);
+        without it (the pure-Python path) the page is RAM, the mirrors its words, and the
+        other accesses memory hooks.
+
+        ``fast_reads`` / ``fast_writes`` (offset: kind) are the registers the C library
+        answers from the page's words, which the model then keeps (:meth:`shared`), with
+        word ``flag`` as the C side's note (FAST_SPI_STATUS, FAST_IDLE) and the ``shared``
+        offsets as more words both sides change; without the library, or with
+        ``--trace-mmio`` (every access logged), they are the model's callbacks."""
         name = dev.NAME
         self.counts.setdefault(name, 0)
         read = self._reader(base, dev)
@@ -101,40 +161,14 @@ class Bus:
         counts = self.counts
         log = self.reads_log
         dev_read, dev_write = dev.read, dev.write
+        if self._fast is not None and self.trace is not None:
+            fast_reads = fast_writes = None
+        if self._fast is not None and (mirrors or fast_reads or fast_writes):
+            self._map_fast(base, dev, size, mirrors, fast_reads or {}, fast_writes or {}, flag,
+                           shared, read, write)
+            return
         if not mirrors:
-            # as read()/write(), the common case inline (SPI0 alone is nine callbacks a tick)
-            def rd(_h: object, off: int, sz: int, _ud: object) -> int:
-                if self.replaying or self.trace is not None:
-                    return read(off, sz)
-                self.slice_accesses += 1
-                counts[name] += 1
-                try:
-                    v = dev_read(off)
-                except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
-                    self._fail(exc)
-                    return 0
-                if v < 0:
-                    self._unmodelled(name, base, off)
-                    v = 0
-                if sz < 4:
-                    v &= _MASKS[sz]
-                log.append(v)
-                return v
-
-            def wr(_h: object, off: int, sz: int, value: int, _ud: object) -> None:
-                if self.replaying or self.trace is not None:
-                    write(off, value)
-                    return
-                self.slice_accesses += 1
-                counts[name] += 1
-                try:
-                    ok = dev_write(off, value & 0xFFFF_FFFF)
-                except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
-                    self._fail(exc)
-                    return
-                if not ok:
-                    self._unmodelled(name, base, off, value)
-
+            rd, wr = self._callbacks(base, dev, read, write, aligned=False)
             rd_c, wr_c = MMIO_READ_CFUNC(rd), MMIO_WRITE_CFUNC(wr)
             self._keep += [rd_c, wr_c]
             _check(uclib.uc_mmio_map(self._uc._uch, base, size, rd_c, None, wr_c, None))  # noqa: SLF001
@@ -194,6 +228,135 @@ class Bus:
         self._hook(UC_HOOK_MEM_READ, hrd, base + lo, base + size - 1)
         self._hook(UC_HOOK_MEM_WRITE, hwr, base, base + size - 1)
         self._bufs[base] = buf
+
+    def _callbacks(self, base: int, dev: Peripheral, read: Callable[[int, int], int],
+                   write: Callable[[int, int], None], aligned: bool, live: tuple[int, ...] = (),
+                   words: Any = None) -> tuple[Callable[..., int], Callable[..., None]]:
+        """The MMIO read and write callbacks of ``dev``'s page, as read()/write() with the
+        common case inline (no replay, no trace: they run several times a tick). ``aligned``:
+        a read asks the model for the word and answers the bytes the load wants (RAM's
+        answer), else the offset goes to the model as it is. ``live``: the words of ``words``
+        logged after each callback (a fast page's state for a replay)."""
+        name = dev.NAME
+        counts = self.counts
+        log = self.reads_log
+        pokes = self._pokes
+        dev_read, dev_write = dev.read, dev.write
+        get = _getter(live)
+
+        def rd(_h: object, off: int, sz: int, _ud: object) -> int:
+            shift = 0
+            if aligned:
+                shift = 8 * (off & 3)
+                off &= ~3
+            if self.replaying or self.trace is not None:
+                v = read(off, 4 if aligned else sz)
+            else:
+                self.slice_accesses += 1
+                if self.settle is not None:
+                    self.settle()
+                counts[name] += 1
+                try:
+                    v = dev_read(off)
+                except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
+                    self._fail(exc)
+                    return 0
+                if v < 0:
+                    self._unmodelled(name, base, off)
+                    v = 0
+                if not aligned and sz < 4:
+                    v &= _MASKS[sz]
+                log.append(v)
+                if live:
+                    pokes.append((self.slice_accesses, base, get(words)))
+            return (v >> shift) & _MASKS[sz]
+
+        def wr(_h: object, off: int, sz: int, value: int, _ud: object) -> None:
+            value &= _MASKS[sz] if aligned else 0xFFFF_FFFF
+            if self.replaying or self.trace is not None:
+                write(off, value)
+                return
+            self.slice_accesses += 1
+            if self.settle is not None:
+                self.settle()
+            counts[name] += 1
+            try:
+                ok = dev_write(off, value)
+            except BaseException as exc:  # noqa: BLE001 - surfaced after emu_start
+                self._fail(exc)
+                return
+            if not ok:
+                self._unmodelled(name, base, off, value)
+            if live:
+                pokes.append((self.slice_accesses, base, get(words)))
+
+        return rd, wr
+
+    def _map_fast(self, base: int, dev: Peripheral, size: int, mirrors: tuple[int, ...],
+                  fast_reads: dict[int, int], fast_writes: dict[int, int], flag: int,
+                  shared: tuple[int, ...], read: Callable[[int, int], int],
+                  write: Callable[[int, int], None]) -> None:
+        """The page as MMIO with the C library's callbacks: the mirrored and fast registers
+        answered from the page's words, the others by the model (a read as the RAM page's
+        hooks give it: the word's bytes a narrower load asks for). No memory hook: unicorn
+        keeps its fast path for every other access."""
+        page = _FastPage()
+        for m in mirrors:
+            page.read_kind[m >> 2] = _MIRROR
+        for off, kind in fast_reads.items():
+            page.read_kind[off >> 2] = kind
+        for off, kind in fast_writes.items():
+            page.write_kind[off >> 2] = kind
+        page.flag_w = flag >> 2
+        words = self._words[base] = _words(page.words)
+        # the words the C side changes (and the model, in its callbacks): the page's live
+        # state, logged after each callback for a replay and restored with the mirrors
+        live = tuple(sorted({off >> 2 for off in (*fast_reads, *fast_writes, *shared, flag)})) \
+            if fast_reads or fast_writes else ()
+
+        # a page the pure-Python path keeps in RAM answers a narrower load with the word's
+        # bytes, as RAM does; an MMIO page hands the model the offset as it is
+        rd, wr = self._callbacks(base, dev, read, write, aligned=bool(mirrors), live=live,
+                                 words=words)
+
+        rd_c, wr_c = MMIO_READ_CFUNC(rd), MMIO_WRITE_CFUNC(wr)
+        page.slow_read = ctypes.cast(rd_c, ctypes.c_void_p).value
+        page.slow_write = ctypes.cast(wr_c, ctypes.c_void_p).value
+        page.stop = ctypes.cast(uclib.uc_emu_stop, ctypes.c_void_p).value
+        self._keep += [rd_c, wr_c, page]
+        ud = ctypes.c_void_p(ctypes.addressof(page))
+        lib = self._fast
+        _check(uclib.uc_mmio_map(self._uc._uch, base, size,  # noqa: SLF001
+                                 ctypes.cast(lib.fm_read, ctypes.c_void_p), ud,
+                                 ctypes.cast(lib.fm_write, ctypes.c_void_p), ud))
+        self._bufs[base] = page.words
+        self._fast_pages[base] = page
+        if live:
+            self._live.append((words, live, _getter(live)))
+        self._live_index[base] = live
+
+    def shared(self, base: int) -> Any:
+        """The fast page's words (what the C side answers from, the model keeps), None
+        without the C path (the model keeps its own words)."""
+        return self._words[base] if base in self._fast_pages else None
+
+    def log_live(self, base: int) -> None:
+        """The fast page's live words changed at this access (a replay sets them there)."""
+        words = self._words[base]
+        self._pokes.append((self.slice_accesses, base,
+                            tuple(words[i] for i in self._live_index[base])))
+
+    def flag(self, base: int) -> tuple[Any, int, int] | None:
+        """The fast page's flag word (words, index, address), None without the C path."""
+        page = self._fast_pages.get(base)
+        if page is None:
+            return None
+        return self._words[base], page.flag_w, ctypes.addressof(page) + 4 * page.flag_w
+
+    @property
+    def fast_accesses(self) -> int:
+        """Accesses the C library answered (no Python callback)."""
+        return sum(p.fast_accesses for p in self._fast_pages.values())
 
     def _hook(self, kind: int, fn: Callable[..., None], begin: int, end: int) -> None:
         """A memory hook straight on the C API: the binding's own hook_add wraps each call in
@@ -312,6 +475,8 @@ class Bus:
         self.fault_access = None
         self._pokes.clear()
         self._mirror_snap = dict(self._mirror_now)
+        if self._live:
+            self._live_snap = [get(w) for w, _, get in self._live]
 
     def note_fault_access(self) -> None:
         """An MMIO access of this slice raised a fault: the replay stops there too."""
@@ -327,7 +492,12 @@ class Bus:
         while self._poke_pos < len(self._pokes) and self._pokes[self._poke_pos][0] <= n:
             _, addr, value = self._pokes[self._poke_pos]
             base = addr & ~0xFFF
-            struct.pack_into("<I", self._bufs[base], addr - base, value & 0xFFFF_FFFF)
+            if isinstance(value, tuple):  # a fast page's live words
+                words = self._words[base]
+                for i, v in zip(self._live_index[base], value, strict=True):
+                    words[i] = v
+            else:
+                struct.pack_into("<I", self._bufs[base], addr - base, value & 0xFFFF_FFFF)
             self._poke_pos += 1
         if self._replay_stop is not None and n >= self._replay_stop:
             self._uc.emu_stop()
@@ -340,10 +510,18 @@ class Bus:
         self._poke_pos = 0
         self._mirror_after = dict(self._mirror_now)
         self._write_mirrors(self._mirror_snap)
+        self._live_after = [get(w) for w, _, get in self._live]
+        self._write_live(self._live_snap)
 
     def stop_replay(self) -> None:
         self.replaying = False
         self._write_mirrors(self._mirror_after)
+        self._write_live(self._live_after)
+
+    def _write_live(self, values: list[tuple[int, ...]]) -> None:
+        for (w, idx, _), vals in zip(self._live, values, strict=False):
+            for i, v in zip(idx, vals, strict=True):
+                w[i] = v
 
     def _write_mirrors(self, values: dict[int, int]) -> None:
         for addr, value in values.items():

@@ -28,6 +28,7 @@ from __future__ import annotations
 import ctypes
 from collections import deque
 from collections.abc import Callable
+from typing import Any
 
 from unicorn import (
     UC_ARCH_ARM,
@@ -66,6 +67,7 @@ from unicorn.arm_const import (
 )
 from unicorn.unicorn_py3.unicorn import UcContext, uclib
 
+from . import cbuild
 from .bus import Bus
 from .faults import FaultReport, TraceLine, disassemble
 from .image import Image
@@ -103,6 +105,22 @@ _c_reg_write_batch = _C.uc_reg_write_batch
 _c_context_save = _C.uc_context_save
 
 
+class _Run(ctypes.Structure):
+    """fm_run_t of _fastmmio.c (the same layout): one slice in one C call."""
+
+    _fields_ = (("uc", ctypes.c_void_p), ("ctx", ctypes.c_void_p),
+                ("context_save", ctypes.c_void_p), ("emu_start", ctypes.c_void_p),
+                ("sram", ctypes.c_void_p), ("snap0", ctypes.c_void_p), ("snap1", ctypes.c_void_p),
+                ("sram_size", ctypes.c_size_t), ("guard_off", ctypes.c_size_t),
+                ("guard_words", ctypes.c_size_t), ("fill", ctypes.c_uint32),
+                ("cur", ctypes.c_uint32), ("next_ready", ctypes.c_uint32),
+                ("guard_hit", ctypes.c_uint32), ("reg_write_batch", ctypes.c_void_p),
+                ("reg_read_batch", ctypes.c_void_p), ("irq_regs", ctypes.c_void_p),
+                ("irq_vals", ctypes.c_void_p), ("pc_regs", ctypes.c_void_p),
+                ("pc_vals", ctypes.c_void_p), ("idle_flag", ctypes.c_void_p),
+                ("irq", ctypes.c_uint32), ("pc_read", ctypes.c_uint32))
+
+
 class _RegBatch:
     """uc_reg_read_batch / uc_reg_write_batch on fixed registers with arrays made once: the
     binding's batch calls build them (and look up each register's class) per call, which is
@@ -127,6 +145,10 @@ class _RegBatch:
         self._vals[:] = [v & 0xFFFF_FFFF for v in values]
         self.commit()
 
+    def arrays(self) -> tuple[int, int]:
+        """The addresses of the register ids and of the value pointers (for fm_run)."""
+        return ctypes.addressof(self._ids), ctypes.addressof(self._ptrs)
+
     def commit(self) -> None:
         """Write the values already in :attr:`vals` (the IRQ entry sets them one by one)."""
         status = _c_reg_write_batch(self._uch, self._ids, self._ptrs, self._n)
@@ -146,6 +168,10 @@ class Cpu:
         # SRAM lives in a buffer of ours: a slice's snapshot is one memcpy, not a mem_read
         self._sram = ctypes.create_string_buffer(SRAM_SIZE)
         uc.mem_map_ptr(SRAM_BASE, SRAM_SIZE, UC_PROT_ALL, ctypes.addressof(self._sram))
+        # the slice's starting SRAM, and on the C path the next slice's (taken when a slice
+        # ends, with the guard's check): the current one is _snaps[_run.cur]
+        self._snaps = (ctypes.create_string_buffer(SRAM_SIZE),
+                       ctypes.create_string_buffer(SRAM_SIZE))
         self.uc = uc
         self.bus = Bus(uc, reset_time_s or time_s, self.fault)
         self.pending: FaultReport | None = None
@@ -154,7 +180,6 @@ class Cpu:
         self._stopped = False
         self._idle_ok: dict[int, bool] = {}
         self._ctx: UcContext | None = None
-        self._sram_snap = ctypes.create_string_buffer(SRAM_SIZE)
         self._tracing: deque[int] | None = None
         self.instructions = 0
         self.slices = 0
@@ -165,6 +190,9 @@ class Cpu:
         self._irq_entry = _RegBatch(uc, (UC_ARM_REG_CPSR, UC_ARM_REG_SPSR, UC_ARM_REG_LR,
                                          UC_ARM_REG_PC))
         self._resume: tuple[int, int] | None = None  # (PC, CPSR) after an idle slice
+        self.after_slice: Callable[[], object] | None = None
+        """Called after each slice (the models catch up with what the C fast path did)."""
+        self._idle_flag: tuple[Any, int, int] | None = None
         self._h = ctypes.c_void_p(uc._uch.value)  # noqa: SLF001 - the C API's handle
         self._begin = 0  # the running slice's start address (a replay starts there)
         self._ctx_ptr: object | None = None
@@ -172,12 +200,59 @@ class Cpu:
         uc.hook_add(UC_HOOK_INTR, self._on_intr)
         guard = (image.symbol("__stack_guard_start"), image.symbol("__stack_guard_end"))
         self.guard = guard if None not in guard else None
+        self._guard_check = False  # the guard compared after each slice (no hook)
+        self._run: _Run | None = None  # the C fast path's slice (fm_run), with the guard
+        self._guard_searching = False
         if self.guard is not None:
             lo, hi = self.guard
-            uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=lo, end=hi - 1)
+            lib = cbuild.load() if self.bus.fast else None
+            if lib is not None and SRAM_BASE <= lo < hi <= SRAM_BASE + SRAM_SIZE:
+                # no memory hook (unicorn's fast path stays on): the guard is compared with
+                # the slice's snapshot after each slice, and a slice that changed it is run
+                # again with the hook to find the write (_find_guard_write)
+                self._guard_check = True
+                self._ctx = uc.context_save()
+                self._ctx_ptr = self._ctx.context
+                run = self._run = _Run()
+                run.uc = uc._uch.value  # noqa: SLF001 - the C API's handle
+                run.ctx = ctypes.cast(self._ctx_ptr, ctypes.c_void_p).value
+                run.context_save = ctypes.cast(_C.uc_context_save, ctypes.c_void_p).value
+                run.emu_start = ctypes.cast(_C.uc_emu_start, ctypes.c_void_p).value
+                run.sram = ctypes.addressof(self._sram)
+                run.snap0, run.snap1 = (ctypes.addressof(b) for b in self._snaps)
+                run.sram_size = SRAM_SIZE
+                run.guard_off = lo - SRAM_BASE
+                run.guard_words = (hi - lo) // 4
+                run.fill = STACK_GUARD_WORD
+                run.reg_write_batch = ctypes.cast(_c_reg_write_batch, ctypes.c_void_p).value
+                run.reg_read_batch = ctypes.cast(_c_reg_read_batch, ctypes.c_void_p).value
+                run.irq_regs, run.irq_vals = self._irq_entry.arrays()
+                run.pc_regs, run.pc_vals = self._pc_cpsr.arrays()
+                self._fm_run = lib.fm_run
+                self._fm_run.argtypes = (ctypes.c_void_p, ctypes.c_uint64, ctypes.c_uint64)
+                self._run_ptr = ctypes.addressof(run)
+            else:
+                uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=lo, end=hi - 1)
         self._invalid: tuple[int, int, int] | None = None
         uc.reg_write(UC_ARM_REG_CPSR, 0xD3)  # reset: SVC mode, IRQ and FIQ masked, ARM
         uc.reg_write(UC_ARM_REG_PC, 0)
+
+    @property
+    def idle_flag(self) -> tuple[Any, int, int] | None:
+        """(words, index, address) of the word the C fast path sets on PCON's idle request;
+        None: the model calls :meth:`request_idle` instead."""
+        return self._idle_flag
+
+    @idle_flag.setter
+    def idle_flag(self, flag: tuple[Any, int, int] | None) -> None:
+        self._idle_flag = flag
+        if self._run is not None:
+            self._run.idle_flag = flag[2] if flag is not None else None
+
+    @property
+    def _sram_snap(self) -> ctypes.Array[ctypes.c_char]:
+        """SRAM as the running (or last) slice began."""
+        return self._snaps[self._run.cur if self._run is not None else 0]
 
     # ---- registers ----------------------------------------------------------------------
 
@@ -200,8 +275,10 @@ class Cpu:
         pc, cpsr = self._pc_cpsr.read()
         return pc, cpsr
 
-    def enter_irq(self, pc: int | None = None, cpsr: int | None = None) -> None:
-        """Take the IRQ exception (the caller checked that CPSR.I is clear)."""
+    def enter_irq(self, pc: int | None = None, cpsr: int | None = None,
+                  deferred: bool = False) -> None:
+        """Take the IRQ exception (the caller checked that CPSR.I is clear). ``deferred``:
+        the registers are written by the next :meth:`run` (on the C path, in its call)."""
         if pc is None or cpsr is None:
             pc, cpsr = self.pc_cpsr()
         self._resume = None
@@ -211,7 +288,10 @@ class Cpu:
         vals[1] = cpsr
         vals[2] = pc + 4
         vals[3] = 0x18
-        entry.commit()
+        if deferred and self._run is not None:
+            self._run.irq = 1
+        else:
+            entry.commit()
 
     # ---- hooks --------------------------------------------------------------------------
 
@@ -244,7 +324,7 @@ class Cpu:
                   _ud: object) -> None:
         if size == 4 and value & 0xFFFF_FFFF == STACK_GUARD_WORD:
             return  # the start-up code filling the guard
-        if self._pending_kind is None and not self.bus.replaying:
+        if self._pending_kind is None and (self._guard_searching or not self.bus.replaying):
             sp = int(uc.reg_read(UC_ARM_REG_SP))
             self._pending_kind = (
                 "stack overflow",
@@ -286,14 +366,17 @@ class Cpu:
             begin = pc | (1 if cpsr & T_BIT else 0)
         self._resume = None
         self._begin = begin
-        # the slice's starting state, for an exact replay if it faults: the registers into a
-        # context reused from slice to slice, SRAM into a buffer of ours (one memcpy)
-        if self._ctx is None:
-            self._ctx = uc.context_save()
-            self._ctx_ptr = self._ctx.context
-        elif _c_context_save(self._h, self._ctx_ptr):
-            uc.context_update(self._ctx)  # raises the error
-        ctypes.memmove(self._sram_snap, self._sram, SRAM_SIZE)
+        run = self._run
+        if run is None:
+            # the slice's starting state, for an exact replay if it faults: the registers
+            # into a context reused from slice to slice, SRAM into a buffer (one memcpy);
+            # on the C path fm_run does it, with the guard's check after the slice
+            if self._ctx is None:
+                self._ctx = uc.context_save()
+                self._ctx_ptr = self._ctx.context
+            elif _c_context_save(self._h, self._ctx_ptr):
+                uc.context_update(self._ctx)  # raises the error
+            ctypes.memmove(self._snaps[0], self._sram, SRAM_SIZE)
         self.bus.start_slice()
         self._invalid = None
         err: UcError | None = None
@@ -302,7 +385,18 @@ class Cpu:
         # uc.emu_start's body on the C API: the binding's hooks (fw_period, faults) leave
         # their exceptions in _hook_exception
         uc._hook_exception = None  # noqa: SLF001
-        status = _c_emu_start(self._h, begin, _NEVER, 0, n)
+        if run is None:
+            status = _c_emu_start(self._h, begin, _NEVER, 0, n)
+        else:
+            status = self._fm_run(self._run_ptr, begin, n)
+            if status < 0:
+                uc.context_update(self._ctx)  # the context save's error, raised
+        if self.after_slice is not None:
+            self.after_slice()
+        flag = self._idle_flag
+        if flag is not None and flag[0][flag[1]]:  # PCON.IDL, answered by the C fast path
+            flag[0][flag[1]] = 0
+            self._idle = True
         if status:
             err = UcError(status)
         elif uc._hook_exception is not None:  # noqa: SLF001
@@ -311,6 +405,16 @@ class Cpu:
             exc2 = self.bus.error
             self.bus.error = None
             raise exc2
+        if run is not None and run.guard_hit:
+            # the guard's write came first, whatever stopped the slice (an overflow runs on
+            # into unmapped memory): the hook would have stopped there
+            saved = (err, self._pending_kind)
+            self._pending_kind = None
+            self._find_guard_write(n)
+            if self._pending_kind is not None:
+                err = None
+            else:
+                err, self._pending_kind = saved
         if err is not None or self._pending_kind is not None:
             self.pending = self._report(err, n)
             return 0
@@ -323,8 +427,41 @@ class Cpu:
         self.instructions += n
         return n
 
+    def _find_guard_write(self, n: int) -> None:
+        """The slice changed the stack guard: run it again from its snapshot (the peripherals
+        answering from the log) with the guard's write hook, which stops at the write and
+        names it, as the hook does on the pure-Python path; the core is left there. No
+        write found (cannot happen: the change was a write) leaves _pending_kind None."""
+        uc = self.uc
+        lo, hi = self.guard or (0, 0)
+        uc.context_restore(self._ctx)
+        ctypes.memmove(self._sram, self._sram_snap, SRAM_SIZE)
+        if self._run is not None:
+            self._run.next_ready = 0
+        hook = uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=lo, end=hi - 1)
+        self._guard_searching = True
+        self.bus.start_replay()
+        try:
+            uc.emu_start(self._begin, _NEVER, 0, n)
+        except UcError:
+            pass
+        finally:
+            self.bus.stop_replay()
+            self._guard_searching = False
+            uc.hook_del(hook)
+            self._clear_idle_flag()
+
+    def _clear_idle_flag(self) -> None:
+        """A replay's idle request is not the core's (as request_idle ignores it then)."""
+        if self._idle_flag is not None:
+            self._idle_flag[0][self._idle_flag[1]] = 0
+
     def _skip_idle_store(self) -> None:
-        pc, cpsr = self._pc_cpsr.read()
+        if self._run is not None and self._run.pc_read:  # read by fm_run
+            vals = self._pc_cpsr.vals
+            pc, cpsr = vals[0], vals[1]
+        else:
+            pc, cpsr = self._pc_cpsr.read()
         ok = self._idle_ok.get(pc)
         if ok is None:
             code = bytes(self.uc.mem_read(pc, 4))
@@ -395,7 +532,10 @@ class Cpu:
         uc.mem_write(SRAM_BASE, self._sram_snap.raw)
         begin = self._begin  # the slice's start (unicorn's PC after an idle slice is not it)
         self._tracing = deque(maxlen=TRACE_DEPTH)
-        hook = uc.hook_add(UC_HOOK_CODE, self._on_code)
+        hooks = [uc.hook_add(UC_HOOK_CODE, self._on_code)]
+        if self._guard_check and self.guard is not None:  # stop where the run did
+            hooks.append(uc.hook_add(UC_HOOK_MEM_WRITE, self._on_guard, begin=self.guard[0],
+                                     end=self.guard[1] - 1))
         self.bus.start_replay()
         try:
             uc.emu_start(begin, _NEVER, 0, n)
@@ -403,7 +543,9 @@ class Cpu:
             pass
         finally:
             self.bus.stop_replay()
-            uc.hook_del(hook)
+            for hook in hooks:
+                uc.hook_del(hook)
+            self._clear_idle_flag()
         addrs = list(self._tracing)
         self._tracing = None
         uc.context_restore(now_ctx)

@@ -39,10 +39,11 @@ epochs, pose resets and, after each fw_period, the core's state, where an activi
 
 from __future__ import annotations
 
-import copy
+import pickle
 import struct
 from collections.abc import Callable
 from pathlib import Path
+from types import FunctionType
 from typing import IO, Any
 
 from unicorn import UC_HOOK_CODE
@@ -55,12 +56,20 @@ from ..device import BUSY_STATES, PlantSide
 from ..errors import DeviceError
 from ..hardware import Plant, PlantBlock, PlantTruth
 from .ads1256 import Ads1256
+from .bus import (
+    FAST_CLEAR,
+    FAST_COUNT,
+    FAST_IDLE,
+    FAST_SPI_DATA,
+    FAST_SPI_STATUS,
+    FAST_SPI_WRITE,
+)
 from .clock import CPI_DEN, CPI_NUM, UNITS_PER_S, UNITS_PER_TICK, units_per_instruction
 from .cpu import Cpu
 from .errors import ArmFault, ImageError
 from .faults import FaultReport
 from .image import Image, load_image
-from .line import Frame, receive
+from .line import Frame, compatible, receive
 from .memmap import (
     GPIO_BASE,
     PINSEL_BASE,
@@ -74,11 +83,14 @@ from .memmap import (
 from .motorlink import CONTROLLER_FRAME, MotorLink, status_frame
 from .pins import Gpio, PinSel
 from .simport import SIM_PORT_BASE, SimPort, boot_block
+from .spi import FLAG as SPI_FLAG
+from .spi import QUEUE as SPI_QUEUE
 from .spi import Spi
-from .syscon import SysCon
+from .syscon import FLAG as SYSCON_FLAG
+from .syscon import PCON, SysCon
 from .timer import Timer
 from .uart import Uart
-from .vic import CH_SPI0, CH_TIMER0, CH_UART0, CH_UART1, Vic
+from .vic import CH_SPI0, CH_TIMER0, CH_UART0, CH_UART1, EOI_FLAG, Vic
 
 TICKS_PER_PERIOD = 100
 UNITS_PER_PERIOD = UNITS_PER_TICK * TICKS_PER_PERIOD
@@ -120,7 +132,9 @@ class ArmDevice(PlantSide):
         self._boundary_truth: PlantTruth | None = None
         self._boundary_slow = (self.plant.gyro.drift_dps, self.plant.thermal_tick)
         self._period_busy = False  # in the servo period's work (fw_period entered, no idle)
-        self._spec: dict[str, Any] | None = None
+        # the plant's state before a speculative block: pickled, and its function-valued
+        # attributes (instance-level wrappers) as they are, as deepcopy would keep them
+        self._spec: tuple[bytes, dict[str, Any]] | None = None
         self._spec_events: list[tuple[Any, ...]] = []
         self.rewinds = 0
         self.tick = 0
@@ -129,6 +143,7 @@ class ArmDevice(PlantSide):
         self._host_frame = Frame(host_baud)
         self._host_out = bytearray()
         self._host_raw = bytearray()
+        self._host_compat: tuple[Frame | None, bool] = (None, False)
         self._echo_decoder = StreamDecoder()
         self._echo_next: int | None = None
         self._host_echo: int | None = None
@@ -168,24 +183,47 @@ class ArmDevice(PlantSide):
         self.spi = Spi(self.ads, pclk, lambda: self.pinsel.connected("SPI0"),
                        lambda: not (self.gpio.out >> PIN_ADS_CS) & 1
                        and (self.gpio.dir >> PIN_ADS_CS) & 1 == 1, model_fault)
-        self.gpio.inputs[PIN_ADS_DRDY] = lambda: 0 if self.ads.drdy_low() else 1
+        self.gpio.inputs[PIN_ADS_DRDY] = self.ads.drdy_level
         self.gpio.on_edge[PIN_MOTOR_CUT] = self._cut_edge
         self.vic = Vic(model_fault)
-        self.vic.sources = {CH_TIMER0: lambda: self.timer.irq, CH_UART0: self.uart0.irq,
+        self.vic.sources = {CH_TIMER0: self.timer.irq_requested, CH_UART0: self.uart0.irq,
                             CH_UART1: self.uart1.irq, CH_SPI0: self.spi.irq}
         bus = cpu.bus
         # the status registers the drivers spin on are mirrored: read without a callback
-        for base, dev in ((TIMER0_BASE, self.timer), (PINSEL_BASE, self.pinsel),
-                          (SYSCON_BASE, self.syscon)):
-            bus.map(base, dev)
+        bus.map(PINSEL_BASE, self.pinsel)
+        # the C fast path (where it is built) answers the ISR's clear of T0IR and its end of
+        # interrupt, the PCON idle request, SPI0's polls and the mirrored status registers
+        bus.map(TIMER0_BASE, self.timer, fast_writes={0x00: FAST_CLEAR})
+        # PCON's idle request (every tick) is the C fast path's where it is built: a flag
+        # the core looks at after the slice
+        bus.map(SYSCON_BASE, self.syscon, fast_writes={PCON: FAST_IDLE}, flag=SYSCON_FLAG)
+        cpu.idle_flag = bus.flag(SYSCON_BASE)
         # VICVectAddr is mirrored too: the IRQ vector's load of it is answered at IRQ entry
-        bus.map(VIC_BASE, self.vic, mirrors=(0x030,))
+        bus.map(VIC_BASE, self.vic, mirrors=(0x030,), fast_writes={0x030: FAST_COUNT},
+                flag=EOI_FLAG)
+        for dev, base in ((self.timer, TIMER0_BASE), (self.vic, VIC_BASE)):
+            shared = bus.shared(base)
+            if shared is not None:
+                dev.bind(shared)
         self._vect = bus.mirror(VIC_BASE + 0x030)
         bus.map(UART0_BASE, self.uart0, mirrors=(0x14,))
         bus.map(UART1_BASE, self.uart1, mirrors=(0x14,))
-        # SPI0 as MMIO: each byte is three callbacks (S0SPDR write, S0SPSR read, S0SPDR read)
-        # either way, and unicorn's MMIO callbacks cost a third of a RAM page's memory hooks
-        bus.map(SPI0_BASE, self.spi)
+        # SPI0 as MMIO: each byte is an S0SPDR write (the model's), an S0SPSR poll and an
+        # S0SPDR read (the C fast path's, from the model's words, where it is built)
+        # S0SPDR writes too, for the rest of a conversion once the first byte queued it
+        bus.map(SPI0_BASE, self.spi, fast_reads={0x04: FAST_SPI_STATUS, 0x08: FAST_SPI_DATA},
+                fast_writes={0x08: FAST_SPI_WRITE}, flag=SPI_FLAG, shared=SPI_QUEUE)
+        shared = bus.shared(SPI0_BASE)
+        if shared is not None:
+            self.spi.bind(shared)
+            spi_sync = self.spi.sync
+
+            def settle() -> None:  # the queue ends at the model's next callback
+                if spi_sync():
+                    bus.log_live(SPI0_BASE)
+
+            bus.settle = settle
+            cpu.after_slice = spi_sync
         bus.map(GPIO_BASE, self.gpio, mirrors=(0x00,))
         self.uart0.mirror = bus.mirror(UART0_BASE + 0x14)
         self.uart1.mirror = bus.mirror(UART1_BASE + 0x14)
@@ -300,7 +338,7 @@ class ArmDevice(PlantSide):
                 pc, cpsr = cpu.pc_cpsr()
                 if not cpsr & 0x80:
                     self._vect(vic.take())  # what the vector's load will find
-                    cpu.enter_irq(pc, cpsr)
+                    cpu.enter_irq(pc, cpsr, deferred=True)  # the slice below writes it
                     begin = 0x18
             stop = end if m is None or m > end else m
             if cpu.idle:
@@ -353,7 +391,12 @@ class ArmDevice(PlantSide):
         while plant.tick < tick:
             start = plant.tick
             if self._period_busy and start == self.tick and self._spec is None:
-                self._spec = copy.deepcopy(plant.__dict__)
+                # pickled, not deep-copied: the same objects back, in a third of the time
+                # (it is taken in most periods, used only by a rewind)
+                state = plant.__dict__
+                kept = {k: v for k, v in state.items() if isinstance(v, FunctionType)}
+                self._spec = (pickle.dumps({k: v for k, v in state.items() if k not in kept},
+                                           pickle.HIGHEST_PROTOCOL), kept)
                 self._spec_events = []
             self._blocks[start] = plant.step(TICKS_PER_PERIOD)
 
@@ -365,7 +408,8 @@ class ArmDevice(PlantSide):
             return False
         plant = self.plant
         plant.__dict__.clear()
-        plant.__dict__.update(copy.deepcopy(self._spec))
+        plant.__dict__.update(pickle.loads(self._spec[0]))
+        plant.__dict__.update(self._spec[1])
         for old in self._spec_events:
             self._apply(old, replay=True)
         self._spec_events.append(event)
@@ -447,9 +491,16 @@ class ArmDevice(PlantSide):
 
     def _host_flush(self) -> None:
         """What the host's receiver (at the line's baud) makes of what UART0 sent."""
-        if self._host_raw:
-            self._host_out += receive(bytes(self._host_raw), self.uart0.frame, self._host_frame)
-            self._host_raw.clear()
+        raw = self._host_raw
+        if raw:
+            frame = self.uart0.frame
+            if frame is not self._host_compat[0]:  # asked every tick: once a frame
+                self._host_compat = (frame, compatible(frame, self._host_frame))
+            if self._host_compat[1]:  # the bytes as sent (what receive() gives then)
+                self._host_out += raw
+            else:
+                self._host_out += receive(bytes(raw), frame, self._host_frame)
+            raw.clear()
 
     def receive(self, data: bytes) -> None:
         """Host bytes (paced by the runtime's line model) into UART0's receiver."""
@@ -527,10 +578,12 @@ class ArmDevice(PlantSide):
     # ---- figures ------------------------------------------------------------------------
 
     def stats(self) -> dict[str, Any]:
-        """What the chip model did: MMIO callbacks per peripheral, slices, instructions."""
+        """What the chip model did: MMIO callbacks per peripheral (Python), the accesses the C
+        fast path answered, slices, instructions."""
         return {
             "mmio_callbacks": dict(self.cpu.bus.counts),
             "mmio_total": self.cpu.bus.total,
+            "mmio_fast": self.cpu.bus.fast_accesses,
             "slices": self.cpu.slices,
             "instructions": self.cpu.instructions,
             "late_commands": self.late_commands,

@@ -11,6 +11,7 @@ enables their interrupts, resets or stops gets a clear fault)."""
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 from .clock import UNITS_PER_S
 
@@ -25,7 +26,7 @@ class Timer:
         self._now = now
         self._pclk_hz = pclk_hz
         self._on_fault = on_fault
-        self.ir = 0
+        self.words: Any = [0]  # T0IR (a C fast page's word when bound)
         self.tcr = 0
         self.pr = 0
         self.mcr = 0
@@ -43,6 +44,20 @@ class Timer:
         """Called when the counter starts: the emulator ends the CPU's slice there."""
         self._upc_key = (0, 0)  # (PCLK, PR) _upc was computed for
         self._upc = 1
+
+    def bind(self, words: Any) -> None:
+        """Keep T0IR in word 0 of ``words`` (a C fast page's: the firmware's clear of IR,
+        every tick, is answered there)."""
+        words[0] = self.words[0]
+        self.words = words
+
+    @property
+    def ir(self) -> int:
+        return int(self.words[0])
+
+    @ir.setter
+    def ir(self, value: int) -> None:
+        self.words[0] = value & 0xFFFF_FFFF
 
     # ---- counting -----------------------------------------------------------------------
 
@@ -113,21 +128,30 @@ class Timer:
 
     def fire_match(self) -> bool:
         """MR0 matches now: apply MCR. Returns True when an interrupt was requested."""
+        nm = self._nm
         self._nm = _UNKNOWN
-        self._last_fired = self._now()
+        now = self._last_fired = self._now()
         irq = bool(self.mcr & 1)
         if irq:
             self.ir |= 1
         if self.mcr & 4:
             self._rebase()
             self.tcr &= ~1
+        elif nm == now and self.mcr & 2 and self.running:
+            # the periodic match at its time (every tick): the next is a period on, what
+            # _next_match() gives then
+            self._nm = now + (self.mr[0] + 1) * self._units_per_count()
         return irq
 
     # ---- registers ----------------------------------------------------------------------
 
     @property
     def irq(self) -> bool:
-        return bool(self.ir & 0xFF)
+        return self.irq_requested()
+
+    def irq_requested(self) -> bool:
+        """IR has a bit set: the VIC's channel 4 (a method: the VIC asks it each tick)."""
+        return bool(self.words[0] & 0xFF)
 
     def read(self, off: int) -> int:
         if off == 0x00:
