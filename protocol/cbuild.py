@@ -7,25 +7,20 @@ and ``make bench`` build it; a build that fails prints why and leaves the pure-P
 
 from __future__ import annotations
 
-import argparse
-import subprocess
 import sys
 import sysconfig
 from pathlib import Path
+
+from protocol import ccompile
+from protocol.ccompile import BuildError
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "_cframe.c"
 C_LIB = HERE.parent / "firmware" / "protocol"
 TARGET = HERE / f"_cframe{sysconfig.get_config_var('EXT_SUFFIX')}"
 
-# C99 with the firmware's warnings as errors (less -pedantic, which Python.h does not pass).
-FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-Wshadow", "-Wundef", "-Wvla",
-         "-O2", "-fPIC", "-shared", "-fno-strict-aliasing",
+FLAGS = ["-fno-strict-aliasing",
          "-DGP_CRC_TABLE256"]  # the 512-byte CRC table: flash is no concern on a host
-
-
-class BuildError(Exception):
-    """The extension could not be built (the message says why)."""
 
 
 def _inputs() -> list[Path]:
@@ -34,10 +29,7 @@ def _inputs() -> list[Path]:
 
 def stale() -> bool:
     """True if the module is missing or older than any of its C sources."""
-    if not TARGET.exists():
-        return True
-    built = TARGET.stat().st_mtime
-    return any(p.stat().st_mtime > built for p in _inputs())
+    return ccompile.stale(TARGET, _inputs())
 
 
 def build(force: bool = False) -> Path:
@@ -49,29 +41,12 @@ def build(force: bool = False) -> Path:
     include = sysconfig.get_paths()["include"]
     if not (Path(include) / "Python.h").exists():
         raise BuildError(f"Python.h not found in {include}")
-    tmp = TARGET.with_suffix(".tmp")
-    cmd = [sys.executable, "-m", "ziglang", "cc", *FLAGS, f"-I{include}", f"-I{C_LIB}",
-           f"-I{C_LIB / 'generated'}", "-o", str(tmp), str(SOURCE)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
-    if proc.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        raise BuildError(f"{' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
-    tmp.replace(TARGET)  # atomic: a running process never sees half a library
-    return TARGET
+    return ccompile.compile_shared(TARGET, [*FLAGS, f"-I{include}", f"-I{C_LIB}",
+                                            f"-I{C_LIB / 'generated'}", str(SOURCE)])
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m protocol.cbuild", description=__doc__)
-    p.add_argument("--force", action="store_true", help="rebuild even if up to date")
-    args = p.parse_args(argv)
-    try:
-        path = build(args.force)
-    except BuildError as exc:
-        print(f"protocol.cbuild: the C frame path was not built, the pure-Python path stays:"
-              f"\n{exc}", file=sys.stderr)
-        return 1
-    print(f"protocol.cbuild: {path.name} up to date")
-    return 0
+    return ccompile.main("protocol.cbuild", __doc__, "the C frame path", build, argv)
 
 
 if __name__ == "__main__":

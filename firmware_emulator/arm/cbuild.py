@@ -10,43 +10,28 @@ environment forces the pure-Python path (tests compare the two).
 
 from __future__ import annotations
 
-import argparse
 import ctypes
 import os
-import subprocess
 import sys
 from pathlib import Path
+
+from protocol import ccompile
+from protocol.ccompile import BuildError
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "_fastmmio.c"
 TARGET = HERE / "_fastmmio.so"
-# C99 with the firmware's warnings as errors
-FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-Wshadow", "-Wundef", "-Wvla",
-         "-pedantic", "-O2", "-fPIC", "-shared"]
-
-
-class BuildError(Exception):
-    """The library could not be built (the message says why)."""
+FLAGS = ["-pedantic"]
 
 
 def stale() -> bool:
-    return not TARGET.exists() or SOURCE.stat().st_mtime > TARGET.stat().st_mtime
+    return ccompile.stale(TARGET, [SOURCE])
 
 
 def build(force: bool = False) -> Path:
     if not force and not stale():
         return TARGET
-    tmp = TARGET.with_name(f"{TARGET.name}.{os.getpid()}.tmp")  # parallel test workers
-    cmd = [sys.executable, "-m", "ziglang", "cc", *FLAGS, "-o", str(tmp), str(SOURCE)]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, check=False, timeout=300)
-    except (OSError, subprocess.TimeoutExpired) as exc:
-        raise BuildError(f"{' '.join(cmd)}: {exc}") from exc
-    if proc.returncode != 0:
-        tmp.unlink(missing_ok=True)
-        raise BuildError(f"{' '.join(cmd)}\n{proc.stdout}{proc.stderr}")
-    tmp.replace(TARGET)  # atomic: a running process never sees half a library
-    return TARGET
+    return ccompile.compile_shared(TARGET, [*FLAGS, str(SOURCE)])
 
 
 _loaded: list[ctypes.CDLL | None] = []
@@ -65,18 +50,8 @@ def load() -> ctypes.CDLL | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="python -m firmware_emulator.arm.cbuild",
-                                description=__doc__)
-    p.add_argument("--force", action="store_true", help="rebuild even if up to date")
-    args = p.parse_args(argv)
-    try:
-        path = build(args.force)
-    except BuildError as exc:
-        print(f"firmware_emulator.arm.cbuild: the C fast path was not built, the pure-Python "
-              f"path stays:\n{exc}", file=sys.stderr)
-        return 1
-    print(f"firmware_emulator.arm.cbuild: {path.name} up to date")
-    return 0
+    return ccompile.main("firmware_emulator.arm.cbuild", __doc__, "the C fast path", build,
+                         argv)
 
 
 if __name__ == "__main__":
