@@ -24,6 +24,26 @@ from textual.geometry import Region
 from textual.strip import Strip
 
 
+def _minus(area: Region, cover: Region) -> list[Region]:
+    """``area`` less ``cover``: up to four rectangles (above, below, left, right of it)."""
+    hit = area.intersection(cover)
+    if not hit:
+        return [area]
+    x, y, width, height = area
+    x1, y1 = x + width, y + height
+    hx, hy, hx1, hy1 = hit.x, hit.y, hit.right, hit.bottom
+    parts = []
+    if hy > y:
+        parts.append(Region(x, y, width, hy - y))
+    if hy1 < y1:
+        parts.append(Region(x, hy1, width, y1 - hy1))
+    if hx > x:
+        parts.append(Region(x, hy, hx - x, hy1 - hy))
+    if hx1 < x1:
+        parts.append(Region(hx1, hy, x1 - hx1, hy1 - hy))
+    return parts
+
+
 def _row_runs(visible: Region, dirty: Iterable[Region]) -> list[tuple[int, int]]:
     """Rows (start, end exclusive) of ``visible`` that some region of ``dirty`` meets."""
     rows: list[tuple[int, int]] = []
@@ -73,11 +93,22 @@ class UpdateCompositor(Compositor):
         if dirty is None or crop is None:  # a full update, a screenshot: Textual's own
             yield from super()._get_renders(crop)
             return
+        # What is still to be painted: the refreshed regions less the widgets in front so far.
+        # A widget (a container, the screen) wholly behind others there is not rendered: its
+        # lines would all lose to theirs, as a compositor paints front to back and keeps the
+        # first strip for each cut of a line.
+        uncovered = list(dirty)
         for widget, (region, clip) in self.visible_widgets.items():  # front to back
+            if not uncovered:
+                return  # everything refreshed is painted: the rest is hidden
             visible = region.intersection(clip)
             if not visible:
                 continue
-            for start, end in _row_runs(visible, dirty):
+            runs = _row_runs(visible, uncovered)
+            if not runs:
+                continue
+            uncovered = [part for area in uncovered for part in _minus(area, visible)]
+            for start, end in runs:
                 band = Region(visible.x, start, visible.width, end - start)
                 yield (region, band, widget.render_lines(
                     Region(band.x - region.x, start - region.y, band.width, band.height)))
