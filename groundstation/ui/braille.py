@@ -304,11 +304,8 @@ class Canvas:
         codes = np.einsum("aibj,ij->ab", grid.reshape(self.rows, 4, self.cols, 2), _WEIGHTS,
                           dtype=np.int64).astype(np.uint8)
         self._codes |= codes
-        cell = (r >> 2) * self.cols + (c >> 1)
-        layer = self._layer.reshape(-1)
-        lo, hi = int(ids.min()), int(ids.max())
-        for lid in range(lo, hi + 1):  # ascending: a later layer wins a shared cell
-            layer[cell[ids == lid]] = lid
+        # a cell's layer: the last drawn that touched it, i.e. the highest (layers ascend)
+        np.maximum.at(self._layer.reshape(-1), (r >> 2) * self.cols + (c >> 1), ids)
 
     def raster(self) -> Raster:
         """The packed cells drawn so far."""

@@ -7,19 +7,22 @@ are rendered on every frame. On the dashboard each tick refreshes the status bar
 some rows of the plots, so the box spans most of the screen and every widget in it, about 20 a
 frame, each split at every cut of every line (issue 17: the compositor was 40 % of the UI's
 event loop while driving). This one renders a widget only over the rows where it meets a
-refreshed region, and not at all when it meets none.
+refreshed region, and not at all when it meets none. Nor does it render a widget over rows
+where the widgets in front of it already cover all that was refreshed: the screen and the
+containers behind the plots, the forms and the bars (most of a full update, a screen switch).
 
-The output is the same: a frame writes only the refreshed spans, and every widget that draws
-in a span meets a refreshed region on that line, in the same front-to-back order. It relies on
-Textual 8's ``Compositor`` internals (``render_partial_update``, ``_get_renders``,
-``visible_widgets``); tests/ui/test_ui_textual.py compares its frames with the stock ones.
+The output is the same: a frame writes only the refreshed spans, and every cell in them comes
+from the front-most widget there, as a compositor painting front to back keeps the first
+strip for each cut of a line. It relies on Textual 8's ``Compositor`` internals
+(``render_partial_update``, ``render_full_update``, ``_get_renders``, ``visible_widgets``);
+tests/ui/test_ui_textual.py compares its frames with the stock ones.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 
-from textual._compositor import ChopsUpdate, Compositor
+from textual._compositor import ChopsUpdate, Compositor, LayoutUpdate
 from textual.geometry import Region
 from textual.strip import Strip
 
@@ -66,9 +69,18 @@ def _row_runs(visible: Region, dirty: Iterable[Region]) -> list[tuple[int, int]]
 
 class UpdateCompositor(Compositor):
     """:class:`~textual._compositor.Compositor` whose partial updates render only the rows
-    of each widget that a refreshed region meets."""
+    of each widget that a refreshed region meets, and whose updates (a full one too: a
+    screen switch) skip the widgets hidden behind others."""
 
     _updating: list[Region] | None = None
+
+    def render_full_update(self, simplify: bool = False) -> LayoutUpdate:
+        # the whole screen refreshed: every widget but those wholly behind others
+        self._updating = [self.size.region]
+        try:
+            return super().render_full_update(simplify)
+        finally:
+            self._updating = None
 
     def render_partial_update(self) -> ChopsUpdate | None:
         # Textual 8's own method, keeping the refreshed regions for _get_renders

@@ -104,3 +104,7 @@ async def test_the_update_compositor_sends_what_textuals_own_sends(make_fake_app
                 sent.append(_effect(None if update is None
                                     else update.render_segments(app.console)))
             assert sent[0] == sent[1], sorted(regions)
+        # a full update (a screen switch): the same screen, every line
+        full = [render(compositor).render_segments(app.console)
+                for render in (Compositor.render_full_update, UpdateCompositor.render_full_update)]
+        assert full[0] == full[1]
