@@ -11,6 +11,7 @@ from collections import deque
 from collections.abc import Callable
 
 from rich.text import Text
+from textual.geometry import Size
 from textual.widgets import RichLog
 
 from groundstation.store import LogEntry
@@ -72,6 +73,21 @@ class EventLogView(RichLog):
                          auto_scroll=True, id=id, classes=classes)
         self.model = model
         self.can_focus = False
+
+    _laid_out: tuple[Size, Size, Size, Size] | None = None
+
+    def _size_updated(self, size: Size, virtual_size: Size, container_size: Size,
+                      layout: bool = True) -> bool:
+        # Textual's ScrollView compares the container size a layout pass gives it with its own,
+        # which leaves out the scrollbar's gutter: never equal with a scrollbar shown, so every
+        # layout pass (each screen switch) repainted the scrollbar and sent a Resize. The same
+        # sizes as the last pass and the same lines (a write changes the virtual size, and
+        # updates the scrollbar itself): nothing to update.
+        if (size, virtual_size, container_size, self.virtual_size) == self._laid_out:
+            return False
+        changed = super()._size_updated(size, virtual_size, container_size, layout)
+        self._laid_out = (size, virtual_size, container_size, self.virtual_size)
+        return changed
 
     def on_mount(self) -> None:
         if self.model is not None:
