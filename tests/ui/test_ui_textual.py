@@ -3,6 +3,7 @@ on a minimal app so that a Textual release that changes it fails here, by name, 
 
 from __future__ import annotations
 
+import inspect
 import random
 import re
 from importlib.metadata import version
@@ -12,10 +13,12 @@ from textual._compositor import Compositor
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.geometry import Region
+from textual.scroll_view import ScrollView
 from textual.widgets import Static
 from ui_support import screen_text, wait_until
 
 from groundstation.ui.compositor import UpdateCompositor
+from groundstation.ui.widgets.event_log import EventLogView
 from groundstation.ui.widgets.stable_footer import StableFooter
 
 
@@ -32,6 +35,13 @@ class _Probe(App[None]):
 
 def test_textual_is_the_major_version_pyproject_pins() -> None:
     assert version("textual").split(".")[0] == "8"
+
+
+def test_the_event_logs_size_hook_overrides_textuals_own() -> None:
+    # EventLogView overrides ScrollView._size_updated (private): same name, same parameters
+    ours = inspect.signature(EventLogView._size_updated).parameters
+    theirs = inspect.signature(ScrollView._size_updated).parameters
+    assert list(ours) == list(theirs)
 
 
 async def test_screen_text_reads_what_is_on_screen() -> None:
