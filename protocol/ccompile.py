@@ -14,13 +14,15 @@ import sys
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
+from protocol.errors import ProtocolError
+
 # C99 with the firmware's warnings as errors (-pedantic is the caller's: Python.h fails it).
 FLAGS = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-Wshadow", "-Wundef", "-Wvla",
          "-O2", "-fPIC", "-shared")
 TIMEOUT_S = 300.0
 
 
-class BuildError(Exception):
+class BuildError(ProtocolError):
     """A library could not be built (the message says why)."""
 
 
