@@ -42,8 +42,8 @@ ACK_WITHIN_MS = 10
 """The device answers each command within one servo period."""
 RETRY_INTERVAL_MS = 250
 """No ACK within this: retransmit."""
-MAX_RETRIES = 3
-"""Retransmissions of one command at most (4 sends in all)."""
+MAX_RETRIES = 7
+"""Retransmissions of one command at most (8 sends in all; 3 in SPEC 1.0)."""
 PROBE_AFTER_MS = 1000
 """A running long command silent for this long is probed every retry interval."""
 COMMAND_LOST_MS = 3000

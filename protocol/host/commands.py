@@ -4,7 +4,7 @@ SPEC §8 in host terms:
 
 * each new command gets the next ``request_id`` (1 … 65535, wrapping to 1);
 * no ``ACK`` within 250 ms -> retransmit the *same* message (same id, same payload) with flag
-  ``RETRANSMIT``, at most 3 times, then :class:`CommandTimeout`; only ``retry_safe`` messages;
+  ``RETRANSMIT``, at most 7 times, then :class:`CommandTimeout`; only ``retry_safe`` messages;
 * a long command (moves, calibration, PARAM_LIST) is ``ACCEPTED``, then ``IN_PROGRESS`` /
   ``MOVE_PROGRESS`` / ``PARAM_VALUE``, then exactly one final ``ACK``; a retransmission may
   get ``IN_PROGRESS`` or the final ``ACK`` first (answered from the device's memory, §8);

@@ -12,6 +12,7 @@ import protocol as p
 from groundstation.errors import CommandRefused, CommandTimeout, InvalidCommand
 from groundstation.link import CommandState, Link, MemoryTransport
 from groundstation.link.commands import RETRY_HORIZON, CommandManager
+from protocol.timing import MAX_RETRIES
 
 
 def test_short_command_completes_with_rtt(memory_link: tuple[Link, FakeDevice]) -> None:
@@ -100,10 +101,10 @@ def test_no_ack_retransmits_same_id_and_payload_then_times_out() -> None:
     send, clock = _Recorder(), _Clock()
     mgr = CommandManager(send, clock=clock)
     handle = mgr.submit(p.CmdStraight(0, 2000, 300))
-    for _ in range(10):
+    for _ in range(MAX_RETRIES + 6):
         clock.t += 0.25
         mgr.poll()
-    assert len(send.sent) == 4  # 1 + 3 retries
+    assert len(send.sent) == 1 + MAX_RETRIES  # SPEC §8: 7 retries
     first, _ = send.sent[0]
     assert all(m == first for m, _ in send.sent)  # same request_id, same payload
     assert send.sent[0][1] == 0
@@ -111,7 +112,7 @@ def test_no_ack_retransmits_same_id_and_payload_then_times_out() -> None:
     assert handle.state == CommandState.ERROR
     with pytest.raises(CommandTimeout) as exc:
         handle.wait(0)
-    assert exc.value.sends == 4
+    assert exc.value.sends == 1 + MAX_RETRIES
 
 
 def test_retries_run_on_device_time_when_it_is_faster() -> None:

@@ -30,6 +30,7 @@ from protocol.host import (
     SessionOptions,
 )
 from protocol.host import session as hs
+from protocol.timing import MAX_RETRIES
 
 LinkState = hs.LinkState
 HostSession = hs.HostSession
@@ -132,10 +133,10 @@ def test_an_unanswered_command_is_retransmitted_then_times_out() -> None:
     session.poll(1.24)
     assert not [f for f in device.heard(session) if isinstance(f.msg, CmdStop)]
     sends = [first]
-    for k in range(1, 5):
+    for k in range(1, MAX_RETRIES + 2):
         events = session.poll(1.0 + 0.25 * k)
         sends += [f for f in device.heard(session) if isinstance(f.msg, CmdStop)]
-    assert len(sends) == 4  # 3 retransmissions (SPEC §8), same id, flag RETRANSMIT
+    assert len(sends) == 1 + MAX_RETRIES == 8  # 7 retransmissions (SPEC §8), same id, RETRANSMIT
     assert all(f.msg == first.msg and f.flags & FrameFlags.RETRANSMIT for f in sends[1:])
     assert handle.state == CommandState.ERROR and isinstance(handle.error, CommandTimeout)
     assert [e.kind for e in _kinds(events, hs.CommandEvent)] == ["error"]
@@ -321,7 +322,7 @@ def test_the_ground_station_session_raises_its_own_subclasses() -> None:
     assert str(p.host.VersionMismatch("p", 2, 1, None)).endswith("this host speaks 1.x")
     session = GroundStationSession(port="mem")
     handle = session.submit(CmdStop(request_id=0), 0.0)
-    for k in range(1, 5):
+    for k in range(1, MAX_RETRIES + 2):
         session.poll(0.25 * k)
     assert type(handle.error) is gs.CommandTimeout
 
