@@ -179,7 +179,6 @@ class Firmware(CommandHandlers, Reporting):
         self._rx_messages: list[p.Message] = []
         self.tx = TxQueue(tx_buffer_bytes)
         self._outbox: list[p.Message] = []
-        self._seq = 0
         # reporting
         self.telemetry_k = telemetry_divisor(params["telemetry_rate"])
         self._param_jobs: deque[list[int]] = deque()  # [request_id, next index]
@@ -565,7 +564,6 @@ class Firmware(CommandHandlers, Reporting):
         if self.transport == "messages":
             self._outbox.append(msg)
             self.link.frames_tx += 1
-            self._seq = (self._seq + 1) & 0xFF
             return True
         bulk = msg.MSG_ID in _BULK_IDS
         tx = self.tx
