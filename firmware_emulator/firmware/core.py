@@ -30,7 +30,7 @@ from numpy.typing import NDArray
 
 import protocol as p
 from protocol.enums import FrameFlags
-from protocol.messages import Hello, SimTruth
+from protocol.messages import BULK_MESSAGES, Hello, SimTruth
 from protocol.timing import U32_MASK
 from protocol.versions import check_minor, encode_frame_at, schema_hash_at, seen_at
 
@@ -68,7 +68,7 @@ accelerated clock with lockstep on), fixed for the life of the device (SPEC sect
 _RETRANSMIT = int(FrameFlags.RETRANSMIT)
 REST_PERIODS = 5
 """Encoders unchanged this many periods (plus zero commands and speeds): the wheels are at rest."""
-_BULK_IDS = frozenset({p.Telemetry.MSG_ID, SimTruth.MSG_ID})
+_BULK_IDS = frozenset(m.MSG_ID for m in BULK_MESSAGES)  # SPEC section 10
 _F_GYRO = int(p.StatusFlags.GYRO_ENABLED)
 _F_CALIBRATED = int(p.StatusFlags.CALIBRATED)
 _F_FAILSAFE = int(p.StatusFlags.FAILSAFE)

@@ -27,11 +27,12 @@ from differential import run as run_device
 
 from firmware_emulator.arm import ArmDevice
 from firmware_emulator.config import EmulatorConfig
-from protocol import DeviceInfo, DeviceStatus, Message, SimTruth, StreamDecoder, Telemetry
+from protocol import DeviceInfo, DeviceStatus, Message, StreamDecoder
 from protocol import Frame as ProtoFrame
+from protocol.messages import BULK_MESSAGES
 
 BY_DESIGN = ("board", "serial_number", "bytes_tx", "frames_tx")
-BULK = (Telemetry, SimTruth)
+BULK = tuple(BULK_MESSAGES)
 DRAIN_PERIODS = 25
 """Enough for a full TX buffer (2048 bytes) to leave UART0 after the script."""
 
