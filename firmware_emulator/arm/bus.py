@@ -136,6 +136,7 @@ class Bus:
         self._live_snap: list[tuple[int, ...]] = []
         self._live_after: list[tuple[int, ...]] = []
         self._live_index: dict[int, tuple[int, ...]] = {}  # fast page -> its live words
+        self._live_get: dict[int, Callable[[Any], tuple[int, ...]]] = {}  # ... and their getter
 
     def map(self, base: int, dev: Peripheral, size: int = PERIPH_PAGE,
             mirrors: tuple[int, ...] = (), fast_reads: dict[int, int] | None = None,
@@ -230,19 +231,19 @@ class Bus:
         self._bufs[base] = buf
 
     def _callbacks(self, base: int, dev: Peripheral, read: Callable[[int, int], int],
-                   write: Callable[[int, int], None], aligned: bool, live: tuple[int, ...] = (),
+                   write: Callable[[int, int], None], aligned: bool,
+                   live: Callable[[Any], tuple[int, ...]] | None = None,
                    words: Any = None) -> tuple[Callable[..., int], Callable[..., None]]:
         """The MMIO read and write callbacks of ``dev``'s page, as read()/write() with the
         common case inline (no replay, no trace: they run several times a tick). ``aligned``:
         a read asks the model for the word and answers the bytes the load wants (RAM's
-        answer), else the offset goes to the model as it is. ``live``: the words of ``words``
-        logged after each callback (a fast page's state for a replay)."""
+        answer), else the offset goes to the model as it is. ``live``: the getter of the words
+        of ``words`` logged after each callback (a fast page's state for a replay)."""
         name = dev.NAME
         counts = self.counts
         log = self.reads_log
         pokes = self._pokes
         dev_read, dev_write = dev.read, dev.write
-        get = _getter(live)
 
         def rd(_h: object, off: int, sz: int, _ud: object) -> int:
             shift = 0
@@ -267,8 +268,8 @@ class Bus:
                 if not aligned and sz < 4:
                     v &= _MASKS[sz]
                 log.append(v)
-                if live:
-                    pokes.append((self.slice_accesses, base, get(words)))
+                if live is not None:
+                    pokes.append((self.slice_accesses, base, live(words)))
             return (v >> shift) & _MASKS[sz]
 
         def wr(_h: object, off: int, sz: int, value: int, _ud: object) -> None:
@@ -287,8 +288,8 @@ class Bus:
                 return
             if not ok:
                 self._unmodelled(name, base, off, value)
-            if live:
-                pokes.append((self.slice_accesses, base, get(words)))
+            if live is not None:
+                pokes.append((self.slice_accesses, base, live(words)))
 
         return rd, wr
 
@@ -316,8 +317,9 @@ class Bus:
 
         # a page the pure-Python path keeps in RAM answers a narrower load with the word's
         # bytes, as RAM does; an MMIO page hands the model the offset as it is
-        rd, wr = self._callbacks(base, dev, read, write, aligned=bool(mirrors), live=live,
-                                 words=words)
+        get = self._live_get[base] = _getter(live)
+        rd, wr = self._callbacks(base, dev, read, write, aligned=bool(mirrors),
+                                 live=get if live else None, words=words)
 
         rd_c, wr_c = MMIO_READ_CFUNC(rd), MMIO_WRITE_CFUNC(wr)
         page.slow_read = ctypes.cast(rd_c, ctypes.c_void_p).value
@@ -332,7 +334,7 @@ class Bus:
         self._bufs[base] = page.words
         self._fast_pages[base] = page
         if live:
-            self._live.append((words, live, _getter(live)))
+            self._live.append((words, live, get))
         self._live_index[base] = live
 
     def shared(self, base: int) -> Any:
@@ -342,9 +344,7 @@ class Bus:
 
     def log_live(self, base: int) -> None:
         """The fast page's live words changed at this access (a replay sets them there)."""
-        words = self._words[base]
-        self._pokes.append((self.slice_accesses, base,
-                            tuple(words[i] for i in self._live_index[base])))
+        self._pokes.append((self.slice_accesses, base, self._live_get[base](self._words[base])))
 
     def flag(self, base: int) -> tuple[Any, int, int] | None:
         """The fast page's flag word (words, index, address), None without the C path."""
